@@ -1,0 +1,207 @@
+//! Pinhole camera with OpenCV-compatible radial-tangential (and rational) distortion.
+//!
+//! ```text
+//! x = X / Z,  y = Y / Z,  r2 = x^2 + y^2
+//! radial = (1 + k1 r2 + k2 r2^2 + k3 r2^3) / (1 + k4 r2 + k5 r2^2 + k6 r2^3)
+//! xd = x radial + 2 p1 x y + p2 (r2 + 2 x^2)
+//! yd = y radial + p1 (r2 + 2 y^2) + 2 p2 x y
+//! u = fx xd + cx,  v = fy yd + cy
+//! ```
+//! Parameter order: `fx fy cx cy k1 k2 [p1 p2 [k3 [k4 k5 k6]]]` as in OpenCV's distortion vector
+//! (`pinhole-k1k2` has only `k1 k2`: Zhang 1998, seed 001 eq. 3.4). Absent coefficients are zero.
+//!
+//! Valid domain: `Z > 0` and the normalised radius below the first fold of the distortion, where the Jacobian
+//! of `(x, y) -> (xd, yd)` stops being positive definite in determinant (beyond it the model is not one-to-one).
+//! Reference: OpenCV calib3d `projectPoints`; Brown 1966; Zhang, "A flexible new technique for camera
+//! calibration", 1998.
+
+use nalgebra::{Matrix2, Vector2, Vector3};
+
+use super::{CameraModel, ProjectJacobians};
+
+/// Which coefficients a variant of the family has: indices into the full `[k1 k2 p1 p2 k3 k4 k5 k6]`.
+#[derive(Debug)]
+pub struct PinholeRadtan {
+    /// For each distortion parameter of the variant (in order), its slot in the full 8-coefficient vector.
+    slots: &'static [usize],
+}
+
+/// Slots in the full coefficient vector.
+const K1: usize = 0;
+const K2: usize = 1;
+const P1: usize = 2;
+const P2: usize = 3;
+const K3: usize = 4;
+const K4: usize = 5;
+const K5: usize = 6;
+const K6: usize = 7;
+
+/// Convergence of the undistortion iteration, in normalised image units.
+const UNDISTORT_TOL: f64 = 1e-14;
+const UNDISTORT_MAX_ITER: usize = 30;
+
+impl PinholeRadtan {
+    /// k1 k2 only.
+    pub const K1K2: PinholeRadtan = PinholeRadtan { slots: &[K1, K2] };
+    /// k1 k2 p1 p2.
+    pub const RADTAN4: PinholeRadtan = PinholeRadtan { slots: &[K1, K2, P1, P2] };
+    /// k1 k2 p1 p2 k3.
+    pub const RADTAN5: PinholeRadtan = PinholeRadtan { slots: &[K1, K2, P1, P2, K3] };
+    /// k1 k2 p1 p2 k3 k4 k5 k6.
+    pub const RATIONAL8: PinholeRadtan = PinholeRadtan { slots: &[K1, K2, P1, P2, K3, K4, K5, K6] };
+
+    fn coeffs(&self, params: &[f64]) -> [f64; 8] {
+        let mut d = [0.0; 8];
+        for (i, &slot) in self.slots.iter().enumerate() {
+            d[slot] = params[4 + i];
+        }
+        d
+    }
+}
+
+/// The distortion of a normalised point, with its 2x2 Jacobian and the partials needed for the parameters.
+struct Distorted {
+    pd: Vector2<f64>,
+    /// d (xd, yd) / d (x, y)
+    j: Matrix2<f64>,
+    /// numerator and denominator of the radial factor, and r2
+    num: f64,
+    den: f64,
+    r2: f64,
+}
+
+fn distort(d: &[f64; 8], x: f64, y: f64) -> Distorted {
+    let r2 = x * x + y * y;
+    let r4 = r2 * r2;
+    let r6 = r4 * r2;
+    let num = 1.0 + d[K1] * r2 + d[K2] * r4 + d[K3] * r6;
+    let den = 1.0 + d[K4] * r2 + d[K5] * r4 + d[K6] * r6;
+    let rad = num / den;
+    let dnum = d[K1] + 2.0 * d[K2] * r2 + 3.0 * d[K3] * r4;
+    let dden = d[K4] + 2.0 * d[K5] * r2 + 3.0 * d[K6] * r4;
+    let drad = (dnum * den - num * dden) / (den * den); // d radial / d r2
+    let (p1, p2) = (d[P1], d[P2]);
+    let xd = x * rad + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+    let yd = y * rad + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+    let cross = 2.0 * x * y * drad + 2.0 * p1 * x + 2.0 * p2 * y;
+    let j = Matrix2::new(
+        rad + 2.0 * x * x * drad + 2.0 * p1 * y + 6.0 * p2 * x,
+        cross,
+        cross,
+        rad + 2.0 * y * y * drad + 6.0 * p1 * y + 2.0 * p2 * x,
+    );
+    Distorted { pd: Vector2::new(xd, yd), j, num, den, r2 }
+}
+
+/// Whether a normalised point is inside the domain where the distortion is one-to-one: along the ray through
+/// the point, the distorted radius must grow with the undistorted one at every radius up to this one.
+fn in_domain(d: &[f64; 8], x: f64, y: f64) -> bool {
+    let dist = distort(d, x, y);
+    if dist.den <= 0.0 || dist.j.determinant() <= 0.0 {
+        return false;
+    }
+    // The radial factor times r must be increasing in r on [0, r]: check d(r*radial)/dr > 0 at a few radii.
+    let r2 = dist.r2;
+    const STEPS: usize = 8;
+    for s in 1..=STEPS {
+        let q2 = r2 * (s as f64 / STEPS as f64).powi(2);
+        let q4 = q2 * q2;
+        let num = 1.0 + d[K1] * q2 + d[K2] * q4 + d[K3] * q4 * q2;
+        let den = 1.0 + d[K4] * q2 + d[K5] * q4 + d[K6] * q4 * q2;
+        let dnum = d[K1] + 2.0 * d[K2] * q2 + 3.0 * d[K3] * q4;
+        let dden = d[K4] + 2.0 * d[K5] * q2 + 3.0 * d[K6] * q4;
+        // d(r * N/D)/dr = N/D + 2 r2 (N' D - N D') / D^2
+        let slope = num / den + 2.0 * q2 * (dnum * den - num * dden) / (den * den);
+        if den <= 0.0 || slope <= 0.0 {
+            return false;
+        }
+    }
+    true
+}
+
+impl CameraModel for PinholeRadtan {
+    fn project(&self, params: &[f64], p: &Vector3<f64>, jac: Option<&mut ProjectJacobians>) -> Option<Vector2<f64>> {
+        let (fx, fy, cx, cy) = (params[0], params[1], params[2], params[3]);
+        if p.z <= 0.0 {
+            return None;
+        }
+        let d = self.coeffs(params);
+        let iz = 1.0 / p.z;
+        let (x, y) = (p.x * iz, p.y * iz);
+        if !in_domain(&d, x, y) {
+            return None;
+        }
+        let dist = distort(&d, x, y);
+        let px = Vector2::new(fx * dist.pd.x + cx, fy * dist.pd.y + cy);
+        if let Some(jac) = jac {
+            // d pixel / d (x, y) then chain through x = X/Z, y = Y/Z.
+            let dpix_dxy = Matrix2::new(fx, 0.0, 0.0, fy) * dist.j;
+            let dxy_dp = nalgebra::Matrix2x3::new(iz, 0.0, -x * iz, 0.0, iz, -y * iz);
+            jac.d_point = dpix_dxy * dxy_dp;
+            let dp = &mut jac.d_params;
+            dp.fill(0.0);
+            dp[(0, 0)] = dist.pd.x;
+            dp[(1, 1)] = dist.pd.y;
+            dp[(0, 2)] = 1.0;
+            dp[(1, 3)] = 1.0;
+            let r2 = dist.r2;
+            let powers = [r2, r2 * r2, r2 * r2 * r2];
+            for (i, &slot) in self.slots.iter().enumerate() {
+                let (gx, gy) = match slot {
+                    K1 | K2 | K3 => {
+                        let pw = powers[match slot { K1 => 0, K2 => 1, _ => 2 }];
+                        (x * pw / dist.den, y * pw / dist.den)
+                    }
+                    K4 | K5 | K6 => {
+                        let pw = powers[slot - K4];
+                        let g = -dist.num / (dist.den * dist.den) * pw;
+                        (x * g, y * g)
+                    }
+                    P1 => (2.0 * x * y, r2 + 2.0 * y * y),
+                    _ => (r2 + 2.0 * x * x, 2.0 * x * y), // P2
+                };
+                dp[(0, 4 + i)] = fx * gx;
+                dp[(1, 4 + i)] = fy * gy;
+            }
+        }
+        Some(px)
+    }
+
+    fn unproject(&self, params: &[f64], pixel: &Vector2<f64>) -> Option<Vector3<f64>> {
+        let (fx, fy, cx, cy) = (params[0], params[1], params[2], params[3]);
+        if fx == 0.0 || fy == 0.0 {
+            return None;
+        }
+        let d = self.coeffs(params);
+        let target = Vector2::new((pixel.x - cx) / fx, (pixel.y - cy) / fy);
+        // Newton's method on distort(x) = target, started at the distorted point.
+        let mut q = target;
+        let mut converged = false;
+        for _ in 0..UNDISTORT_MAX_ITER {
+            let dist = distort(&d, q.x, q.y);
+            let r = dist.pd - target;
+            if r.norm() < UNDISTORT_TOL {
+                converged = true;
+                break;
+            }
+            let step = dist.j.try_inverse()? * r;
+            // Damp steps that would jump far (strong distortion far from the centre).
+            let max_step = 0.5 * (1.0 + q.norm());
+            let step = if step.norm() > max_step { step * (max_step / step.norm()) } else { step };
+            q -= step;
+            if !q.x.is_finite() || !q.y.is_finite() {
+                return None;
+            }
+        }
+        if !converged {
+            let dist = distort(&d, q.x, q.y);
+            if (dist.pd - target).norm() > 1e-9 {
+                return None;
+            }
+        }
+        if !in_domain(&d, q.x, q.y) {
+            return None;
+        }
+        Some(Vector3::new(q.x, q.y, 1.0).normalize())
+    }
+}

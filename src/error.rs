@@ -1,0 +1,88 @@
+//! The library's error type: every failure names what went wrong and, where there is one, the file.
+
+use std::path::PathBuf;
+
+/// Result with the library's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Everything that can go wrong in the library.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A model name that is not in the registry.
+    #[error("unknown camera model '{name}' (known: {known})")]
+    UnknownModel {
+        /// The name given.
+        name: String,
+        /// The registry's names.
+        known: String,
+    },
+    /// A parameter vector of the wrong length for its model.
+    #[error("model {model} takes {expected} parameters, got {got}")]
+    ParamCount {
+        /// The model's name.
+        model: &'static str,
+        /// How many it takes.
+        expected: usize,
+        /// How many were given.
+        got: usize,
+    },
+    /// A parameter that is not a finite number.
+    #[error("parameter {name} = {value} is not a finite number")]
+    InvalidParam {
+        /// The parameter's name.
+        name: String,
+        /// Its value.
+        value: f64,
+    },
+    /// A board specification that cannot be used.
+    #[error("invalid board '{spec}': {reason}")]
+    InvalidBoard {
+        /// What was given.
+        spec: String,
+        /// Why it cannot be used.
+        reason: String,
+    },
+    /// An image that cannot be read or decoded.
+    #[error("{}: {reason}", path.display())]
+    Image {
+        /// The file.
+        path: PathBuf,
+        /// Why it cannot be used.
+        reason: String,
+    },
+    /// A file or folder that cannot be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// An input folder or file list with nothing usable in it.
+    #[error("{}: {reason}", path.display())]
+    NoInput {
+        /// The folder or file.
+        path: PathBuf,
+        /// What is missing.
+        reason: String,
+    },
+    /// A file whose content is malformed.
+    #[error("{}: {reason}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, with the line where known.
+        reason: String,
+    },
+    /// A request that is inconsistent or out of range.
+    #[error("{0}")]
+    InvalidArgument(String),
+}
+
+impl Error {
+    /// An I/O error on a path.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io { path: path.into(), source }
+    }
+}

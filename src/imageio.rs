@@ -1,0 +1,161 @@
+//! Image loading with checks: any supported format and bit depth to a grey `f32` image on the 8-bit scale.
+//!
+//! PNG, JPEG, GIF, BMP and TIFF; grey or colour; 8 or 16 bit. Colour is converted with Rec. 601 luma weights;
+//! 16-bit values are divided by 257 so that every image is on the 0..255 scale. Images larger than
+//! [`MAX_PIXELS`] (or a side above [`MAX_SIDE`]) are refused before decoding, so a corrupt or hostile header
+//! cannot make us allocate gigabytes.
+
+use std::io::BufReader;
+use std::path::{Path, PathBuf};
+
+use image::{DynamicImage, ImageReader};
+
+use crate::error::{Error, Result};
+
+/// Largest image side accepted, in pixels.
+pub const MAX_SIDE: u32 = 20_000;
+/// Largest image accepted, in pixels.
+pub const MAX_PIXELS: u64 = 100_000_000;
+/// Extensions of the files a folder scan picks up (lower case).
+pub const IMAGE_EXTENSIONS: &[&str] = &["png", "jpg", "jpeg", "gif", "bmp", "tif", "tiff"];
+
+/// A grey image, row-major, values on the 0..255 scale.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GreyImage {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Row-major values.
+    pub data: Vec<f32>,
+}
+
+impl GreyImage {
+    /// An image filled with one value.
+    pub fn new(width: usize, height: usize, value: f32) -> Self {
+        Self { width, height, data: vec![value; width * height] }
+    }
+    /// The value at column `x`, row `y` (no bounds check beyond the slice's).
+    #[inline]
+    pub fn at(&self, x: usize, y: usize) -> f32 {
+        self.data[y * self.width + x]
+    }
+    /// The value at `(x, y)` with coordinates clamped to the image.
+    #[inline]
+    pub fn at_clamped(&self, x: isize, y: isize) -> f32 {
+        let x = x.clamp(0, self.width as isize - 1) as usize;
+        let y = y.clamp(0, self.height as isize - 1) as usize;
+        self.data[y * self.width + x]
+    }
+    /// Bilinear interpolation at a pixel coordinate (pixel centres at integers), clamped at the borders.
+    pub fn bilinear(&self, u: f64, v: f64) -> f64 {
+        let x0 = u.floor();
+        let y0 = v.floor();
+        let fx = u - x0;
+        let fy = v - y0;
+        let (x0, y0) = (x0 as isize, y0 as isize);
+        let a = self.at_clamped(x0, y0) as f64;
+        let b = self.at_clamped(x0 + 1, y0) as f64;
+        let c = self.at_clamped(x0, y0 + 1) as f64;
+        let d = self.at_clamped(x0 + 1, y0 + 1) as f64;
+        (a * (1.0 - fx) + b * fx) * (1.0 - fy) + (c * (1.0 - fx) + d * fx) * fy
+    }
+}
+
+/// Reads an image file into a grey image, with a clear error naming the file.
+pub fn load_grey(path: &Path) -> Result<GreyImage> {
+    let err = |reason: String| Error::Image { path: path.to_path_buf(), reason };
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
+    if len == 0 {
+        return Err(err("empty file (0 bytes)".into()));
+    }
+    let mut reader = ImageReader::new(BufReader::new(file))
+        .with_guessed_format()
+        .map_err(|e| err(format!("cannot read: {e}")))?;
+    if reader.format().is_none() {
+        return Err(err("not an image in a supported format (PNG, JPEG, GIF, BMP, TIFF)".into()));
+    }
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_SIDE);
+    limits.max_image_height = Some(MAX_SIDE);
+    limits.max_alloc = Some(MAX_PIXELS * 8);
+    reader.limits(limits);
+    let (w, h) = reader.into_dimensions().map_err(|e| err(format!("cannot read the image header: {e}")))?;
+    if w == 0 || h == 0 {
+        return Err(err(format!("image has no pixels ({w}x{h})")));
+    }
+    if w > MAX_SIDE || h > MAX_SIDE || (w as u64) * (h as u64) > MAX_PIXELS {
+        return Err(err(format!("image header claims {w}x{h} pixels, more than the limit of {MAX_SIDE} per side and {MAX_PIXELS} in all")));
+    }
+    // The reader was consumed by into_dimensions: open again to decode.
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut reader = ImageReader::new(BufReader::new(file))
+        .with_guessed_format()
+        .map_err(|e| err(format!("cannot read: {e}")))?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_SIDE);
+    limits.max_image_height = Some(MAX_SIDE);
+    limits.max_alloc = Some(MAX_PIXELS * 8);
+    reader.limits(limits);
+    let img = reader.decode().map_err(|e| err(format!("cannot decode: {e}")))?;
+    Ok(to_grey(&img))
+}
+
+/// Converts a decoded image of any colour type to grey on the 0..255 scale.
+pub fn to_grey(img: &DynamicImage) -> GreyImage {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let data: Vec<f32> = match img {
+        DynamicImage::ImageLuma8(g) => g.as_raw().iter().map(|&v| v as f32).collect(),
+        DynamicImage::ImageLuma16(g) => g.as_raw().iter().map(|&v| v as f32 / 257.0).collect(),
+        DynamicImage::ImageLumaA8(_) | DynamicImage::ImageRgb8(_) | DynamicImage::ImageRgba8(_) => {
+            let rgb = img.to_rgb8();
+            rgb.pixels().map(|p| luma(p.0[0] as f32, p.0[1] as f32, p.0[2] as f32)).collect()
+        }
+        _ => {
+            let rgb = img.to_rgb32f();
+            rgb.pixels().map(|p| 255.0 * luma(p.0[0], p.0[1], p.0[2])).collect()
+        }
+    };
+    GreyImage { width: w, height: h, data }
+}
+
+#[inline]
+fn luma(r: f32, g: f32, b: f32) -> f32 {
+    0.299 * r + 0.587 * g + 0.114 * b
+}
+
+/// The image files named by the arguments: files as given, folders scanned (not recursively) for files with an
+/// image extension, sorted by name. An empty folder is an error naming it.
+pub fn collect_image_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for input in inputs {
+        let meta = std::fs::metadata(input).map_err(|e| Error::io(input, e))?;
+        if meta.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(input)
+                .map_err(|e| Error::io(input, e))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.is_file() && has_image_extension(p))
+                .collect();
+            if found.is_empty() {
+                return Err(Error::NoInput {
+                    path: input.clone(),
+                    reason: format!("folder holds no image files ({})", IMAGE_EXTENSIONS.join(", ")),
+                });
+            }
+            found.sort();
+            out.extend(found);
+        } else {
+            out.push(input.clone());
+        }
+    }
+    Ok(out)
+}
+
+/// Whether the path has one of [`IMAGE_EXTENSIONS`] (any case).
+pub fn has_image_extension(p: &Path) -> bool {
+    p.extension()
+        .and_then(|e| e.to_str())
+        .map(|e| IMAGE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
+        .unwrap_or(false)
+}

@@ -1,0 +1,23 @@
+//! # rigcal: camera calibration from folders of checkerboard images
+//!
+//! ## Entry points
+//! - [`camera`]: the model registry ([`camera::MODELS`]) and [`camera::Camera`] (project, unproject, Jacobians).
+//! - [`board`]: checkerboard geometry ([`board::Board`]).
+//! - [`detect`]: the checkerboard corner detector ([`detect::detect_board`], [`detect::detect_files`]).
+//! - [`synth`]: the renderer of synthetic views with exact ground truth ([`synth::render_set`]).
+//! - [`imageio`]: image loading with checks (any bit depth and format to grey `f32`).
+//!
+//! ## Conventions
+//! Pixel centres at integer coordinates with the top-left pixel's centre at (0, 0); camera frame x right, y down,
+//! z forward; transforms named `a_from_b`; metres and radians. The full page is `docs/conventions.md`.
+#![deny(missing_docs)]
+
+pub mod board;
+pub mod camera;
+pub mod detect;
+pub mod error;
+pub mod imageio;
+pub mod synth;
+pub mod transform;
+
+pub use error::{Error, Result};
