@@ -16,6 +16,7 @@ pub mod board;
 pub mod camera;
 pub mod detect;
 pub mod error;
+pub mod fsutil;
 pub mod imageio;
 pub mod synth;
 pub mod transform;

@@ -1,1 +1,51 @@
-fn main() {}
+//! `rigcal`: camera calibration from folders of checkerboard images. Thin: parse, build a checked plan, call the
+//! library, print.
+
+mod detect_cmd;
+mod synth_cmd;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Camera calibration from folders of checkerboard images.
+#[derive(Parser, Debug)]
+#[command(name = "rigcal", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Find checkerboard corners in images (files or folders).
+    Detect(detect_cmd::Args),
+    /// Render synthetic checkerboard views with exact ground truth.
+    Synth(synth_cmd::Args),
+    /// List the camera models and their parameters.
+    Models,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Detect(a) => detect_cmd::run(a),
+        Command::Synth(a) => synth_cmd::run(a),
+        Command::Models => {
+            for m in rigcal::camera::MODELS {
+                println!("{:<20} {:<55} {}", m.name, m.params.join(" "), m.description);
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e}");
+            for cause in e.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            ExitCode::from(2)
+        }
+    }
+}

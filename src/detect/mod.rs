@@ -1,1 +1,207 @@
-//! Checkerboard detection.
+//! The checkerboard detector.
+//!
+//! Pipeline, per image:
+//! 1. a working image (the input, or the input halved when it is large) smoothed by a Gaussian;
+//! 2. corner candidates: local maxima of the saddle response (minus the Hessian determinant), refined to the
+//!    saddle point of the smoothed image and kept when a ring around them shows an X-junction, which also gives
+//!    the directions of the two grid lines through the corner ([`candidates`]);
+//! 3. a grid grown from seed corners, row by row, predicting each corner quadratically from the previous ones
+//!    and searching again for corners the candidate list missed ([`grid`]);
+//! 4. when a grid of exactly the board's size is found: every corner refined on the raw pixels by fitting a
+//!    blurred X-junction model ([`refine`]) and put in the canonical order ([`order`]).
+//!
+//! Time is bounded: a fixed number of seeds is tried, and a second scale only when the first found part of a board.
+
+pub mod candidates;
+pub mod filter;
+pub mod grid;
+pub mod order;
+pub mod refine;
+mod report;
+
+pub use report::{detect_files, detect_path, DetectionReport, ImageDetection};
+
+use nalgebra::Vector2;
+
+use crate::board::BoardSize;
+use crate::imageio::GreyImage;
+use candidates::{Candidate, ResponseMap, RELATIVE_THRESHOLD, RESPONSE_FLOOR};
+use grid::{GridFinder, MAX_SEEDS};
+
+/// Settings of the detector; the defaults suit all the data sets we test on.
+#[derive(Clone, Debug)]
+pub struct DetectOptions {
+    /// Standard deviation of the smoothing at the working scale, pixels.
+    pub sigma: f32,
+    /// Images whose larger side exceeds this are searched at half resolution first (corners are still refined at
+    /// full resolution).
+    pub max_working_side: usize,
+    /// Radius of the ring test, pixels at the working scale.
+    pub ring_radius: f64,
+    /// Largest radius of the refinement window, pixels.
+    pub refine_radius: f64,
+}
+
+impl Default for DetectOptions {
+    fn default() -> Self {
+        Self { sigma: 1.5, max_working_side: 1280, ring_radius: 3.5, refine_radius: 7.0 }
+    }
+}
+
+/// Most candidates kept per corner of the board (plus a fixed allowance).
+const CANDIDATES_PER_CORNER: usize = 12;
+const CANDIDATES_EXTRA: usize = 400;
+/// Corners looked for again at a predicted place may be this much weaker than the candidate threshold.
+const RESCUE_FRACTION: f32 = 0.25;
+/// Smallest refinement window radius, pixels.
+const MIN_REFINE_RADIUS: f64 = 2.5;
+/// Fraction of the distance to the nearest neighbouring corner that the refinement window may reach.
+const REFINE_RADIUS_FRACTION: f64 = 0.5;
+
+/// What the detector found in one image.
+#[derive(Clone, Debug)]
+pub struct BoardDetection {
+    /// The board's inner corners in canonical order, or empty when not found.
+    pub corners: Vec<Vector2<f64>>,
+    /// Why the board was not found (the largest partial grid), when it was not.
+    pub note: Option<String>,
+    /// How many corners kept their coarse position because the model fit failed.
+    pub unrefined: usize,
+}
+
+impl BoardDetection {
+    /// Whether the whole board was found.
+    pub fn found(&self) -> bool {
+        !self.corners.is_empty()
+    }
+}
+
+/// Finds a `size` board in a grey image.
+pub fn detect_board(img: &GreyImage, size: BoardSize, opts: &DetectOptions) -> BoardDetection {
+    let first_level = if img.width.max(img.height) > opts.max_working_side { 1 } else { 0 };
+    let mut best_partial = (0usize, 0usize);
+    let levels: &[u32] = if first_level == 1 { &[1, 0] } else { &[0, 1] };
+    for (attempt, &level) in levels.iter().enumerate() {
+        // A second scale only when the first saw part of a board: an image without one costs one scale.
+        if attempt > 0 && best_partial.0 * best_partial.1 < 9 {
+            break;
+        }
+        if level == 1 && img.width.min(img.height) < 200 {
+            continue;
+        }
+        match detect_at_level(img, size, opts, level) {
+            Ok(corners) => {
+                let (corners, unrefined) = refine_all(img, &corners, opts);
+                let ordered = order::canonical_order(&corners, size, img);
+                if let Some(c) = ordered {
+                    return BoardDetection { corners: c, note: None, unrefined };
+                }
+            }
+            Err(partial) => {
+                if partial.0 * partial.1 > best_partial.0 * best_partial.1 {
+                    best_partial = partial;
+                }
+            }
+        }
+    }
+    let note = if best_partial.0 * best_partial.1 >= 4 {
+        format!("no {size} board: the largest grid of corners found is {}x{}", best_partial.0, best_partial.1)
+    } else {
+        format!("no {size} board: no grid of corners found")
+    };
+    BoardDetection { corners: Vec::new(), note: Some(note), unrefined: 0 }
+}
+
+/// Finds the grid at one scale; returns the grid (full-resolution coarse positions, `[row][col]`) or the size of
+/// the largest partial grid.
+fn detect_at_level(
+    img: &GreyImage,
+    size: BoardSize,
+    opts: &DetectOptions,
+    level: u32,
+) -> Result<Vec<Vec<Vector2<f64>>>, (usize, usize)> {
+    let work = if level == 1 { filter::downsample2(img) } else { img.clone() };
+    let smooth = filter::gaussian_blur(&work, opts.sigma);
+    let map = ResponseMap::new(&smooth);
+    let maxima = map.local_maxima(RESPONSE_FLOOR);
+    if maxima.is_empty() {
+        return Err((0, 0));
+    }
+    // Reference level: a response typical of the board's corners if there is a board.
+    let k = (size.count() / 3).clamp(1, maxima.len()) - 1;
+    let reference = maxima[k].2;
+    let threshold = (RELATIVE_THRESHOLD * reference).max(RESPONSE_FLOOR);
+    let cap = CANDIDATES_PER_CORNER * size.count() + CANDIDATES_EXTRA;
+    let cands: Vec<Candidate> = maxima
+        .iter()
+        .take_while(|m| m.2 >= threshold)
+        .take(cap)
+        .filter_map(|&(x, y, _)| map.candidate_at(Vector2::new(x as f64, y as f64), opts.ring_radius))
+        .collect();
+    let n0 = cands.len();
+    let mut finder = GridFinder::new(cands, &map, opts.ring_radius, (RESCUE_FRACTION * threshold).max(RESPONSE_FLOOR));
+    let mut consumed = vec![false; n0];
+    let max_side = size.cols.max(size.rows) as usize;
+    let mut best = (0, 0);
+    let mut tried = 0;
+    for seed in 0..n0 {
+        if consumed[seed] {
+            continue;
+        }
+        if tried >= MAX_SEEDS {
+            break;
+        }
+        tried += 1;
+        let Some(g) = finder.grow(seed, max_side) else { continue };
+        let (w, h) = g.dims();
+        if (w, h) == (size.cols as usize, size.rows as usize) || (w, h) == (size.rows as usize, size.cols as usize) {
+            let scale = (1u32 << level) as f64;
+            let offset = (scale - 1.0) / 2.0;
+            return Ok(g
+                .rows
+                .iter()
+                .map(|r| r.iter().map(|&i| finder.cands[i].p * scale + Vector2::new(offset, offset)).collect())
+                .collect());
+        }
+        if w * h > best.0 * best.1 {
+            best = (w, h);
+        }
+        for r in &g.rows {
+            for &i in r {
+                if i < n0 {
+                    consumed[i] = true;
+                }
+            }
+        }
+    }
+    Err(best)
+}
+
+/// Refines every corner of a grid on the raw image. Returns the refined grid and how many kept their coarse place.
+fn refine_all(img: &GreyImage, grid: &[Vec<Vector2<f64>>], opts: &DetectOptions) -> (Vec<Vec<Vector2<f64>>>, usize) {
+    let h = grid.len();
+    let w = grid[0].len();
+    let mut out = grid.to_vec();
+    let mut unrefined = 0;
+    for r in 0..h {
+        for c in 0..w {
+            let p = grid[r][c];
+            let along = |a: Vector2<f64>, b: Vector2<f64>| (b - a).normalize();
+            let row_dir = along(grid[r][c.saturating_sub(1)], grid[r][(c + 1).min(w - 1)]);
+            let col_dir = along(grid[r.saturating_sub(1)][c], grid[(r + 1).min(h - 1)][c]);
+            let mut nearest = f64::MAX;
+            for (dr, dc) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)] {
+                let (rr, cc) = (r as i64 + dr, c as i64 + dc);
+                if rr >= 0 && cc >= 0 && (rr as usize) < h && (cc as usize) < w {
+                    nearest = nearest.min((grid[rr as usize][cc as usize] - p).norm());
+                }
+            }
+            let radius = (REFINE_RADIUS_FRACTION * nearest).clamp(MIN_REFINE_RADIUS, opts.refine_radius);
+            match refine::fit_corner(img, p, [row_dir, col_dir], radius) {
+                Some(f) => out[r][c] = f.c,
+                None => unrefined += 1,
+            }
+        }
+    }
+    (out, unrefined)
+}

@@ -1,0 +1,98 @@
+//! `rigcal detect`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{bail, Context, Result};
+use clap::Parser;
+use indicatif::{ProgressBar, ProgressStyle};
+use rigcal::board::BoardSize;
+use rigcal::detect::{detect_files, DetectOptions, DetectionReport};
+
+/// Find checkerboard corners in images.
+///
+/// Exit status: 0 when the board was found in at least one image, 1 when it was found in none, 2 on an error
+/// that leaves nothing to do (bad arguments, no readable image).
+#[derive(Parser, Debug)]
+pub struct Args {
+    /// Image files or folders of images (png, jpg, jpeg, gif, bmp, tif, tiff; not recursive).
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+    /// Board size in inner corners, COLSxROWS (OpenCV's 9x6 board has 10x7 squares).
+    #[arg(long, value_parser = parse_board)]
+    board: BoardSize,
+    /// Write the detections as JSON to this file (written atomically).
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Ground truth of a rendered set (`ground_truth.json` of `rigcal synth`): report the corner errors.
+    #[arg(long)]
+    truth: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn parse_board(s: &str) -> Result<BoardSize, String> {
+    s.parse::<BoardSize>().map_err(|e| e.to_string())
+}
+
+pub fn run(args: Args) -> Result<ExitCode> {
+    if let Some(t) = args.threads {
+        if t == 0 {
+            bail!("--threads must be at least 1");
+        }
+        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("cannot start the worker threads")?;
+    }
+    let files = rigcal::imageio::collect_image_files(&args.inputs)?;
+    let bar = if args.quiet || files.len() < 2 {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::new(files.len() as u64);
+        b.set_style(
+            ProgressStyle::with_template("{bar:40} {pos}/{len} images, {elapsed} elapsed, ~{eta} left")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        b
+    };
+    let on_done = |_: &rigcal::detect::ImageDetection| bar.inc(1);
+    let report = detect_files(&files, args.board, &DetectOptions::default(), &on_done)?;
+    bar.finish_and_clear();
+    print_summary(&report);
+    if let Some(truth) = &args.truth {
+        crate::synth_cmd::print_truth_errors(&report, truth)?;
+    }
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report)?;
+        rigcal::fsutil::write_atomic(path, text.as_bytes())?;
+    }
+    let readable = report.images.iter().filter(|i| i.error.is_none()).count();
+    if readable == 0 {
+        bail!("no readable image among {} file(s)", report.images.len());
+    }
+    Ok(if report.found_count() > 0 { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+fn print_summary(report: &DetectionReport) {
+    for img in &report.images {
+        if let Some(e) = &img.error {
+            eprintln!("skipped {e}");
+        } else if !img.found {
+            println!("{}: not found ({})", img.file, img.note.as_deref().unwrap_or("no board"));
+        }
+    }
+    let n = report.images.len();
+    let mut ms: Vec<f64> = report.images.iter().filter(|i| i.error.is_none()).map(|i| i.ms).collect();
+    ms.sort_by(f64::total_cmp);
+    let median = if ms.is_empty() { 0.0 } else { ms[ms.len() / 2] };
+    println!(
+        "board {} found in {}/{} images ({} unreadable), median {:.1} ms per image",
+        report.board,
+        report.found_count(),
+        n,
+        report.images.iter().filter(|i| i.error.is_some()).count(),
+        median
+    );
+}

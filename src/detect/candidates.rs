@@ -1,0 +1,218 @@
+//! Corner candidates: local maxima of the saddle response, refined to the saddle point of the smoothed image and
+//! checked with a ring test that also yields the two grid-line directions through the corner.
+
+use nalgebra::{Matrix2, Vector2};
+
+use super::filter::saddle_response;
+use crate::imageio::GreyImage;
+
+/// A candidate X-junction at the working scale.
+#[derive(Clone, Debug)]
+pub struct Candidate {
+    /// Position (pixel convention of the image it was found in).
+    pub p: Vector2<f64>,
+    /// Unit directions of the two lines through the corner (each up to sign).
+    pub dirs: [Vector2<f64>; 2],
+    /// Saddle response at the corner.
+    pub strength: f64,
+}
+
+/// Half-width of the non-maximum suppression window.
+const NMS_RADIUS: usize = 2;
+/// Responses below this are noise whatever the image (grey levels squared per pixel to the fourth).
+pub const RESPONSE_FLOOR: f32 = 0.05;
+/// Candidates weaker than this fraction of the reference response are dropped.
+pub const RELATIVE_THRESHOLD: f32 = 0.01;
+/// Number of samples on the ring.
+const RING_SAMPLES: usize = 32;
+/// Largest move of the saddle refinement from its start, in pixels.
+const MAX_SADDLE_MOVE: f64 = 2.0;
+
+/// The smoothed image and its saddle response at one scale, with the reference response level.
+pub struct ResponseMap<'a> {
+    /// The smoothed image.
+    pub smooth: &'a GreyImage,
+    /// The saddle response, same size.
+    pub resp: Vec<f32>,
+}
+
+impl<'a> ResponseMap<'a> {
+    /// Computes the response of a smoothed image.
+    pub fn new(smooth: &'a GreyImage) -> Self {
+        Self { resp: saddle_response(smooth), smooth }
+    }
+
+    /// Local maxima above `floor`, strongest first.
+    pub fn local_maxima(&self, floor: f32) -> Vec<(usize, usize, f32)> {
+        let (w, h) = (self.smooth.width, self.smooth.height);
+        let r = &self.resp;
+        let mut out = Vec::new();
+        let b = NMS_RADIUS + 2;
+        if w <= 2 * b || h <= 2 * b {
+            return out;
+        }
+        for y in b..h - b {
+            let row = &r[y * w..(y + 1) * w];
+            for x in b..w - b {
+                let v = row[x];
+                if v < floor {
+                    continue;
+                }
+                let mut is_max = true;
+                'win: for yy in y - NMS_RADIUS..=y + NMS_RADIUS {
+                    for xx in x - NMS_RADIUS..=x + NMS_RADIUS {
+                        let o = r[yy * w + xx];
+                        // Ties are broken by position so that a plateau yields one maximum.
+                        if o > v || (o == v && (yy, xx) < (y, x)) {
+                            is_max = false;
+                            break 'win;
+                        }
+                    }
+                }
+                if is_max {
+                    out.push((x, y, v));
+                }
+            }
+        }
+        out.sort_by(|a, b| b.2.total_cmp(&a.2));
+        out
+    }
+
+    /// The response at a pixel coordinate (nearest pixel), zero outside.
+    pub fn response_at(&self, p: &Vector2<f64>) -> f32 {
+        let (x, y) = (p.x.round(), p.y.round());
+        if x < 0.0 || y < 0.0 || x >= self.smooth.width as f64 || y >= self.smooth.height as f64 {
+            return 0.0;
+        }
+        self.resp[y as usize * self.smooth.width + x as usize]
+    }
+
+    /// The pixel of largest response within `radius` of `p`.
+    pub fn max_near(&self, p: &Vector2<f64>, radius: f64) -> Option<(Vector2<f64>, f32)> {
+        let (w, h) = (self.smooth.width as isize, self.smooth.height as isize);
+        let r = radius.ceil() as isize;
+        let (cx, cy) = (p.x.round() as isize, p.y.round() as isize);
+        let mut best: Option<(Vector2<f64>, f32)> = None;
+        for y in (cy - r).max(2)..=(cy + r).min(h - 3) {
+            for x in (cx - r).max(2)..=(cx + r).min(w - 3) {
+                let q = Vector2::new(x as f64, y as f64);
+                if (q - p).norm() > radius {
+                    continue;
+                }
+                let v = self.resp[y as usize * w as usize + x as usize];
+                if best.as_ref().is_none_or(|b| v > b.1) {
+                    best = Some((q, v));
+                }
+            }
+        }
+        best
+    }
+
+    /// Refines a start point to the saddle of the smoothed image and ring-tests it.
+    pub fn candidate_at(&self, start: Vector2<f64>, ring_radius: f64) -> Option<Candidate> {
+        let p = saddle_point(self.smooth, start)?;
+        let dirs = ring_test(self.smooth, &p, ring_radius)?;
+        Some(Candidate { p, dirs, strength: self.response_at(&p) as f64 })
+    }
+}
+
+/// Gradient and Hessian of the smoothed image at a sub-pixel point (central differences on bilinear samples).
+fn derivatives(s: &GreyImage, p: &Vector2<f64>) -> (Vector2<f64>, Matrix2<f64>) {
+    let f = |dx: f64, dy: f64| s.bilinear(p.x + dx, p.y + dy);
+    let c = f(0.0, 0.0);
+    let (xp, xm, yp, ym) = (f(1.0, 0.0), f(-1.0, 0.0), f(0.0, 1.0), f(0.0, -1.0));
+    let g = Vector2::new(0.5 * (xp - xm), 0.5 * (yp - ym));
+    let ixx = xp - 2.0 * c + xm;
+    let iyy = yp - 2.0 * c + ym;
+    let ixy = 0.25 * (f(1.0, 1.0) - f(-1.0, 1.0) - f(1.0, -1.0) + f(-1.0, -1.0));
+    (g, Matrix2::new(ixx, ixy, ixy, iyy))
+}
+
+/// Newton's method for the saddle point (zero gradient, indefinite Hessian) of the smoothed image near `start`.
+pub fn saddle_point(s: &GreyImage, start: Vector2<f64>) -> Option<Vector2<f64>> {
+    let mut p = start;
+    for _ in 0..6 {
+        let (g, h) = derivatives(s, &p);
+        if h.determinant() >= 0.0 {
+            return None;
+        }
+        let step = h.try_inverse()? * g;
+        let step = if step.norm() > 1.0 { step / step.norm() } else { step };
+        p -= step;
+        if (p - start).norm() > MAX_SADDLE_MOVE {
+            return None;
+        }
+        if step.norm() < 1e-3 {
+            break;
+        }
+    }
+    let margin = 2.0;
+    if p.x < margin || p.y < margin || p.x > s.width as f64 - 1.0 - margin || p.y > s.height as f64 - 1.0 - margin {
+        return None;
+    }
+    Some(p)
+}
+
+/// Samples a ring around `p` and checks for the X-junction pattern: four alternating sectors, point-symmetric,
+/// dominated by the second harmonic. Returns the directions of the two lines through the corner.
+pub fn ring_test(s: &GreyImage, p: &Vector2<f64>, radius: f64) -> Option<[Vector2<f64>; 2]> {
+    let n = RING_SAMPLES;
+    let mut v = [0.0f64; RING_SAMPLES];
+    for (k, val) in v.iter_mut().enumerate() {
+        let a = k as f64 * std::f64::consts::TAU / n as f64;
+        *val = s.bilinear(p.x + radius * a.cos(), p.y + radius * a.sin());
+    }
+    let mean = v.iter().sum::<f64>() / n as f64;
+    let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+    for &x in &v {
+        lo = lo.min(x);
+        hi = hi.max(x);
+    }
+    let amp = hi - lo;
+    if amp <= 1e-6 {
+        return None;
+    }
+    // Harmonics 1 and 2.
+    let (mut c1, mut s1, mut c2, mut s2) = (0.0, 0.0, 0.0, 0.0);
+    for (k, &x) in v.iter().enumerate() {
+        let a = k as f64 * std::f64::consts::TAU / n as f64;
+        c1 += (x - mean) * a.cos();
+        s1 += (x - mean) * a.sin();
+        c2 += (x - mean) * (2.0 * a).cos();
+        s2 += (x - mean) * (2.0 * a).sin();
+    }
+    let h1 = (c1 * c1 + s1 * s1).sqrt();
+    let h2 = (c2 * c2 + s2 * s2).sqrt();
+    if h2 < 1.5 * h1 {
+        return None;
+    }
+    // Point symmetry: opposite samples agree.
+    let asym = (0..n / 2).map(|k| (v[k] - v[k + n / 2]).abs()).sum::<f64>() / (n / 2) as f64;
+    if asym > 0.3 * amp {
+        return None;
+    }
+    // Exactly four crossings of the mean, with interpolated angles.
+    let mut cross = Vec::with_capacity(8);
+    for k in 0..n {
+        let (a, b) = (v[k] - mean, v[(k + 1) % n] - mean);
+        if (a < 0.0) != (b < 0.0) {
+            let t = a / (a - b);
+            cross.push((k as f64 + t) * std::f64::consts::TAU / n as f64);
+        }
+    }
+    if cross.len() != 4 {
+        return None;
+    }
+    // Lines through crossings 0 and 2, and 1 and 3: average the doubled angles.
+    let line = |a: f64, b: f64| {
+        let ang = 0.5 * ((2.0 * a).sin() + (2.0 * b).sin()).atan2((2.0 * a).cos() + (2.0 * b).cos());
+        Vector2::new(ang.cos(), ang.sin())
+    };
+    let d0 = line(cross[0], cross[2]);
+    let d1 = line(cross[1], cross[3]);
+    // The two lines must be clearly distinct.
+    if d0.dot(&d1).abs() > 0.97 {
+        return None;
+    }
+    Some([d0, d1])
+}
