@@ -9,8 +9,14 @@ use super::candidates::{Candidate, ResponseMap};
 
 /// Largest angle between a line direction and the direction to a neighbour (cosine).
 const DIR_COS: f64 = 0.93; // about 21.5 degrees
+/// Loosest agreement between a corner's line and the chord to its neighbour on that line (cosine): lens
+/// curvature turns the chord away from the tangent.
+const LINE_COS: f64 = 0.906; // about 25 degrees
 /// Search radius around a predicted corner, as a fraction of the local spacing.
 const PREDICT_RADIUS: f64 = 0.35;
+/// Range of a step along a grid line, relative to the predicted step.
+const MIN_STEP: f64 = 0.35;
+const MAX_STEP: f64 = 1.5;
 /// Closest two distinct corners can be, in pixels at the working scale.
 const MIN_SPACING: f64 = 4.0;
 /// Largest ratio between the spacings on the two sides of a seed.
@@ -113,12 +119,26 @@ impl<'m, 'a> GridFinder<'m, 'a> {
         best.map(|b| b.0)
     }
 
+    /// Whether the line from `from` to candidate `j` is one of the lines of both corners.
+    fn on_common_line(&self, from: Option<usize>, c: &Candidate) -> bool {
+        let Some(i) = from else { return true };
+        let v = c.p - self.cands[i].p;
+        let d = v.norm();
+        if d < MIN_SPACING {
+            return false;
+        }
+        let u = v / d;
+        let has = |dirs: &[Vector2<f64>; 2]| dirs.iter().any(|e| e.dot(&u).abs() > LINE_COS);
+        has(&self.cands[i].dirs) && has(&c.dirs)
+    }
+
     /// The candidate nearest to a predicted position within `radius`, or one rescued from the response map.
-    fn find_at(&mut self, q: Vector2<f64>, spacing: f64, taken: &[bool]) -> Option<usize> {
+    /// `from` is the corner the prediction continues from: the new corner must lie on one of its lines.
+    fn find_at(&mut self, q: Vector2<f64>, spacing: f64, taken: &[bool], from: Option<usize>) -> Option<usize> {
         let radius = PREDICT_RADIUS * spacing;
         let mut best: Option<(usize, f64)> = None;
         self.near(&q, radius, |j| {
-            if taken.get(j).copied().unwrap_or(false) {
+            if taken.get(j).copied().unwrap_or(false) || !self.on_common_line(from, &self.cands[j]) {
                 return;
             }
             let d = (self.cands[j].p - q).norm();
@@ -140,6 +160,9 @@ impl<'m, 'a> GridFinder<'m, 'a> {
         if (c.p - q).norm() > radius {
             return None;
         }
+        if !self.on_common_line(from, &c) {
+            return None;
+        }
         // The refined point may coincide with a taken candidate.
         let mut dup = false;
         self.near(&c.p, 0.5, |_| dup = true);
@@ -147,6 +170,40 @@ impl<'m, 'a> GridFinder<'m, 'a> {
             return None;
         }
         Some(self.push(c))
+    }
+
+    /// The next corner along a grid line from corner `from`, the prediction `q` giving the direction and the
+    /// expected step: the nearest candidate on the line, between [`MIN_STEP`] and [`MAX_STEP`] times the predicted
+    /// step (lens compression can shrink steps much faster than any extrapolation foresees), or one rescued near
+    /// the prediction.
+    fn find_next(&mut self, from: usize, q: Vector2<f64>, taken: &[bool]) -> Option<usize> {
+        let p = self.cands[from].p;
+        let step = (q - p).norm();
+        if step < MIN_SPACING {
+            return None;
+        }
+        let dir = (q - p) / step;
+        let mut best: Option<(usize, f64)> = None;
+        self.near(&p, MAX_STEP * step, |j| {
+            if taken.get(j).copied().unwrap_or(false) {
+                return;
+            }
+            let v = self.cands[j].p - p;
+            let d = v.norm();
+            if d < MIN_STEP * step || d > MAX_STEP * step || v.dot(&dir) < DIR_COS * d {
+                return;
+            }
+            if !self.on_common_line(Some(from), &self.cands[j]) {
+                return;
+            }
+            if best.is_none_or(|b| d < b.1) {
+                best = Some((j, d));
+            }
+        });
+        if let Some((j, _)) = best {
+            return Some(j);
+        }
+        self.find_at(q, step, taken, Some(from))
     }
 
     /// Tries to grow a grid from seed `i`; returns it with whatever size it reached.
@@ -186,7 +243,7 @@ impl<'m, 'a> GridFinder<'m, 'a> {
         corners[2][1] = Some(down);
         for (r, c, a, b) in [(0, 0, up, left), (0, 2, up, right), (2, 0, down, left), (2, 2, down, right)] {
             let q = self.cands[a].p + self.cands[b].p - p;
-            let j = self.find_at(q, spacing, &taken)?;
+            let j = self.find_at(q, spacing, &taken, Some(a))?;
             mark(&mut taken, j);
             corners[r][c] = Some(j);
         }
@@ -250,7 +307,7 @@ impl<'m, 'a> GridFinder<'m, 'a> {
             if q.x < 0.0 || q.y < 0.0 || q.x > (m.width - 1) as f64 || q.y > (m.height - 1) as f64 {
                 return None;
             }
-            let j = self.find_at(q, spacing, &taken)?;
+            let j = self.find_next(line[0], q, &taken)?;
             if taken.len() <= j {
                 taken.resize(j + 1, false);
             }

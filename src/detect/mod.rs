@@ -140,14 +140,10 @@ fn detect_at_level(
         .collect();
     let n0 = cands.len();
     let mut finder = GridFinder::new(cands, &map, opts.ring_radius, (RESCUE_FRACTION * threshold).max(RESPONSE_FLOOR));
-    let mut consumed = vec![false; n0];
     let max_side = size.cols.max(size.rows) as usize;
     let mut best = (0, 0);
     let mut tried = 0;
     for seed in 0..n0 {
-        if consumed[seed] {
-            continue;
-        }
         if tried >= MAX_SEEDS {
             break;
         }
@@ -165,13 +161,6 @@ fn detect_at_level(
         }
         if w * h > best.0 * best.1 {
             best = (w, h);
-        }
-        for r in &g.rows {
-            for &i in r {
-                if i < n0 {
-                    consumed[i] = true;
-                }
-            }
         }
     }
     Err(best)
