@@ -145,7 +145,7 @@ def load_truth(path: str | os.PathLike) -> tuple[Path, list[TruthImage]]:
                 corners=arr,
                 all_visible=bool(im.get("all_corners_visible", True)),
             ))
-    return p.parent.resolve(), images
+    return Path(os.path.abspath(p.parent)), images
 
 
 def _norm_rel(s: str) -> str:
@@ -164,7 +164,7 @@ def _match_file(det_file: str, det_base: Path | None, gt_dir: Path,
         candidates.append(det_base / det_file)
     for c in candidates:
         try:
-            rel = _norm_rel(os.path.relpath(c.resolve(), gt_dir))
+            rel = _norm_rel(os.path.relpath(os.path.abspath(c), gt_dir))
         except ValueError:
             continue
         if rel in by_rel:
@@ -231,7 +231,7 @@ def score(detections: dict, truth_path: str | os.PathLike,
     """
     gt_dir, truth_images = load_truth(truth_path)
     by_rel = {ti.rel: ti for ti in truth_images}
-    base = Path(det_base).resolve() if det_base is not None else None
+    base = Path(os.path.abspath(det_base)) if det_base is not None else None
 
     det_for: dict[str, dict] = {}
     unmatched = []

@@ -3,7 +3,7 @@
 
 Usage:
     python3 bench/opencv_detect.py <folder or files...> --board 9x6
-        [--sb] [--win 11] [--json out.json] [--truth ground_truth.json]
+        [--sb] [--win 23] [--json out.json] [--truth ground_truth.json]
         [--repeat N] [--threads K] [-v]
 
 --board COLSxROWS   inner corners (columns x rows), as for `rigcal detect`.
@@ -25,7 +25,7 @@ cv2.imread; if that fails (e.g. a GIF OpenCV cannot read) PIL is tried when
 installed, else the image is skipped with a notice.  The time ("ms") covers the
 detection (and cornerSubPix), not image loading.  OpenCV's pixel convention
 (centre of the top-left pixel is (0,0)) is the same as rigcal's, so corners are
-written unchanged.
+written unchanged.  One untimed detection on the first image warms OpenCV up.
 
 Prints one summary line: found X/N, median ms (and corner error with --truth).
 """
@@ -75,19 +75,20 @@ def collect_images(inputs: list[str]) -> list[str]:
     return sorted(set(files))
 
 
-def load_grey(path: str) -> np.ndarray | None:
+def load_grey(path: str) -> tuple[np.ndarray | None, str]:
+    """8-bit grey image via cv2, else PIL (if installed); (None, reason) on failure."""
     img = cv2.imread(path, cv2.IMREAD_GRAYSCALE)
     if img is not None:
-        return img
+        return img, ""
     try:
         from PIL import Image
     except ImportError:
-        return None
+        return None, "cv2 cannot read it and PIL is not installed"
     try:
         with Image.open(path) as im:
-            return np.asarray(im.convert("L"))
-    except OSError:
-        return None
+            return np.ascontiguousarray(np.asarray(im.convert("L"))), ""
+    except OSError as exc:
+        return None, f"neither cv2 nor PIL can read it ({exc})"
 
 
 class Detector:
@@ -119,11 +120,15 @@ class Detector:
 
 def run(files: list[str], det: Detector, repeat: int, verbose: bool) -> list[dict]:
     results = []
+    warmed = False
     for path in files:
-        img = load_grey(path)
+        img, why = load_grey(path)
         if img is None:
-            print(f"opencv_detect: cannot read {path} (skipped)", file=sys.stderr)
+            print(f"opencv_detect: skipping {path}: {why}", file=sys.stderr)
             continue
+        if not warmed:
+            det.detect(img)   # untimed: OpenCV's one-time initialisation
+            warmed = True
         times = []
         corners = None
         for _ in range(repeat):
@@ -151,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("inputs", nargs="+", help="image files and/or folders")
     ap.add_argument("--board", required=True, type=parse_board, help="inner corners COLSxROWS, e.g. 9x6")
     ap.add_argument("--sb", action="store_true", help="use findChessboardCornersSB (ACCURACY|EXHAUSTIVE)")
-    ap.add_argument("--win", type=int, default=11, help="cornerSubPix window size (full width), default 11")
+    ap.add_argument("--win", type=int, default=23, help="cornerSubPix window size (full width), default 23 = OpenCV winSize (11,11), the usual call and the one behind the data README reference")
     ap.add_argument("--json", metavar="PATH", help="write detections JSON here")
     ap.add_argument("--truth", metavar="PATH", help="ground_truth.json (or folder) to score against")
     ap.add_argument("--repeat", type=int, default=1, help="timing repeats per image (median reported)")

@@ -31,10 +31,12 @@ pub fn gaussian_blur(img: &GreyImage, sigma: f32) -> GreyImage {
             let x = (i as isize - r).clamp(0, w as isize - 1) as usize;
             *p = row[x];
         }
+        // Tap by tap, so that the inner loop runs along memory and vectorises.
         let out = &mut tmp[y * w..(y + 1) * w];
-        for (x, o) in out.iter_mut().enumerate() {
-            let win = &padded[x..x + k.len()];
-            *o = win.iter().zip(&k).map(|(a, b)| a * b).sum();
+        for (i, kv) in k.iter().enumerate() {
+            for (o, s) in out.iter_mut().zip(&padded[i..i + w]) {
+                *o += kv * s;
+            }
         }
     }
     // Vertical pass, row by row so the inner loop runs along memory.

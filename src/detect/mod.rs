@@ -49,8 +49,10 @@ impl Default for DetectOptions {
 }
 
 /// Most candidates kept per corner of the board (plus a fixed allowance).
-const CANDIDATES_PER_CORNER: usize = 12;
-const CANDIDATES_EXTRA: usize = 400;
+const CANDIDATES_PER_CORNER: usize = 5;
+const CANDIDATES_EXTRA: usize = 200;
+/// Fraction of the strongest response below which pixels are not considered for maxima at all.
+const PREFILTER_FRACTION: f32 = 0.005;
 /// Corners looked for again at a predicted place may be this much weaker than the candidate threshold.
 const RESCUE_FRACTION: f32 = 0.25;
 /// Smallest refinement window radius, pixels.
@@ -123,7 +125,10 @@ fn detect_at_level(
     let work = if level == 1 { filter::downsample2(img) } else { img.clone() };
     let smooth = filter::gaussian_blur(&work, opts.sigma);
     let map = ResponseMap::new(&smooth);
-    let maxima = map.local_maxima(RESPONSE_FLOOR);
+    // Responses far below the strongest cannot be corners of a visible board: skipping them makes the
+    // non-maximum suppression cheap. The final threshold is set from the maxima below.
+    let peak = map.resp.iter().copied().fold(0.0f32, f32::max);
+    let maxima = map.local_maxima((PREFILTER_FRACTION * peak).max(RESPONSE_FLOOR));
     if maxima.is_empty() {
         return Err((0, 0));
     }

@@ -17,9 +17,9 @@ type V9 = SVector<f64, 9>;
 type M9 = SMatrix<f64, 9, 9>;
 
 /// Iterations of the fit.
-const MAX_ITER: usize = 15;
+const MAX_ITER: usize = 10;
 /// Convergence on the corner's step, pixels.
-const STEP_TOL: f64 = 1e-5;
+const STEP_TOL: f64 = 1e-4;
 /// Largest distance the fit may move a corner from its start, pixels.
 const MAX_MOVE: f64 = 2.0;
 /// Initial edge width s (sqrt 2 times a blur of about 1 px).
@@ -38,9 +38,22 @@ pub struct Refined {
     pub rms: f64,
 }
 
+/// erf(x) from exp(-x^2), which the model needs anyway for the derivative: Abramowitz and Stegun 7.1.26,
+/// absolute error below 1.5e-7 (2.5e-5 grey levels at a contrast of 170, far below the noise).
+#[inline]
+fn erf_with_exp(x: f64, exp_mx2: f64) -> f64 {
+    const P: f64 = 0.327_591_1;
+    const A: [f64; 5] = [0.254_829_592, -0.284_496_736, 1.421_413_741, -1.453_152_027, 1.061_405_429];
+    let ax = x.abs();
+    let t = 1.0 / (1.0 + P * ax);
+    let poly = t * (A[0] + t * (A[1] + t * (A[2] + t * (A[3] + t * A[4]))));
+    let y = 1.0 - poly * exp_mx2;
+    if x < 0.0 { -y } else { y }
+}
+
 #[inline]
 fn erf(x: f64) -> f64 {
-    libm::erf(x)
+    erf_with_exp(x, (-x * x).exp())
 }
 
 /// Fits the model in a window of `radius` around `start`, with the lines initially along `dirs`.
@@ -72,20 +85,12 @@ pub fn fit_corner(img: &GreyImage, start: Vector2<f64>, dirs: [Vector2<f64>; 2],
     let mut q = V9::from_column_slice(&[start.x, start.y, t1, t2, S_INIT, 0.0, 0.0, 0.0, 0.0]);
     // Linear parameters (mu, A, gx, gy) by weighted least squares with the geometry fixed.
     linear_init(&px, &mut q)?;
-    let cost = |q: &V9| -> f64 { px.iter().map(|&(x, y, v, w)| w * (model(q, x, y).0 - v).powi(2)).sum() };
-    let mut current = cost(&q);
+    // Levenberg-Marquardt; each pass computes cost and normal equations together.
+    let (mut cost, mut jtj, mut jtr) = normal_equations(&px, &q);
     let mut lambda = 1e-3;
     for _ in 0..MAX_ITER {
-        let mut jtj = M9::zeros();
-        let mut jtr = V9::zeros();
-        for &(x, y, v, w) in &px {
-            let (f, j) = model(&q, x, y);
-            let res = f - v;
-            jtj += w * j * j.transpose();
-            jtr += w * res * j;
-        }
-        let mut improved = false;
-        for _ in 0..8 {
+        let mut accepted = None;
+        for _ in 0..6 {
             let mut a = jtj;
             for k in 0..9 {
                 a[(k, k)] += lambda * (jtj[(k, k)] + 1e-9);
@@ -95,25 +100,50 @@ pub fn fit_corner(img: &GreyImage, start: Vector2<f64>, dirs: [Vector2<f64>; 2],
                 continue;
             };
             let cand = q - step;
-            let c = cost(&cand);
-            if c.is_finite() && c <= current {
-                let moved = Vector2::new(step[0], step[1]).norm();
-                q = cand;
-                current = c;
-                lambda = (lambda * 0.3).max(1e-7);
-                improved = true;
-                if moved < STEP_TOL {
-                    return finish(&q, &start, current, &px);
-                }
+            let (c, ja, jb) = normal_equations(&px, &cand);
+            if c.is_finite() && c <= cost {
+                accepted = Some((cand, c, ja, jb, Vector2::new(step[0], step[1]).norm()));
                 break;
             }
             lambda *= 10.0;
         }
-        if !improved {
+        let Some((cand, c, ja, jb, moved)) = accepted else { break };
+        q = cand;
+        cost = c;
+        jtj = ja;
+        jtr = jb;
+        lambda = (lambda * 0.3).max(1e-7);
+        if moved < STEP_TOL {
             break;
         }
     }
-    finish(&q, &start, current, &px)
+    finish(&q, &start, cost, &px)
+}
+
+/// Weighted cost, J^T J and J^T r of the model at `q` over the window.
+fn normal_equations(px: &[(f64, f64, f64, f64)], q: &V9) -> (f64, M9, V9) {
+    let mut jtj = M9::zeros();
+    let mut jtr = V9::zeros();
+    let mut cost = 0.0;
+    for &(x, y, v, w) in px {
+        let (f, j) = model(q, x, y);
+        let res = f - v;
+        cost += w * res * res;
+        let wj = w * j;
+        // Upper triangle only; mirrored below.
+        for c in 0..9 {
+            for r in 0..=c {
+                jtj[(r, c)] += wj[r] * j[c];
+            }
+        }
+        jtr += res * wj;
+    }
+    for c in 0..9 {
+        for r in c + 1..9 {
+            jtj[(r, c)] = jtj[(c, r)];
+        }
+    }
+    (cost, jtj, jtr)
 }
 
 fn finish(q: &V9, start: &Vector2<f64>, cost: f64, px: &[(f64, f64, f64, f64)]) -> Option<Refined> {
@@ -156,10 +186,11 @@ fn model(q: &V9, x: f64, y: f64) -> (f64, V9) {
     let d1 = c1 * dx + s1 * dy;
     let d2 = c2 * dx + s2 * dy;
     let (u1, u2) = (d1 / s, d2 / s);
-    let (e1, e2) = (erf(u1), erf(u2));
+    let (x1, x2) = ((-u1 * u1).exp(), (-u2 * u2).exp());
+    let (e1, e2) = (erf_with_exp(u1, x1), erf_with_exp(u2, x2));
     const TWO_OVER_SQRT_PI: f64 = std::f64::consts::FRAC_2_SQRT_PI;
-    let g1 = TWO_OVER_SQRT_PI * (-u1 * u1).exp() / s; // d e1 / d d1
-    let g2 = TWO_OVER_SQRT_PI * (-u2 * u2).exp() / s;
+    let g1 = TWO_OVER_SQRT_PI * x1 / s; // d e1 / d d1
+    let g2 = TWO_OVER_SQRT_PI * x2 / s;
     let a = q[6];
     let f = q[5] + a * e1 * e2 + q[7] * dx + q[8] * dy;
     let mut j = V9::zeros();
@@ -178,6 +209,14 @@ fn model(q: &V9, x: f64, y: f64) -> (f64, V9) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fast_erf_is_accurate() {
+        for i in -400..=400 {
+            let x = i as f64 / 100.0;
+            assert!((erf(x) - libm::erf(x)).abs() < 2e-7, "{x}");
+        }
+    }
 
     #[test]
     fn model_gradient_matches_central_differences() {
