@@ -70,29 +70,27 @@ pub fn load_grey(path: &Path) -> Result<GreyImage> {
     if len == 0 {
         return Err(err("empty file (0 bytes)".into()));
     }
-    let mut reader = ImageReader::new(BufReader::new(file))
+    let reader = ImageReader::new(BufReader::new(file))
         .with_guessed_format()
         .map_err(|e| err(format!("cannot read: {e}")))?;
-    if reader.format().is_none() {
+    let Some(format) = reader.format() else {
         return Err(err("not an image in a supported format (PNG, JPEG, GIF, BMP, TIFF)".into()));
-    }
-    let mut limits = image::Limits::default();
-    limits.max_image_width = Some(MAX_SIDE);
-    limits.max_image_height = Some(MAX_SIDE);
-    limits.max_alloc = Some(MAX_PIXELS * 8);
-    reader.limits(limits);
+    };
+    // The header alone first: refuse absurd sizes before anything is allocated.
     let (w, h) = reader.into_dimensions().map_err(|e| err(format!("cannot read the image header: {e}")))?;
     if w == 0 || h == 0 {
         return Err(err(format!("image has no pixels ({w}x{h})")));
     }
     if w > MAX_SIDE || h > MAX_SIDE || (w as u64) * (h as u64) > MAX_PIXELS {
-        return Err(err(format!("image header claims {w}x{h} pixels, more than the limit of {MAX_SIDE} per side and {MAX_PIXELS} in all")));
+        return Err(err(format!(
+            "image header claims {w}x{h} pixels, more than the limit of {MAX_SIDE} per side and {MAX_PIXELS} in all"
+        )));
     }
-    // The reader was consumed by into_dimensions: open again to decode.
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let mut reader = ImageReader::new(BufReader::new(file))
-        .with_guessed_format()
-        .map_err(|e| err(format!("cannot read: {e}")))?;
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    if format == image::ImageFormat::Jpeg && !jpeg_is_complete(&bytes) {
+        return Err(err("truncated JPEG: the image data ends before its end marker".into()));
+    }
+    let mut reader = ImageReader::with_format(std::io::Cursor::new(&bytes), format);
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(MAX_SIDE);
     limits.max_image_height = Some(MAX_SIDE);
@@ -100,6 +98,55 @@ pub fn load_grey(path: &Path) -> Result<GreyImage> {
     reader.limits(limits);
     let img = reader.decode().map_err(|e| err(format!("cannot decode: {e}")))?;
     Ok(to_grey(&img))
+}
+
+/// Whether a JPEG stream reaches its end-of-image marker after the main image's scan data. Decoders fill a
+/// truncated JPEG with grey silently; a detector would then work on half an image.
+pub fn jpeg_is_complete(bytes: &[u8]) -> bool {
+    // Walk the marker segments from the start-of-image marker, skipping each segment by its length (so embedded
+    // thumbnails in APPn segments are skipped whole), up to the first start-of-scan.
+    if bytes.len() < 4 || bytes[0] != 0xFF || bytes[1] != 0xD8 {
+        return false;
+    }
+    let mut i = 2;
+    let mut in_scan = false;
+    while i + 1 < bytes.len() {
+        if !in_scan {
+            if bytes[i] != 0xFF {
+                return false;
+            }
+            let marker = bytes[i + 1];
+            match marker {
+                0xFF => i += 1, // fill byte
+                0xD9 => return true,
+                0x01 | 0xD0..=0xD7 => i += 2,
+                _ => {
+                    if i + 3 >= bytes.len() {
+                        return false;
+                    }
+                    let len = u16::from_be_bytes([bytes[i + 2], bytes[i + 3]]) as usize;
+                    i += 2 + len;
+                    if marker == 0xDA {
+                        in_scan = true;
+                    }
+                }
+            }
+        } else {
+            // Entropy-coded data: 0xFF 0x00 is a stuffed byte, 0xFF 0xD0..D7 a restart marker; any other marker
+            // ends the scan (another segment, or the end of the image).
+            if bytes[i] == 0xFF {
+                let m = bytes[i + 1];
+                if m == 0x00 || (0xD0..=0xD7).contains(&m) || m == 0xFF {
+                    i += if m == 0xFF { 1 } else { 2 };
+                } else {
+                    in_scan = false;
+                }
+            } else {
+                i += 1;
+            }
+        }
+    }
+    false
 }
 
 /// Converts a decoded image of any colour type to grey on the 0..255 scale.

@@ -24,13 +24,14 @@ pub fn gaussian_blur(img: &GreyImage, sigma: f32) -> GreyImage {
     let (w, h) = (img.width, img.height);
     let mut tmp = vec![0.0f32; w * h];
     // Horizontal pass.
-    let mut padded = vec![0.0f32; w + 2 * r as usize];
+    let ru = r as usize;
+    let mut padded = vec![0.0f32; w + 2 * ru];
     for y in 0..h {
         let row = &img.data[y * w..(y + 1) * w];
-        for (i, p) in padded.iter_mut().enumerate() {
-            let x = (i as isize - r).clamp(0, w as isize - 1) as usize;
-            *p = row[x];
-        }
+        padded[ru..ru + w].copy_from_slice(row);
+        let (first, last) = (row[0], row[w - 1]);
+        padded[..ru].fill(first);
+        padded[ru + w..].fill(last);
         // Tap by tap, so that the inner loop runs along memory and vectorises.
         let out = &mut tmp[y * w..(y + 1) * w];
         for (i, kv) in k.iter().enumerate() {
@@ -59,11 +60,9 @@ pub fn downsample2(img: &GreyImage) -> GreyImage {
     let (w, h) = (img.width / 2, img.height / 2);
     let mut data = Vec::with_capacity(w * h);
     for y in 0..h {
-        let r0 = &img.data[2 * y * img.width..];
-        let r1 = &img.data[(2 * y + 1) * img.width..];
-        for x in 0..w {
-            data.push(0.25 * (r0[2 * x] + r0[2 * x + 1] + r1[2 * x] + r1[2 * x + 1]));
-        }
+        let r0 = &img.data[2 * y * img.width..2 * y * img.width + 2 * w];
+        let r1 = &img.data[(2 * y + 1) * img.width..(2 * y + 1) * img.width + 2 * w];
+        data.extend(r0.chunks_exact(2).zip(r1.chunks_exact(2)).map(|(a, b)| 0.25 * (a[0] + a[1] + b[0] + b[1])));
     }
     GreyImage { width: w, height: h, data }
 }
