@@ -16,8 +16,13 @@ use rigcal::Error;
 /// The default plan, smaller: 3 views of a 7x5 board at 320x240.
 fn small_plan() -> SynthPlan {
     let mut plan = SynthPlan::default_mono();
-    plan.cameras[0].camera =
-        Camera::new(ModelKind::PinholeRadtan5, vec![260.0, 260.0, 159.3, 120.6, -0.28, 0.09, 0.0008, -0.0005, 0.0], 320, 240).unwrap();
+    plan.cameras[0].camera = Camera::new(
+        ModelKind::PinholeRadtan5,
+        vec![260.0, 260.0, 159.3, 120.6, -0.28, 0.09, 0.0008, -0.0005, 0.0],
+        320,
+        240,
+    )
+    .unwrap();
     plan.board = Board { cols: 7, rows: 5, square: 0.03 };
     plan.views = ViewSpec::Generated { count: 3, options: PoseOptions::default() };
     plan
@@ -48,7 +53,8 @@ fn assert_close(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
 }
 
 fn files_in(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let mut v: Vec<String> =
+        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     v.sort();
     v
 }
@@ -115,7 +121,8 @@ fn ground_truth_uses_the_documented_field_names() {
     let mut plan = small_plan();
     plan.views = ViewSpec::Generated { count: 1, options: PoseOptions::default() };
     render_set(&plan, dir.path()).unwrap();
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join(TRUTH_FILE)).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join(TRUTH_FILE)).unwrap()).unwrap();
     let keys = |v: &serde_json::Value| {
         let mut k: Vec<String> = v.as_object().unwrap().keys().cloned().collect();
         k.sort();
@@ -139,7 +146,8 @@ fn ground_truth_uses_the_documented_field_names() {
     assert_eq!(view["images"][0]["corners"][0].as_array().unwrap().len(), 2);
     // The parameters keep the registry's order in the file.
     let text = std::fs::read_to_string(dir.path().join(TRUTH_FILE)).unwrap();
-    let positions: Vec<usize> = ["\"fx\":", "\"fy\":", "\"cx\":", "\"k1\":", "\"k3\":"].iter().map(|k| text.find(k).unwrap()).collect();
+    let positions: Vec<usize> =
+        ["\"fx\":", "\"fy\":", "\"cx\":", "\"k1\":", "\"k3\":"].iter().map(|k| text.find(k).unwrap()).collect();
     assert!(positions.windows(2).all(|w| w[0] < w[1]));
 }
 
@@ -169,7 +177,8 @@ fn rig_renders_every_camera_and_records_visibility() {
         for (c, img) in view.images.iter().enumerate() {
             let camera = truth.cameras[c].camera().unwrap();
             let pose = truth.cam_from_board(view.index, c).unwrap();
-            let visible = img.corners.iter().all(|p| p.is_some_and(|p| camera.contains(&nalgebra::Vector2::new(p[0], p[1]))));
+            let visible =
+                img.corners.iter().all(|p| p.is_some_and(|p| camera.contains(&nalgebra::Vector2::new(p[0], p[1]))));
             assert_eq!(visible, img.all_corners_visible);
             for (k, p) in img.corners.iter().enumerate() {
                 let want = camera.project(&(pose * Point3::from(truth.board().corner(k))).coords);
@@ -221,7 +230,11 @@ fn explicit_poses_sixteen_bit_and_jpeg() {
 fn invalid_plans_and_unwritable_folders_fail_cleanly() {
     let dir = tempfile::tempdir().unwrap();
     for (change, needle) in [
-        (Box::new(|p: &mut SynthPlan| p.views = ViewSpec::Generated { count: 0, options: PoseOptions::default() }) as Box<dyn Fn(&mut SynthPlan)>, "view"),
+        (
+            Box::new(|p: &mut SynthPlan| p.views = ViewSpec::Generated { count: 0, options: PoseOptions::default() })
+                as Box<dyn Fn(&mut SynthPlan)>,
+            "view",
+        ),
         (Box::new(|p: &mut SynthPlan| p.blur = -1.0), "blur"),
         (Box::new(|p: &mut SynthPlan| p.subsamples = 0), "subsamples"),
     ] {
@@ -271,7 +284,8 @@ fn pose_generation_is_deterministic_and_keeps_corners_inside() {
     let (w, h) = (cam.width as f64, cam.height as f64);
     let mut centres = Vec::new();
     for p in &a {
-        let px: Vec<_> = plan.board.corners().iter().map(|c| cam.project(&(p * Point3::from(*c)).coords).unwrap()).collect();
+        let px: Vec<_> =
+            plan.board.corners().iter().map(|c| cam.project(&(p * Point3::from(*c)).coords).unwrap()).collect();
         assert!(px.iter().all(|q| cam.contains(q)));
         let mean = px.iter().fold(nalgebra::Vector2::zeros(), |s, q| s + q) / px.len() as f64;
         centres.push(mean);
@@ -326,15 +340,4 @@ fn timing() {
         render_set(&p, dir.path()).unwrap();
         println!("{w}x{h} one view through render_set (blur, noise, PNG): {:.3} s", t.elapsed().as_secs_f64());
     }
-}
-
-#[test]
-#[ignore]
-fn dump_for_eyes() {
-    let plan = SynthPlan::default_mono();
-    render_set(&plan, Path::new("/tmp/synthcheck/mono")).unwrap();
-    let mut p = plan.clone();
-    p.cameras[0].camera = Camera::new(ModelKind::PinholeRadtan5, vec![300.0, 300.0, 319.5, 239.5, -0.35, 0.12, 0.0, 0.0, 0.0], 640, 480).unwrap();
-    p.gradient = 0.3;
-    render_set(&p, Path::new("/tmp/synthcheck/fish")).unwrap();
 }

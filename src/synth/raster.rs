@@ -110,7 +110,16 @@ impl Layout {
         let pattern = Rect { x0: -s, x1: cols as f64 * s, y0: -s, y1: rows as f64 * s };
         let m = look.margin.max(0.0) * s;
         let paper = Rect { x0: pattern.x0 - m, x1: pattern.x1 + m, y0: pattern.y0 - m, y1: pattern.y1 + m };
-        Layout { square: s, cols, rows, pattern, paper, dark: look.dark, light: look.light, background: look.background }
+        Layout {
+            square: s,
+            cols,
+            rows,
+            pattern,
+            paper,
+            dark: look.dark,
+            light: look.light,
+            background: look.background,
+        }
     }
 
     /// The cell index of a coordinate (may lie outside the pattern).
@@ -209,11 +218,8 @@ impl Layout {
         let j1 = self.cell(bb.y1).clamp(-1, self.rows - 1);
         let mut area = 0.0;
         for i in i0..=i1 {
-            let strip = if i0 == i1 {
-                *poly
-            } else {
-                poly.clip(0, i as f64 * s, true).clip(0, (i + 1) as f64 * s, false)
-            };
+            let strip =
+                if i0 == i1 { *poly } else { poly.clip(0, i as f64 * s, true).clip(0, (i + 1) as f64 * s, false) };
             if strip.n < 3 {
                 continue;
             }
@@ -221,11 +227,8 @@ impl Layout {
                 if (i + j).rem_euclid(2) != 0 {
                     continue;
                 }
-                let cell = if j0 == j1 {
-                    strip
-                } else {
-                    strip.clip(1, j as f64 * s, true).clip(1, (j + 1) as f64 * s, false)
-                };
+                let cell =
+                    if j0 == j1 { strip } else { strip.clip(1, j as f64 * s, true).clip(1, (j + 1) as f64 * s, false) };
                 if cell.n >= 3 {
                     area += map.area(&cell);
                 }
@@ -445,11 +448,27 @@ pub fn render_view(
     appearance: &Appearance,
     subsamples: u32,
 ) -> GreyImage {
+    let data = render_view_f64(camera, cam_from_board, board, appearance, subsamples);
+    GreyImage {
+        width: camera.width as usize,
+        height: camera.height as usize,
+        data: data.into_iter().map(|v| v as f32).collect(),
+    }
+}
+
+/// [`render_view`] in double precision: the row-major pixel values (`width * height` of them).
+pub fn render_view_f64(
+    camera: &Camera,
+    cam_from_board: &Isometry3<f64>,
+    board: &Board,
+    appearance: &Appearance,
+    subsamples: u32,
+) -> Vec<f64> {
     let n = subsamples.clamp(1, MAX_SUBSAMPLES) as usize;
     let (w, h) = (camera.width as usize, camera.height as usize);
-    let mut img = GreyImage::new(w, h, appearance.background as f32);
+    let mut out = vec![appearance.background; w * h];
     if w == 0 || h == 0 {
-        return img;
+        return out;
     }
     let layout = Layout::new(board, appearance);
     let caster = RayCaster::new(camera, cam_from_board);
@@ -461,13 +480,18 @@ pub fn render_view(
         }
     });
     let lattice = &lattice;
-    img.data.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
-        for (i, out) in row.iter_mut().enumerate() {
-            let quad = [lattice[j * lw + i], lattice[j * lw + i + 1], lattice[(j + 1) * lw + i + 1], lattice[(j + 1) * lw + i]];
-            *out = pixel_value(&layout, &caster, &quad, i, j, n) as f32;
+    out.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
+        for (i, o) in row.iter_mut().enumerate() {
+            let quad = [
+                lattice[j * lw + i],
+                lattice[j * lw + i + 1],
+                lattice[(j + 1) * lw + i + 1],
+                lattice[(j + 1) * lw + i],
+            ];
+            *o = pixel_value(&layout, &caster, &quad, i, j, n);
         }
     });
-    img
+    out
 }
 
 /// One pixel: its corners' board points are `quad` (top-left, top-right, bottom-right, bottom-left).
@@ -532,7 +556,8 @@ mod tests {
         assert_eq!(l.value_at(0.5, 0.5), 40.0);
         assert_eq!(l.value_at(1.5, 0.5), 210.0);
         assert_eq!(l.value_at(-0.5, -0.5), 40.0);
-        assert_eq!(l.value_at(3.5, 2.5), 40.0); // i = 3, j = 2 (last squares)
+        assert_eq!(l.value_at(3.5, 2.5), 210.0); // i = 3, j = 2: the last square, light
+        assert_eq!(l.value_at(2.5, 2.5), 40.0);
         assert_eq!(l.value_at(-1.5, 0.5), 210.0); // margin
         assert_eq!(l.value_at(-2.5, 0.5), 110.0); // background
     }
