@@ -16,7 +16,7 @@ fn main() {
     let k = (size.count() / 3).clamp(1, maxima.len()) - 1;
     let thr = (0.01 * maxima[k].2).max(0.05);
     let n_above = maxima.iter().filter(|m| m.2 >= thr).count();
-    let cands: Vec<_> = maxima.iter().take_while(|m| m.2 >= thr).filter_map(|&(x, y, _)| map.candidate_at(Vector2::new(x as f64, y as f64), opts.ring_radius)).collect();
+    let cands: Vec<_> = maxima.iter().take_while(|m| m.2 >= thr).take(5 * size.count() + 200).filter_map(|&(x, y, _)| map.candidate_at(Vector2::new(x as f64, y as f64), opts.ring_radius)).collect();
     eprintln!("maxima {} above threshold {} ({thr}), candidates {}", maxima.len(), n_above, cands.len());
     let n0 = cands.len();
     let mut f = GridFinder::new(cands, &map, opts.ring_radius, thr * 0.25);

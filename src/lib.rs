@@ -18,6 +18,7 @@ pub mod detect;
 pub mod error;
 pub mod fsutil;
 pub mod imageio;
+pub mod imgproc;
 pub mod synth;
 pub mod transform;
 

@@ -25,6 +25,10 @@ pub const RESPONSE_FLOOR: f32 = 0.05;
 pub const RELATIVE_THRESHOLD: f32 = 0.01;
 /// Number of samples on the ring.
 const RING_SAMPLES: usize = 32;
+/// Ring radii tried, as fractions of the nominal one.
+const RING_SCALES: [f64; 3] = [1.0, 0.7, 0.5];
+/// Smallest ring radius, pixels.
+const MIN_RING_RADIUS: f64 = 1.6;
 /// Largest move of the saddle refinement from its start, in pixels.
 const MAX_SADDLE_MOVE: f64 = 2.0;
 
@@ -108,10 +112,14 @@ impl<'a> ResponseMap<'a> {
         best
     }
 
-    /// Refines a start point to the saddle of the smoothed image and ring-tests it.
+    /// Refines a start point to the saddle of the smoothed image and ring-tests it, with smaller rings when the
+    /// first fails (squares seen at a grazing angle or compressed by the lens are narrower than the ring).
     pub fn candidate_at(&self, start: Vector2<f64>, ring_radius: f64) -> Option<Candidate> {
         let p = saddle_point(self.smooth, start)?;
-        let dirs = ring_test(self.smooth, &p, ring_radius)?;
+        let dirs = RING_SCALES
+            .iter()
+            .map(|f| (f * ring_radius).max(MIN_RING_RADIUS))
+            .find_map(|r| ring_test(self.smooth, &p, r))?;
         Some(Candidate { p, dirs, strength: self.response_at(&p) as f64 })
     }
 }

@@ -1,59 +1,7 @@
 //! Image filters used by the detector: separable Gaussian smoothing, 2x downsampling and the saddle response.
 
 use crate::imageio::GreyImage;
-
-/// Kernel radius of a Gaussian in standard deviations.
-const GAUSS_RADIUS_SIGMAS: f32 = 3.0;
-
-/// A normalised 1-D Gaussian kernel of standard deviation `sigma`.
-pub fn gaussian_kernel(sigma: f32) -> Vec<f32> {
-    let r = (GAUSS_RADIUS_SIGMAS * sigma).ceil().max(1.0) as i32;
-    let mut k: Vec<f32> = (-r..=r).map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp()).collect();
-    let s: f32 = k.iter().sum();
-    k.iter_mut().for_each(|v| *v /= s);
-    k
-}
-
-/// Separable Gaussian smoothing with clamped borders. `sigma <= 0` returns a copy.
-pub fn gaussian_blur(img: &GreyImage, sigma: f32) -> GreyImage {
-    if sigma <= 0.0 {
-        return img.clone();
-    }
-    let k = gaussian_kernel(sigma);
-    let r = (k.len() / 2) as isize;
-    let (w, h) = (img.width, img.height);
-    let mut tmp = vec![0.0f32; w * h];
-    // Horizontal pass.
-    let ru = r as usize;
-    let mut padded = vec![0.0f32; w + 2 * ru];
-    for y in 0..h {
-        let row = &img.data[y * w..(y + 1) * w];
-        padded[ru..ru + w].copy_from_slice(row);
-        let (first, last) = (row[0], row[w - 1]);
-        padded[..ru].fill(first);
-        padded[ru + w..].fill(last);
-        // Tap by tap, so that the inner loop runs along memory and vectorises.
-        let out = &mut tmp[y * w..(y + 1) * w];
-        for (i, kv) in k.iter().enumerate() {
-            for (o, s) in out.iter_mut().zip(&padded[i..i + w]) {
-                *o += kv * s;
-            }
-        }
-    }
-    // Vertical pass, row by row so the inner loop runs along memory.
-    let mut data = vec![0.0f32; w * h];
-    for y in 0..h {
-        let out = &mut data[y * w..(y + 1) * w];
-        for (i, kv) in k.iter().enumerate() {
-            let yy = (y as isize + i as isize - r).clamp(0, h as isize - 1) as usize;
-            let src = &tmp[yy * w..(yy + 1) * w];
-            for (o, s) in out.iter_mut().zip(src) {
-                *o += kv * s;
-            }
-        }
-    }
-    GreyImage { width: w, height: h, data }
-}
+pub use crate::imgproc::gaussian_blur;
 
 /// Halves the image by averaging 2x2 blocks. Pixel `i` of the result has its centre at `2 i + 0.5` in the input.
 pub fn downsample2(img: &GreyImage) -> GreyImage {

@@ -17,8 +17,10 @@ pub mod filter;
 pub mod grid;
 pub mod order;
 pub mod refine;
+pub mod evaluate;
 mod report;
 
+pub use evaluate::{compare_with_truth, TruthStats};
 pub use report::{detect_files, detect_path, DetectionReport, ImageDetection};
 
 use nalgebra::Vector2;

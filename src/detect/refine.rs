@@ -22,6 +22,10 @@ const MAX_ITER: usize = 10;
 const STEP_TOL: f64 = 1e-4;
 /// Largest distance the fit may move a corner from its start, pixels.
 const MAX_MOVE: f64 = 2.0;
+/// Rounds of re-centring the window on the fitted corner.
+const MAX_ROUNDS: usize = 3;
+/// The window is re-centred while the fitted corner is farther than this from its centre, pixels.
+const RECENTRE_TOL: f64 = 0.02;
 /// Initial edge width s (sqrt 2 times a blur of about 1 px).
 const S_INIT: f64 = 1.5;
 
@@ -58,16 +62,46 @@ fn erf(x: f64) -> f64 {
 
 /// Fits the model in a window of `radius` around `start`, with the lines initially along `dirs`.
 pub fn fit_corner(img: &GreyImage, start: Vector2<f64>, dirs: [Vector2<f64>; 2], radius: f64) -> Option<Refined> {
+    // Normals of the lines.
+    let t1 = dirs[0].y.atan2(dirs[0].x) + std::f64::consts::FRAC_PI_2;
+    let t2 = dirs[1].y.atan2(dirs[1].x) + std::f64::consts::FRAC_PI_2;
+    let mut q = V9::from_column_slice(&[start.x, start.y, t1, t2, S_INIT, 0.0, 0.0, 0.0, 0.0]);
+    // The window is centred on the current estimate and the fit repeated until the two agree: the model and
+    // the image are both point-symmetric about the true corner, so a window symmetric about it leaves no bias.
+    let mut centre = start;
+    let mut cost = f64::NAN;
+    let mut px = Vec::new();
+    for round in 0..MAX_ROUNDS {
+        px = window(img, centre, radius)?;
+        if round == 0 {
+            // Linear parameters (mu, A, gx, gy) by weighted least squares with the geometry fixed.
+            linear_init(&px, &mut q)?;
+        }
+        cost = levenberg_marquardt(&px, &mut q);
+        let c = Vector2::new(q[0], q[1]);
+        if !(c.x.is_finite() && c.y.is_finite()) || (c - start).norm() > MAX_MOVE {
+            return None;
+        }
+        let shift = (c - centre).norm();
+        centre = c;
+        if shift < RECENTRE_TOL {
+            break;
+        }
+    }
+    finish(&q, &start, cost, &px)
+}
+
+/// The pixels within `radius` of `centre`: position, value and a weight tapering to zero at the edge.
+fn window(img: &GreyImage, centre: Vector2<f64>, radius: f64) -> Option<Vec<(f64, f64, f64, f64)>> {
     let r = radius.ceil() as isize;
-    let (cx, cy) = (start.x.round() as isize, start.y.round() as isize);
+    let (cx, cy) = (centre.x.round() as isize, centre.y.round() as isize);
     if cx - r < 0 || cy - r < 0 || cx + r >= img.width as isize || cy + r >= img.height as isize {
         return None;
     }
-    // Window pixels: position, value, weight.
-    let mut px: Vec<(f64, f64, f64, f64)> = Vec::with_capacity(((2 * r + 1) * (2 * r + 1)) as usize);
+    let mut px = Vec::with_capacity(((2 * r + 1) * (2 * r + 1)) as usize);
     for y in cy - r..=cy + r {
         for x in cx - r..=cx + r {
-            let (dx, dy) = (x as f64 - start.x, y as f64 - start.y);
+            let (dx, dy) = (x as f64 - centre.x, y as f64 - centre.y);
             let rho2 = (dx * dx + dy * dy) / (radius * radius);
             if rho2 >= 1.0 {
                 continue;
@@ -79,14 +113,12 @@ pub fn fit_corner(img: &GreyImage, start: Vector2<f64>, dirs: [Vector2<f64>; 2],
     if px.len() < 12 {
         return None;
     }
-    // Normals of the lines.
-    let t1 = dirs[0].y.atan2(dirs[0].x) + std::f64::consts::FRAC_PI_2;
-    let t2 = dirs[1].y.atan2(dirs[1].x) + std::f64::consts::FRAC_PI_2;
-    let mut q = V9::from_column_slice(&[start.x, start.y, t1, t2, S_INIT, 0.0, 0.0, 0.0, 0.0]);
-    // Linear parameters (mu, A, gx, gy) by weighted least squares with the geometry fixed.
-    linear_init(&px, &mut q)?;
-    // Levenberg-Marquardt; each pass computes cost and normal equations together.
-    let (mut cost, mut jtj, mut jtr) = normal_equations(&px, &q);
+    Some(px)
+}
+
+/// Levenberg-Marquardt from `q`; each pass computes cost and normal equations together. Returns the cost.
+fn levenberg_marquardt(px: &[(f64, f64, f64, f64)], q: &mut V9) -> f64 {
+    let (mut cost, mut jtj, mut jtr) = normal_equations(px, q);
     let mut lambda = 1e-3;
     for _ in 0..MAX_ITER {
         let mut accepted = None;
@@ -99,8 +131,8 @@ pub fn fit_corner(img: &GreyImage, start: Vector2<f64>, dirs: [Vector2<f64>; 2],
                 lambda *= 10.0;
                 continue;
             };
-            let cand = q - step;
-            let (c, ja, jb) = normal_equations(&px, &cand);
+            let cand = *q - step;
+            let (c, ja, jb) = normal_equations(px, &cand);
             if c.is_finite() && c <= cost {
                 accepted = Some((cand, c, ja, jb, Vector2::new(step[0], step[1]).norm()));
                 break;
@@ -108,7 +140,7 @@ pub fn fit_corner(img: &GreyImage, start: Vector2<f64>, dirs: [Vector2<f64>; 2],
             lambda *= 10.0;
         }
         let Some((cand, c, ja, jb, moved)) = accepted else { break };
-        q = cand;
+        *q = cand;
         cost = c;
         jtj = ja;
         jtr = jb;
@@ -117,7 +149,7 @@ pub fn fit_corner(img: &GreyImage, start: Vector2<f64>, dirs: [Vector2<f64>; 2],
             break;
         }
     }
-    finish(&q, &start, cost, &px)
+    cost
 }
 
 /// Weighted cost, J^T J and J^T r of the model at `q` over the window.

@@ -104,6 +104,41 @@ pub struct SynthPlan {
     pub seed: u64,
 }
 
+/// Cells per pixel side of the fine grid on which the optical blur is applied before pixel integration.
+pub const BLUR_SUPERSAMPLE: usize = 4;
+
+/// The view blurred as optics blur it, before the sensor integrates over its pixels: the exact area average on a
+/// grid [`BLUR_SUPERSAMPLE`] times finer than the pixels, a Gaussian of `sigma` pixels there (where even a
+/// sub-pixel sigma is well sampled), then the average over each pixel's cells. Blurring at pixel rate instead
+/// samples a sub-pixel Gaussian too coarsely, and the blurred edges then move with their sub-pixel phase.
+pub fn render_blurred(
+    camera: &Camera,
+    cam_from_board: &Isometry3<f64>,
+    board: &Board,
+    appearance: &Appearance,
+    subsamples: u32,
+    sigma: f64,
+) -> GreyImage {
+    let k = BLUR_SUPERSAMPLE;
+    let fine = raster::render_view_scaled(camera, cam_from_board, board, appearance, subsamples, k);
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    let fine = GreyImage { width: w * k, height: h * k, data: fine.into_iter().map(|v| v as f32).collect() };
+    let fine = gaussian_blur(&fine, sigma * k as f64);
+    let mut out = GreyImage::new(w, h, 0.0);
+    let norm = 1.0 / (k * k) as f64;
+    for (j, row) in out.data.chunks_mut(w).enumerate() {
+        for (i, o) in row.iter_mut().enumerate() {
+            let mut acc = 0.0f64;
+            for b in 0..k {
+                let base = (j * k + b) * w * k + i * k;
+                acc += fine.data[base..base + k].iter().map(|&v| v as f64).sum::<f64>();
+            }
+            *o = (acc * norm) as f32;
+        }
+    }
+    out
+}
+
 /// What [`render_set`] wrote.
 #[derive(Clone, Debug)]
 pub struct SynthSummary {
@@ -277,13 +312,25 @@ impl SynthPlan {
     pub fn render_image(&self, rig_from_board: &Isometry3<f64>, view: usize, camera: usize) -> GreyImage {
         let rc = &self.cameras[camera];
         let cam_from_board = rc.cam_from_rig * rig_from_board;
-        let img = render_view(&rc.camera, &cam_from_board, &self.board, &self.appearance, self.subsamples);
-        self.postprocess(img, view, camera)
+        let img = if self.blur > 0.0 {
+            render_blurred(&rc.camera, &cam_from_board, &self.board, &self.appearance, self.subsamples, self.blur)
+        } else {
+            render_view(&rc.camera, &cam_from_board, &self.board, &self.appearance, self.subsamples)
+        };
+        self.light_and_noise(img, view, camera)
     }
 
-    /// Blur, gradient and noise as the plan asks, with the streams of view `view` in camera `camera`.
+    /// Blur, gradient and noise as the plan asks, with the streams of view `view` in camera `camera`, applied to
+    /// an image already integrated over its pixels (the blur is then applied at pixel rate; [`SynthPlan::render_image`]
+    /// blurs before pixel integration instead).
     pub fn postprocess(&self, img: GreyImage, view: usize, camera: usize) -> GreyImage {
-        let mut img = if self.blur > 0.0 { gaussian_blur(&img, self.blur) } else { img };
+        let img = if self.blur > 0.0 { gaussian_blur(&img, self.blur) } else { img };
+        self.light_and_noise(img, view, camera)
+    }
+
+    /// Gradient and noise.
+    fn light_and_noise(&self, img: GreyImage, view: usize, camera: usize) -> GreyImage {
+        let mut img = img;
         if self.gradient > 0.0 {
             let angle =
                 post::gradient_angle(rng::derive_seed(self.seed, &[STREAM_GRADIENT, view as u64, camera as u64]));

@@ -42,52 +42,11 @@ impl OutputFormat {
 /// Gaussian blur of standard deviation `sigma` pixels: separable, kernel radius `ceil(4 sigma)`, normalised
 /// weights sampled from the Gaussian, borders clamped. `sigma <= 0` returns the image unchanged.
 pub fn gaussian_blur(img: &GreyImage, sigma: f64) -> GreyImage {
-    let (w, h) = (img.width, img.height);
-    if !(sigma > 0.0 && sigma.is_finite()) || w == 0 || h == 0 {
-        return img.clone();
-    }
-    let radius = (4.0 * sigma).ceil() as usize;
-    let mut kernel: Vec<f64> = (0..=2 * radius)
-        .map(|k| {
-            let d = k as f64 - radius as f64;
-            (-d * d / (2.0 * sigma * sigma)).exp()
-        })
-        .collect();
-    let total: f64 = kernel.iter().sum();
-    kernel.iter_mut().for_each(|k| *k /= total);
-    let kernel = &kernel;
-    let r = radius as isize;
-
-    // Horizontal pass.
-    let mut tmp = vec![0.0f32; w * h];
-    tmp.par_chunks_mut(w).zip(img.data.par_chunks(w)).for_each(|(out, row)| {
-        for (x, o) in out.iter_mut().enumerate() {
-            let mut acc = 0.0f64;
-            for (k, &wk) in kernel.iter().enumerate() {
-                let xs = (x as isize + k as isize - r).clamp(0, w as isize - 1) as usize;
-                acc += wk * row[xs] as f64;
-            }
-            *o = acc as f32;
-        }
-    });
-    // Vertical pass, a row at a time.
-    let tmp = &tmp;
-    let mut out = GreyImage::new(w, h, 0.0);
-    out.data.par_chunks_mut(w).enumerate().for_each(|(y, out_row)| {
-        let mut acc = vec![0.0f64; w];
-        for (k, &wk) in kernel.iter().enumerate() {
-            let ys = (y as isize + k as isize - r).clamp(0, h as isize - 1) as usize;
-            let src = &tmp[ys * w..(ys + 1) * w];
-            for (a, &s) in acc.iter_mut().zip(src) {
-                *a += wk * s as f64;
-            }
-        }
-        for (o, a) in out_row.iter_mut().zip(&acc) {
-            *o = *a as f32;
-        }
-    });
-    out
+    crate::imgproc::gaussian_blur_radius(img, sigma as f32, BLUR_RADIUS_SIGMAS)
 }
+
+/// Kernel radius of the renderer's blur, in standard deviations.
+const BLUR_RADIUS_SIGMAS: f32 = 4.0;
 
 /// Multiplies the image by a linear illumination ramp: along the direction `angle` (radians from the `u` axis
 /// towards `v`), the factor grows from `1 - strength` at the image's first extreme corner to `1 + strength` at

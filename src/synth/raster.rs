@@ -464,14 +464,34 @@ pub fn render_view_f64(
     appearance: &Appearance,
     subsamples: u32,
 ) -> Vec<f64> {
-    let n = subsamples.clamp(1, MAX_SUBSAMPLES) as usize;
+    render_view_scaled(camera, cam_from_board, board, appearance, subsamples, 1)
+}
+
+/// The view on a grid `scale` times finer than the camera's pixels: `(width * scale) x (height * scale)` values,
+/// cell `(I, J)` covering `[I / scale - 0.5, (I + 1) / scale - 0.5]` (and likewise in `v`) in the camera's pixel
+/// coordinates, each the exact area average of the board over the cell (with `subsamples / scale` sub-cells per
+/// side, at least one). Averaging `scale x scale` blocks gives [`render_view_f64`]; blurring before averaging gives
+/// blur before pixel integration, as optics do.
+pub fn render_view_scaled(
+    camera: &Camera,
+    cam_from_board: &Isometry3<f64>,
+    board: &Board,
+    appearance: &Appearance,
+    subsamples: u32,
+    scale: usize,
+) -> Vec<f64> {
+    let k = scale.max(1);
+    let n_pixel = subsamples.clamp(1, MAX_SUBSAMPLES) as usize;
+    let n = n_pixel.div_ceil(k).max(1);
     let (w, h) = (camera.width as usize, camera.height as usize);
-    let mut out = vec![appearance.background; w * h];
+    let (fw, fh) = (w * k, h * k);
+    let mut out = vec![appearance.background; fw * fh];
     if w == 0 || h == 0 {
         return out;
     }
     let layout = Layout::new(board, appearance);
     let caster = RayCaster::new(camera, cam_from_board);
+    // Board points of the pixel corners.
     let lw = w + 1;
     let mut lattice = vec![[f64::NAN; 2]; lw * (h + 1)];
     lattice.par_chunks_mut(lw).enumerate().for_each(|(j, row)| {
@@ -480,22 +500,69 @@ pub fn render_view_f64(
         }
     });
     let lattice = &lattice;
-    out.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
-        for (i, o) in row.iter_mut().enumerate() {
+    let cell = 1.0 / k as f64;
+    // One band of k fine rows per pixel row. A pixel that lies wholly in one region fills its cells with that
+    // region's value; only pixels that straddle an edge are cut into cells and unprojected again.
+    out.par_chunks_mut(fw * k).enumerate().for_each(|(j, band)| {
+        let mut sub = vec![[f64::NAN; 2]; (k + 1) * (k + 1)];
+        for i in 0..w {
             let quad = [
                 lattice[j * lw + i],
                 lattice[j * lw + i + 1],
                 lattice[(j + 1) * lw + i + 1],
                 lattice[(j + 1) * lw + i],
             ];
-            *o = pixel_value(&layout, &caster, &quad, i, j, n);
+            let (u0, v0) = (i as f64 - 0.5, j as f64 - 0.5);
+            if k == 1 {
+                band[i] = pixel_value(&layout, &caster, &quad, (u0, v0), 1.0, n);
+                continue;
+            }
+            if quad.iter().all(valid) {
+                if let Class::Constant(v) = layout.classify(&Rect::of(&quad).grown(0.02)) {
+                    for b in 0..k {
+                        band[b * fw + i * k..b * fw + (i + 1) * k].fill(v);
+                    }
+                    continue;
+                }
+            }
+            for b in 0..=k {
+                for a in 0..=k {
+                    sub[b * (k + 1) + a] = match (a, b) {
+                        (0, 0) => quad[0],
+                        (a, 0) if a == k => quad[1],
+                        (a, b) if a == k && b == k => quad[2],
+                        (0, b) if b == k => quad[3],
+                        _ => caster.hit(u0 + a as f64 * cell, v0 + b as f64 * cell),
+                    };
+                }
+            }
+            for b in 0..k {
+                for a in 0..k {
+                    let q = [
+                        sub[b * (k + 1) + a],
+                        sub[b * (k + 1) + a + 1],
+                        sub[(b + 1) * (k + 1) + a + 1],
+                        sub[(b + 1) * (k + 1) + a],
+                    ];
+                    let origin = (u0 + a as f64 * cell, v0 + b as f64 * cell);
+                    band[b * fw + i * k + a] = pixel_value(&layout, &caster, &q, origin, cell, n);
+                }
+            }
         }
     });
     out
 }
 
 /// One pixel: its corners' board points are `quad` (top-left, top-right, bottom-right, bottom-left).
-fn pixel_value(layout: &Layout, caster: &RayCaster, quad: &[[f64; 2]; 4], i: usize, j: usize, n: usize) -> f64 {
+/// `origin` is the cell's top-left corner in pixel coordinates and `size` its side.
+fn pixel_value(
+    layout: &Layout,
+    caster: &RayCaster,
+    quad: &[[f64; 2]; 4],
+    origin: (f64, f64),
+    size: f64,
+    n: usize,
+) -> f64 {
     let valid_count = quad.iter().filter(|p| valid(p)).count();
     if valid_count == 0 {
         return layout.background;
@@ -512,8 +579,8 @@ fn pixel_value(layout: &Layout, caster: &RayCaster, quad: &[[f64; 2]; 4], i: usi
     // Subdivide: the sub-pixel lattice, reusing the pixel's own corners.
     let m = n + 1;
     let mut sub = [[f64::NAN; 2]; (MAX_SUBSAMPLES as usize + 1) * (MAX_SUBSAMPLES as usize + 1)];
-    let (u0, v0) = (i as f64 - 0.5, j as f64 - 0.5);
-    let step = 1.0 / n as f64;
+    let (u0, v0) = origin;
+    let step = size / n as f64;
     for b in 0..m {
         for a in 0..m {
             sub[b * m + a] = match (a == 0 || a == n, b == 0 || b == n) {
