@@ -9,7 +9,7 @@ fn main() {
     let opts = DetectOptions::default();
     for _ in 0..3 {
         let t = Instant::now();
-        let work = if img.width.max(img.height) > opts.max_working_side { filter::downsample2(&img) } else { img.clone() };
+        let work = if img.width.min(img.height) >= opts.half_resolution_from { filter::downsample2(&img) } else { img.clone() };
         let t1 = t.elapsed().as_secs_f64() * 1e3;
         let smooth = filter::gaussian_blur(&work, opts.sigma);
         let t2 = t.elapsed().as_secs_f64() * 1e3;

@@ -78,6 +78,29 @@ pub enum Error {
     /// A request that is inconsistent or out of range.
     #[error("{0}")]
     InvalidArgument(String),
+    /// Fewer usable views than a calibration needs.
+    #[error("only {usable} usable view(s), calibration needs at least {needed}{detail}")]
+    TooFewViews {
+        /// Views left after the unusable ones were set aside.
+        usable: usize,
+        /// The minimum.
+        needed: usize,
+        /// Why the other views were set aside (empty, or starting with "; ").
+        detail: String,
+    },
+    /// Data from which the requested parameters cannot be determined (for example every view fronto-parallel).
+    #[error("degenerate calibration data: {0}")]
+    Degenerate(String),
+    /// A parameter name that the camera model does not have.
+    #[error("model {model} has no parameter '{name}' (its parameters: {known})")]
+    UnknownParam {
+        /// The name given.
+        name: String,
+        /// The model's name.
+        model: &'static str,
+        /// The model's parameter names.
+        known: String,
+    },
 }
 
 impl Error {

@@ -8,8 +8,10 @@
 //! pixel is (0, 0). `project` maps a point in the camera frame to a pixel; `unproject` maps a pixel to a unit ray.
 
 mod pinhole_radtan;
+mod pinhole_skew;
 
 pub use pinhole_radtan::PinholeRadtan;
+pub use pinhole_skew::PinholeSkew;
 
 use nalgebra::{Matrix2x3, Matrix2xX, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -28,6 +30,8 @@ pub enum ModelKind {
     PinholeRadtan5,
     /// Pinhole with OpenCV's rational distortion, 8 coefficients (k1 k2 p1 p2 k3 k4 k5 k6).
     PinholeRational8,
+    /// Pinhole with a skew between the image axes and radial distortion k1 k2: Zhang 1998's full model.
+    PinholeK1k2Skew,
 }
 
 /// One row of the model registry.
@@ -69,6 +73,12 @@ pub const MODELS: &[ModelInfo] = &[
         params: &["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"],
         description: "pinhole, OpenCV rational distortion with 8 coefficients",
     },
+    ModelInfo {
+        kind: ModelKind::PinholeK1k2Skew,
+        name: "pinhole-k1k2-skew",
+        params: &["fx", "fy", "cx", "cy", "skew", "k1", "k2"],
+        description: "pinhole with axis skew (u = fx xd + skew yd + cx), radial k1 k2 (Zhang 1998's model)",
+    },
 ];
 
 impl ModelKind {
@@ -103,6 +113,7 @@ impl ModelKind {
             ModelKind::PinholeRadtan4 => &PinholeRadtan::RADTAN4,
             ModelKind::PinholeRadtan5 => &PinholeRadtan::RADTAN5,
             ModelKind::PinholeRational8 => &PinholeRadtan::RATIONAL8,
+            ModelKind::PinholeK1k2Skew => &PinholeSkew::K1K2,
         }
     }
 }

@@ -19,6 +19,8 @@ fn cameras() -> Vec<Camera> {
             480,
         )
         .unwrap(),
+        Camera::new(ModelKind::PinholeK1k2Skew, vec![832.5, 832.53, 303.96, 206.59, 3.2045, -0.228, 0.19], 640, 480)
+            .unwrap(),
     ]
 }
 

@@ -35,9 +35,9 @@ use grid::{GridFinder, MAX_SEEDS};
 pub struct DetectOptions {
     /// Standard deviation of the smoothing at the working scale, pixels.
     pub sigma: f32,
-    /// Images whose larger side exceeds this are searched at half resolution first (corners are still refined at
-    /// full resolution).
-    pub max_working_side: usize,
+    /// Images whose smaller side is at least this are searched at half resolution first, and at full resolution
+    /// only when the first search found part of a board (corners are always refined at full resolution).
+    pub half_resolution_from: usize,
     /// Radius of the ring test, pixels at the working scale.
     pub ring_radius: f64,
     /// Largest radius of the refinement window, pixels.
@@ -46,7 +46,7 @@ pub struct DetectOptions {
 
 impl Default for DetectOptions {
     fn default() -> Self {
-        Self { sigma: 1.5, max_working_side: 1280, ring_radius: 3.5, refine_radius: 7.0 }
+        Self { sigma: 1.5, half_resolution_from: 400, ring_radius: 3.5, refine_radius: 6.0 }
     }
 }
 
@@ -82,7 +82,7 @@ impl BoardDetection {
 
 /// Finds a `size` board in a grey image.
 pub fn detect_board(img: &GreyImage, size: BoardSize, opts: &DetectOptions) -> BoardDetection {
-    let first_level = if img.width.max(img.height) > opts.max_working_side { 1 } else { 0 };
+    let first_level = if img.width.min(img.height) >= opts.half_resolution_from { 1 } else { 0 };
     let mut best_partial = (0usize, 0usize);
     let levels: &[u32] = if first_level == 1 { &[1, 0] } else { &[0, 1] };
     for (attempt, &level) in levels.iter().enumerate() {

@@ -19,11 +19,11 @@ type M9 = SMatrix<f64, 9, 9>;
 /// Iterations of the fit.
 const MAX_ITER: usize = 10;
 /// Convergence on the corner's step, pixels.
-const STEP_TOL: f64 = 1e-4;
+const STEP_TOL: f64 = 1e-3;
 /// Largest distance the fit may move a corner from its start, pixels.
 const MAX_MOVE: f64 = 2.0;
 /// Rounds of re-centring the window on the fitted corner.
-const MAX_ROUNDS: usize = 3;
+const MAX_ROUNDS: usize = 1;
 /// The window is re-centred while the fitted corner is farther than this from its centre, pixels.
 const RECENTRE_TOL: f64 = 0.02;
 /// Initial edge width s (sqrt 2 times a blur of about 1 px).
@@ -57,7 +57,7 @@ fn erf_with_exp(x: f64, exp_mx2: f64) -> f64 {
 
 #[inline]
 fn erf(x: f64) -> f64 {
-    erf_with_exp(x, (-x * x).exp())
+    erf_with_exp(x, exp_neg(x * x))
 }
 
 /// Fits the model in a window of `radius` around `start`, with the lines initially along `dirs`.
@@ -70,14 +70,14 @@ pub fn fit_corner(img: &GreyImage, start: Vector2<f64>, dirs: [Vector2<f64>; 2],
     // the image are both point-symmetric about the true corner, so a window symmetric about it leaves no bias.
     let mut centre = start;
     let mut cost = f64::NAN;
-    let mut px = Vec::new();
+    let mut px = None;
     for round in 0..MAX_ROUNDS {
-        px = window(img, centre, radius)?;
+        let win = px.insert(window(img, centre, radius)?);
         if round == 0 {
             // Linear parameters (mu, A, gx, gy) by weighted least squares with the geometry fixed.
-            linear_init(&px, &mut q)?;
+            linear_init(win, &mut q)?;
         }
-        cost = levenberg_marquardt(&px, &mut q);
+        cost = levenberg_marquardt(win, &mut q);
         let c = Vector2::new(q[0], q[1]);
         if !(c.x.is_finite() && c.y.is_finite()) || (c - start).norm() > MAX_MOVE {
             return None;
@@ -88,17 +88,42 @@ pub fn fit_corner(img: &GreyImage, start: Vector2<f64>, dirs: [Vector2<f64>; 2],
             break;
         }
     }
-    finish(&q, &start, cost, &px)
+    finish(&q, &start, cost, px.as_ref()?)
 }
 
-/// The pixels within `radius` of `centre`: position, value and a weight tapering to zero at the edge.
-fn window(img: &GreyImage, centre: Vector2<f64>, radius: f64) -> Option<Vec<(f64, f64, f64, f64)>> {
+/// Window pixels in structure-of-arrays form (so that the model vectorises over pixels), coordinates relative to
+/// an integer origin so that `f32` keeps full sub-pixel precision.
+struct Window {
+    ox: f64,
+    oy: f64,
+    x: Vec<f32>,
+    y: Vec<f32>,
+    v: Vec<f32>,
+    w: Vec<f32>,
+}
+
+impl Window {
+    fn len(&self) -> usize {
+        self.x.len()
+    }
+}
+
+/// The pixels within `radius` of `centre`, with weights tapering to zero at the edge.
+fn window(img: &GreyImage, centre: Vector2<f64>, radius: f64) -> Option<Window> {
     let r = radius.ceil() as isize;
     let (cx, cy) = (centre.x.round() as isize, centre.y.round() as isize);
     if cx - r < 0 || cy - r < 0 || cx + r >= img.width as isize || cy + r >= img.height as isize {
         return None;
     }
-    let mut px = Vec::with_capacity(((2 * r + 1) * (2 * r + 1)) as usize);
+    let cap = ((2 * r + 1) * (2 * r + 1)) as usize;
+    let mut win = Window {
+        ox: cx as f64,
+        oy: cy as f64,
+        x: Vec::with_capacity(cap),
+        y: Vec::with_capacity(cap),
+        v: Vec::with_capacity(cap),
+        w: Vec::with_capacity(cap),
+    };
     for y in cy - r..=cy + r {
         for x in cx - r..=cx + r {
             let (dx, dy) = (x as f64 - centre.x, y as f64 - centre.y);
@@ -106,19 +131,22 @@ fn window(img: &GreyImage, centre: Vector2<f64>, radius: f64) -> Option<Vec<(f64
             if rho2 >= 1.0 {
                 continue;
             }
-            let w = (1.0 - rho2) * (1.0 - rho2);
-            px.push((x as f64, y as f64, img.at(x as usize, y as usize) as f64, w));
+            win.x.push((x - cx) as f32);
+            win.y.push((y - cy) as f32);
+            win.v.push(img.at(x as usize, y as usize));
+            win.w.push((1.0 - rho2) as f32);
         }
     }
-    if px.len() < 12 {
+    if win.len() < 12 {
         return None;
     }
-    Some(px)
+    Some(win)
 }
 
 /// Levenberg-Marquardt from `q`; each pass computes cost and normal equations together. Returns the cost.
-fn levenberg_marquardt(px: &[(f64, f64, f64, f64)], q: &mut V9) -> f64 {
-    let (mut cost, mut jtj, mut jtr) = normal_equations(px, q);
+fn levenberg_marquardt(px: &Window, q: &mut V9) -> f64 {
+    let mut scratch = Scratch::new(px.len());
+    let (mut cost, mut jtj, mut jtr) = normal_equations(px, q, &mut scratch);
     let mut lambda = 1e-3;
     for _ in 0..MAX_ITER {
         let mut accepted = None;
@@ -132,7 +160,7 @@ fn levenberg_marquardt(px: &[(f64, f64, f64, f64)], q: &mut V9) -> f64 {
                 continue;
             };
             let cand = *q - step;
-            let (c, ja, jb) = normal_equations(px, &cand);
+            let (c, ja, jb) = normal_equations(px, &cand, &mut scratch);
             if c.is_finite() && c <= cost {
                 accepted = Some((cand, c, ja, jb, Vector2::new(step[0], step[1]).norm()));
                 break;
@@ -152,48 +180,193 @@ fn levenberg_marquardt(px: &[(f64, f64, f64, f64)], q: &mut V9) -> f64 {
     cost
 }
 
-/// Weighted cost, J^T J and J^T r of the model at `q` over the window.
-fn normal_equations(px: &[(f64, f64, f64, f64)], q: &V9) -> (f64, M9, V9) {
+/// Per-pass buffers: the Jacobian's columns (weighted and not) and the weighted residuals.
+struct Scratch {
+    j: [Vec<f32>; 9],
+    wj: [Vec<f32>; 9],
+    wr: Vec<f32>,
+    r: Vec<f32>,
+}
+
+impl Scratch {
+    fn new(n: usize) -> Self {
+        let col = || vec![0.0f32; n];
+        Scratch {
+            j: std::array::from_fn(|_| col()),
+            wj: std::array::from_fn(|_| col()),
+            wr: col(),
+            r: col(),
+        }
+    }
+}
+
+/// Weighted cost, J^T W J and J^T W r of the model at `q` over the window: the model is evaluated for every pixel
+/// in `f32` lanes, then the 45 distinct products are dot products of columns.
+fn normal_equations(win: &Window, q: &V9, sc: &mut Scratch) -> (f64, M9, V9) {
+    let n = win.len();
+    let m = ModelF32::new(q, win.ox, win.oy);
+    {
+        let [j0, j1, j2, j3, j4, j5, j6, j7, j8] = &mut sc.j;
+        let (j0, j1, j2, j3, j4) = (&mut j0[..n], &mut j1[..n], &mut j2[..n], &mut j3[..n], &mut j4[..n]);
+        let (j5, j6, j7, j8) = (&mut j5[..n], &mut j6[..n], &mut j7[..n], &mut j8[..n]);
+        let r = &mut sc.r[..n];
+        let (xs, ys, vs) = (&win.x[..n], &win.y[..n], &win.v[..n]);
+        for i in 0..n {
+            let (f, g) = m.eval(xs[i], ys[i]);
+            r[i] = f - vs[i];
+            j0[i] = g[0];
+            j1[i] = g[1];
+            j2[i] = g[2];
+            j3[i] = g[3];
+            j4[i] = g[4];
+            j5[i] = g[5];
+            j6[i] = g[6];
+            j7[i] = g[7];
+            j8[i] = g[8];
+        }
+    }
+    let w = &win.w[..n];
+    for k in 0..9 {
+        for ((o, a), b) in sc.wj[k][..n].iter_mut().zip(&sc.j[k][..n]).zip(w) {
+            *o = a * b;
+        }
+    }
+    for ((o, a), b) in sc.wr[..n].iter_mut().zip(&sc.r[..n]).zip(w) {
+        *o = a * b;
+    }
+    let cost = dot(&sc.wr[..n], &sc.r[..n]);
     let mut jtj = M9::zeros();
     let mut jtr = V9::zeros();
-    let mut cost = 0.0;
-    for &(x, y, v, w) in px {
-        let (f, j) = model(q, x, y);
-        let res = f - v;
-        cost += w * res * res;
-        let wj = w * j;
-        // Upper triangle only; mirrored below.
-        for c in 0..9 {
-            for r in 0..=c {
-                jtj[(r, c)] += wj[r] * j[c];
-            }
-        }
-        jtr += res * wj;
-    }
-    for c in 0..9 {
-        for r in c + 1..9 {
-            jtj[(r, c)] = jtj[(c, r)];
+    for a in 0..9 {
+        jtr[a] = dot(&sc.wj[a][..n], &sc.r[..n]);
+        for b in a..9 {
+            let v = dot(&sc.wj[a][..n], &sc.j[b][..n]);
+            jtj[(a, b)] = v;
+            jtj[(b, a)] = v;
         }
     }
     (cost, jtj, jtr)
 }
 
-fn finish(q: &V9, start: &Vector2<f64>, cost: f64, px: &[(f64, f64, f64, f64)]) -> Option<Refined> {
+/// Dot product in eight independent `f32` lanes (so that it vectorises), summed in `f64`.
+#[inline]
+fn dot(a: &[f32], b: &[f32]) -> f64 {
+    let mut acc = [0.0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| (*x as f64) * (*y as f64)).sum();
+    acc.iter().map(|&v| v as f64).sum::<f64>() + tail
+}
+
+/// The model in `f32` with coordinates relative to the window origin (see [`Model`] for the formula).
+struct ModelF32 {
+    cx: f32,
+    cy: f32,
+    s1: f32,
+    c1: f32,
+    s2: f32,
+    c2: f32,
+    inv_s: f32,
+    mu: f32,
+    a: f32,
+    gx: f32,
+    gy: f32,
+}
+
+impl ModelF32 {
+    fn new(q: &V9, ox: f64, oy: f64) -> Self {
+        let (s1, c1) = q[2].sin_cos();
+        let (s2, c2) = q[3].sin_cos();
+        ModelF32 {
+            cx: (q[0] - ox) as f32,
+            cy: (q[1] - oy) as f32,
+            s1: s1 as f32,
+            c1: c1 as f32,
+            s2: s2 as f32,
+            c2: c2 as f32,
+            inv_s: (1.0 / q[4]) as f32,
+            mu: q[5] as f32,
+            a: q[6] as f32,
+            gx: q[7] as f32,
+            gy: q[8] as f32,
+        }
+    }
+
+    #[inline(always)]
+    fn eval(&self, x: f32, y: f32) -> (f32, [f32; 9]) {
+        let (dx, dy) = (x - self.cx, y - self.cy);
+        let d1 = self.c1 * dx + self.s1 * dy;
+        let d2 = self.c2 * dx + self.s2 * dy;
+        let (u1, u2) = (d1 * self.inv_s, d2 * self.inv_s);
+        let (x1, x2) = (exp_neg_f32(u1 * u1), exp_neg_f32(u2 * u2));
+        let (e1, e2) = (erf_with_exp_f32(u1, x1), erf_with_exp_f32(u2, x2));
+        const TWO_OVER_SQRT_PI: f32 = std::f32::consts::FRAC_2_SQRT_PI;
+        let g1 = TWO_OVER_SQRT_PI * x1 * self.inv_s;
+        let g2 = TWO_OVER_SQRT_PI * x2 * self.inv_s;
+        let a = self.a;
+        let f = self.mu + a * e1 * e2 + self.gx * dx + self.gy * dy;
+        let ag1e2 = a * g1 * e2;
+        let ae1g2 = a * e1 * g2;
+        (
+            f,
+            [
+                -(ag1e2 * self.c1 + ae1g2 * self.c2) - self.gx,
+                -(ag1e2 * self.s1 + ae1g2 * self.s2) - self.gy,
+                ag1e2 * (-self.s1 * dx + self.c1 * dy),
+                ae1g2 * (-self.s2 * dx + self.c2 * dy),
+                -(ag1e2 * u1 + ae1g2 * u2),
+                1.0,
+                e1 * e2,
+                dx,
+                dy,
+            ],
+        )
+    }
+}
+
+/// `exp(-t)` for `t >= 0` in `f32`, branch-free (relative error below 1e-6; `t` clamped at 80).
+#[inline(always)]
+fn exp_neg_f32(t: f32) -> f32 {
+    let x = -t.min(80.0);
+    let k = (x * std::f32::consts::LOG2_E - 0.5) as i32;
+    let r = x - k as f32 * std::f32::consts::LN_2;
+    let p = 1.0 + r * (1.0 + r * (0.5 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+    p * f32::from_bits(((k + 127) as u32) << 23)
+}
+
+/// erf from exp(-x^2) in `f32`, branch-free (Abramowitz and Stegun 7.1.26).
+#[inline(always)]
+fn erf_with_exp_f32(x: f32, exp_mx2: f32) -> f32 {
+    const P: f32 = 0.327_591_1;
+    const A: [f32; 5] = [0.254_829_6, -0.284_496_74, 1.421_413_8, -1.453_152, 1.061_405_4];
+    let t = 1.0 / (1.0 + P * x.abs());
+    let poly = t * (A[0] + t * (A[1] + t * (A[2] + t * (A[3] + t * A[4]))));
+    (1.0 - poly * exp_mx2).copysign(x)
+}
+
+fn finish(q: &V9, start: &Vector2<f64>, cost: f64, px: &Window) -> Option<Refined> {
     let c = Vector2::new(q[0], q[1]);
     let s = q[4].abs();
     if !(c.x.is_finite() && c.y.is_finite()) || (c - start).norm() > MAX_MOVE || !(0.2..20.0).contains(&s) {
         return None;
     }
-    let wsum: f64 = px.iter().map(|p| p.3).sum();
+    let wsum: f64 = px.w.iter().map(|&w| w as f64).sum();
     Some(Refined { c, s, contrast: q[6], rms: (cost / wsum).sqrt() })
 }
 
 /// Solves for mu, A, gx, gy with the geometry of `q` fixed.
-fn linear_init(px: &[(f64, f64, f64, f64)], q: &mut V9) -> Option<()> {
+fn linear_init(px: &Window, q: &mut V9) -> Option<()> {
     let mut ata = SMatrix::<f64, 4, 4>::zeros();
     let mut atb = SVector::<f64, 4>::zeros();
     let (n1, n2) = (Vector2::new(q[2].cos(), q[2].sin()), Vector2::new(q[3].cos(), q[3].sin()));
-    for &(x, y, v, w) in px {
+    for i in 0..px.len() {
+        let (x, y) = (px.x[i] as f64 + px.ox, px.y[i] as f64 + px.oy);
+        let (v, w) = (px.v[i] as f64, px.w[i] as f64);
         let d = Vector2::new(x - q[0], y - q[1]);
         let e = erf(n1.dot(&d) / q[4]) * erf(n2.dot(&d) / q[4]);
         let a = SVector::<f64, 4>::new(1.0, e, d.x, d.y);
@@ -208,39 +381,119 @@ fn linear_init(px: &[(f64, f64, f64, f64)], q: &mut V9) -> Option<()> {
     Some(())
 }
 
+/// The model in `f64`: the reference the vectorised [`ModelF32`] is tested against.
+#[cfg(test)]
+struct Model {
+    cx: f64,
+    cy: f64,
+    s1: f64,
+    c1: f64,
+    s2: f64,
+    c2: f64,
+    inv_s: f64,
+    mu: f64,
+    a: f64,
+    gx: f64,
+    gy: f64,
+}
+
+#[cfg(test)]
+impl Model {
+    fn new(q: &V9) -> Self {
+        let (s1, c1) = q[2].sin_cos();
+        let (s2, c2) = q[3].sin_cos();
+        Model { cx: q[0], cy: q[1], s1, c1, s2, c2, inv_s: 1.0 / q[4], mu: q[5], a: q[6], gx: q[7], gy: q[8] }
+    }
+
+    /// The value and gradient with respect to q = (cx, cy, t1, t2, s, mu, A, gx, gy) at pixel (x, y).
+    #[inline(always)]
+    fn eval(&self, x: f64, y: f64) -> (f64, [f64; 9]) {
+        let (dx, dy) = (x - self.cx, y - self.cy);
+        let d1 = self.c1 * dx + self.s1 * dy;
+        let d2 = self.c2 * dx + self.s2 * dy;
+        let (u1, u2) = (d1 * self.inv_s, d2 * self.inv_s);
+        let (x1, x2) = (exp_neg(u1 * u1), exp_neg(u2 * u2));
+        let (e1, e2) = (erf_with_exp(u1, x1), erf_with_exp(u2, x2));
+        const TWO_OVER_SQRT_PI: f64 = std::f64::consts::FRAC_2_SQRT_PI;
+        let g1 = TWO_OVER_SQRT_PI * x1 * self.inv_s; // d e1 / d d1
+        let g2 = TWO_OVER_SQRT_PI * x2 * self.inv_s;
+        let a = self.a;
+        let f = self.mu + a * e1 * e2 + self.gx * dx + self.gy * dy;
+        let ag1e2 = a * g1 * e2;
+        let ae1g2 = a * e1 * g2;
+        let j = [
+            -(ag1e2 * self.c1 + ae1g2 * self.c2) - self.gx,
+            -(ag1e2 * self.s1 + ae1g2 * self.s2) - self.gy,
+            ag1e2 * (-self.s1 * dx + self.c1 * dy),
+            ae1g2 * (-self.s2 * dx + self.c2 * dy),
+            -(ag1e2 * u1 + ae1g2 * u2),
+            1.0,
+            e1 * e2,
+            dx,
+            dy,
+        ];
+        (f, j)
+    }
+}
+
 /// The model's value and gradient with respect to q = (cx, cy, t1, t2, s, mu, A, gx, gy).
-#[inline]
+#[cfg(test)]
 fn model(q: &V9, x: f64, y: f64) -> (f64, V9) {
-    let (dx, dy) = (x - q[0], y - q[1]);
-    let (s1, c1) = q[2].sin_cos();
-    let (s2, c2) = q[3].sin_cos();
-    let s = q[4];
-    let d1 = c1 * dx + s1 * dy;
-    let d2 = c2 * dx + s2 * dy;
-    let (u1, u2) = (d1 / s, d2 / s);
-    let (x1, x2) = ((-u1 * u1).exp(), (-u2 * u2).exp());
-    let (e1, e2) = (erf_with_exp(u1, x1), erf_with_exp(u2, x2));
-    const TWO_OVER_SQRT_PI: f64 = std::f64::consts::FRAC_2_SQRT_PI;
-    let g1 = TWO_OVER_SQRT_PI * x1 / s; // d e1 / d d1
-    let g2 = TWO_OVER_SQRT_PI * x2 / s;
-    let a = q[6];
-    let f = q[5] + a * e1 * e2 + q[7] * dx + q[8] * dy;
-    let mut j = V9::zeros();
-    j[0] = -a * (g1 * e2 * c1 + e1 * g2 * c2) - q[7];
-    j[1] = -a * (g1 * e2 * s1 + e1 * g2 * s2) - q[8];
-    j[2] = a * g1 * e2 * (-s1 * dx + c1 * dy);
-    j[3] = a * e1 * g2 * (-s2 * dx + c2 * dy);
-    j[4] = -a * (g1 * u1 * e2 + e1 * g2 * u2);
-    j[5] = 1.0;
-    j[6] = e1 * e2;
-    j[7] = dx;
-    j[8] = dy;
-    (f, j)
+    let (f, j) = Model::new(q).eval(x, y);
+    (f, V9::from_column_slice(&j))
+}
+
+/// `exp(-t)` for `t >= 0`, relative error below 1e-8: range reduction by powers of two and a degree-7 Taylor
+/// polynomial on `|r| <= ln 2 / 2`. Zero beyond `t = 700`.
+#[inline(always)]
+fn exp_neg(t: f64) -> f64 {
+    if t > 700.0 {
+        return 0.0;
+    }
+    let x = -t;
+    // Round to nearest by truncating x log2(e) - 1/2 (x <= 0): a plain conversion, where `round` is a libm call
+    // on the baseline x86-64 target.
+    let k = (x * std::f64::consts::LOG2_E - 0.5) as i64 as f64;
+    let r = x - k * std::f64::consts::LN_2;
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (1.0 / 6.0
+                    + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
+    p * f64::from_bits(((k as i64 + 1023) as u64) << 52)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn f32_model_matches_the_f64_reference() {
+        let q = V9::from_column_slice(&[1000.3, 700.7, 0.3, 1.9, 1.4, 120.0, 80.0, 0.5, -0.3]);
+        let m = ModelF32::new(&q, 1000.0, 701.0);
+        for &(x, y) in &[(1001.0, 699.0), (998.0, 703.0), (1000.0, 701.0), (1005.0, 706.0)] {
+            let (f, j) = model(&q, x, y);
+            let (f32v, j32) = m.eval((x - 1000.0) as f32, (y - 701.0) as f32);
+            assert!((f - f32v as f64).abs() < 1e-3, "{f} vs {f32v}");
+            for k in 0..9 {
+                assert!((j[k] - j32[k] as f64).abs() < 1e-4 * (1.0 + j[k].abs()), "{k}: {} vs {}", j[k], j32[k]);
+            }
+        }
+    }
+
+    #[test]
+    fn fast_exp_is_accurate() {
+        for i in 0..=8000 {
+            let t = i as f32 / 100.0;
+            let (a, b) = (exp_neg_f32(t) as f64, (-(t as f64)).exp());
+            assert!((a - b).abs() <= 1e-6 * b + 1e-37, "{t}: {a} vs {b}");
+        }
+        for i in 0..=70000 {
+            let t = i as f64 / 100.0;
+            let (a, b) = (exp_neg(t), (-t).exp());
+            assert!((a - b).abs() <= 1e-8 * b + 1e-300, "{t}: {a} vs {b}");
+        }
+    }
 
     #[test]
     fn fast_erf_is_accurate() {

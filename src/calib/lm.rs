@@ -1,0 +1,409 @@
+//! Levenberg-Marquardt over the camera parameters and every board pose, written once for all camera models
+//! through [`CameraModel::project`] and its Jacobians.
+//!
+//! Residual of corner `k` of view `i`: `r = project(params, R_i X_k + t_i) - x_ik` (pixels), weighted by the
+//! robust loss ([`Loss`]). Pose updates are local: `R <- exp([dw]x) R`, `t <- t + dt`, so with `q = R X`
+//! ```text
+//! d r / d dw = D (q x .)  i.e. row j of the block is  q x D_j,      d r / d dt = D,      D = d pixel / d point
+//! ```
+//! The normal equations have an arrow structure: the camera block `U` (free parameters, at most a dozen), one
+//! 6x6 block `V_i` per view and the couplings `W_i`. The pose blocks are eliminated by the Schur complement
+//! ```text
+//! (U - sum W_i V_i^-1 W_i^T) d_cam = -g_cam + sum W_i V_i^-1 g_i,     d_i = V_i^-1 (-g_i - W_i^T d_cam)
+//! ```
+//! so one iteration costs time linear in the number of views. Damping is Marquardt's (`lambda diag(H)`), with
+//! Nielsen's update of `lambda`. The covariance of the free camera parameters is the inverse of the undamped
+//! Schur complement, that of a pose `V_i^-1 + V_i^-1 W_i^T S^-1 W_i V_i^-1` (both still to be multiplied by the
+//! residual variance). Reference: Triggs et al., "Bundle adjustment, a modern synthesis", 2000; Nielsen 1999.
+
+use nalgebra::{DMatrix, DVector, Matrix2x3, Matrix2xX, Matrix3, Matrix6, Rotation3, Vector2, Vector3, Vector6};
+use rayon::prelude::*;
+
+use super::loss::Loss;
+use super::params::ParamLayout;
+use crate::camera::{CameraModel, ProjectJacobians};
+
+/// Starting damping.
+const INITIAL_LAMBDA: f64 = 1e-4;
+/// Above this damping no step decreases the cost: the solver stops.
+const MAX_LAMBDA: f64 = 1e14;
+/// Bounds of the diagonal used for damping, relative to nothing (the problem's own units).
+const MIN_DIAGONAL: f64 = 1e-12;
+/// Converged when no parameter moves by more than this relative to `|value| + 1`.
+const STEP_TOLERANCE: f64 = 1e-11;
+/// Converged when an accepted step lowers the cost by less than this fraction.
+const FUNCTION_TOLERANCE: f64 = 1e-12;
+/// Converged when the mean squared residual is below this (pixels squared): exact data.
+const ZERO_COST_PX2: f64 = 1e-22;
+
+/// A board pose `cam_from_board` as a rotation matrix and a translation (metres).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    /// Rotation, board to camera.
+    pub rot: Matrix3<f64>,
+    /// Translation, metres.
+    pub t: Vector3<f64>,
+}
+
+impl Pose {
+    /// A board point in the camera frame.
+    pub fn apply(&self, x: &Vector3<f64>) -> Vector3<f64> {
+        self.rot * x + self.t
+    }
+    /// The pose moved by a local step `(dw, dt)`.
+    fn moved(&self, d: &Vector6<f64>) -> Pose {
+        let dw = Vector3::new(d[0], d[1], d[2]);
+        Pose { rot: Rotation3::new(dw).into_inner() * self.rot, t: self.t + Vector3::new(d[3], d[4], d[5]) }
+    }
+}
+
+/// The observations of one view in the solve.
+#[derive(Clone, Copy, Debug)]
+pub struct Obs<'a> {
+    /// Board points, board frame.
+    pub object: &'a [Vector3<f64>],
+    /// Measured pixels.
+    pub image: &'a [Vector2<f64>],
+    /// Which corners take part.
+    pub active: &'a [bool],
+}
+
+/// The problem: the model, the views and which parameters move.
+pub struct Problem<'a> {
+    /// The camera model.
+    pub model: &'a dyn CameraModel,
+    /// The views.
+    pub views: Vec<Obs<'a>>,
+    /// Free and fixed parameters.
+    pub layout: &'a ParamLayout,
+    /// The robust loss.
+    pub loss: Loss,
+}
+
+/// The solver's result.
+#[derive(Clone, Debug)]
+pub struct Solution {
+    /// Camera parameters (model order).
+    pub params: Vec<f64>,
+    /// Board poses, one per view of the problem.
+    pub poses: Vec<Pose>,
+    /// Iterations (linearisations) done.
+    pub iterations: usize,
+    /// Whether a convergence test was met.
+    pub converged: bool,
+    /// Which test stopped the solver.
+    pub reason: String,
+    /// `1/2 sum rho` at the start.
+    pub initial_cost: f64,
+    /// `1/2 sum rho` at the end.
+    pub final_cost: f64,
+    /// Inverse of the undamped Schur complement (free camera parameters), `None` when singular.
+    pub cov_free: Option<DMatrix<f64>>,
+    /// Per view, the unscaled covariance of the local pose step `(dw, dt)`.
+    pub pose_cov: Vec<Option<Matrix6<f64>>>,
+}
+
+/// The normal-equation blocks of one view.
+struct ViewLin {
+    /// Camera-camera block in model parameters (n x n), row-major.
+    u: Vec<f64>,
+    /// Camera-pose coupling in model parameters (n x 6), row-major.
+    w: Vec<f64>,
+    v: Matrix6<f64>,
+    g_cam: Vec<f64>,
+    g_pose: Vector6<f64>,
+    cost: f64,
+}
+
+fn view_cost(model: &dyn CameraModel, params: &[f64], pose: &Pose, obs: &Obs, loss: Loss) -> Option<f64> {
+    let mut cost = 0.0;
+    for ((x, m), &on) in obs.object.iter().zip(obs.image).zip(obs.active) {
+        if on {
+            let r = model.project(params, &pose.apply(x), None)? - m;
+            cost += loss.eval(r.norm_squared()).0;
+        }
+    }
+    Some(0.5 * cost)
+}
+
+/// Linearises one view: `None` when a corner does not project.
+fn linearise_view(model: &dyn CameraModel, params: &[f64], pose: &Pose, obs: &Obs, loss: Loss) -> Option<ViewLin> {
+    let n = params.len();
+    let m = n + 6;
+    let mut h = vec![0.0; m * m];
+    let mut g = vec![0.0; m];
+    let mut jac = ProjectJacobians { d_point: Matrix2x3::zeros(), d_params: Matrix2xX::zeros(n) };
+    let mut j0 = vec![0.0; m];
+    let mut j1 = vec![0.0; m];
+    let mut cost = 0.0;
+    for ((x, meas), &on) in obs.object.iter().zip(obs.image).zip(obs.active) {
+        if !on {
+            continue;
+        }
+        let q = pose.rot * x;
+        let px = model.project(params, &(q + pose.t), Some(&mut jac))?;
+        let r = px - meas;
+        let (rho, w) = loss.eval(r.norm_squared());
+        cost += rho;
+        let d = &jac.d_point;
+        for (row, j) in [&mut j0, &mut j1].into_iter().enumerate() {
+            for k in 0..n {
+                j[k] = jac.d_params[(row, k)];
+            }
+            let dr = Vector3::new(d[(row, 0)], d[(row, 1)], d[(row, 2)]);
+            let rot = q.cross(&dr);
+            j[n..n + 3].copy_from_slice(rot.as_slice());
+            j[n + 3..n + 6].copy_from_slice(dr.as_slice());
+        }
+        let (r0, r1) = (w * r.x, w * r.y);
+        for a in 0..m {
+            let (a0, a1) = (w * j0[a], w * j1[a]);
+            g[a] += j0[a] * r0 + j1[a] * r1;
+            let row = &mut h[a * m..(a + 1) * m];
+            for b in a..m {
+                row[b] += a0 * j0[b] + a1 * j1[b];
+            }
+        }
+    }
+    let mut u = vec![0.0; n * n];
+    let mut wmat = vec![0.0; n * 6];
+    let mut v = Matrix6::zeros();
+    for a in 0..m {
+        for b in a..m {
+            let val = h[a * m + b];
+            match (a < n, b < n) {
+                (true, true) => {
+                    u[a * n + b] = val;
+                    u[b * n + a] = val;
+                }
+                (true, false) => wmat[a * 6 + (b - n)] = val,
+                _ => {
+                    v[(a - n, b - n)] = val;
+                    v[(b - n, a - n)] = val;
+                }
+            }
+        }
+    }
+    let g_pose = Vector6::from_iterator(g[n..].iter().copied());
+    g.truncate(n);
+    Some(ViewLin { u, w: wmat, v, g_cam: g, g_pose, cost: 0.5 * cost })
+}
+
+/// The blocks reduced to the free camera parameters.
+struct Linearised {
+    u: DMatrix<f64>,
+    g: DVector<f64>,
+    w: Vec<DMatrix<f64>>,
+    v: Vec<Matrix6<f64>>,
+    gp: Vec<Vector6<f64>>,
+    cost: f64,
+}
+
+impl Problem<'_> {
+    fn cost(&self, params: &[f64], poses: &[Pose]) -> Option<f64> {
+        let costs: Option<Vec<f64>> = self
+            .views
+            .par_iter()
+            .zip(poses)
+            .map(|(o, p)| view_cost(self.model, params, p, o, self.loss))
+            .collect();
+        costs.map(|c| c.iter().sum())
+    }
+
+    fn linearise(&self, params: &[f64], poses: &[Pose]) -> Option<Linearised> {
+        let lins: Option<Vec<ViewLin>> = self
+            .views
+            .par_iter()
+            .zip(poses)
+            .map(|(o, p)| linearise_view(self.model, params, p, o, self.loss))
+            .collect();
+        let lins = lins?;
+        let n = params.len();
+        let map = &self.layout.map;
+        let mut u_full = DMatrix::zeros(n, n);
+        let mut g_full = DVector::zeros(n);
+        let mut cost = 0.0;
+        let mut w = Vec::with_capacity(lins.len());
+        let mut v = Vec::with_capacity(lins.len());
+        let mut gp = Vec::with_capacity(lins.len());
+        let mt = map.transpose();
+        for l in lins {
+            u_full += DMatrix::from_row_slice(n, n, &l.u);
+            g_full += DVector::from_column_slice(&l.g_cam);
+            cost += l.cost;
+            w.push(&mt * DMatrix::from_row_slice(n, 6, &l.w));
+            v.push(l.v);
+            gp.push(l.g_pose);
+        }
+        Some(Linearised { u: &mt * u_full * map, g: &mt * g_full, w, v, gp, cost })
+    }
+
+    /// Total number of corners taking part.
+    pub fn num_corners(&self) -> usize {
+        self.views.iter().map(|o| o.active.iter().filter(|&&a| a).count()).sum()
+    }
+
+    /// Runs Levenberg-Marquardt from `params`, `poses`.
+    pub fn solve(&self, params: Vec<f64>, poses: Vec<Pose>, max_iterations: usize) -> Solution {
+        let mut params = params;
+        let mut poses = poses;
+        let corners = self.num_corners().max(1) as f64;
+        let mut lambda = INITIAL_LAMBDA;
+        let mut nu = 2.0;
+        let initial_cost = self.cost(&params, &poses).unwrap_or(f64::INFINITY);
+        let mut cost = initial_cost;
+        let mut converged = false;
+        let mut reason = format!("stopped after {max_iterations} iterations without meeting a convergence test");
+        let mut iterations = 0;
+        if !cost.is_finite() {
+            reason = "a corner does not project at the starting point".into();
+        }
+        'outer: while iterations < max_iterations && cost.is_finite() {
+            if 2.0 * cost / corners < ZERO_COST_PX2 {
+                converged = true;
+                reason = "residuals at rounding level (exact data)".into();
+                break;
+            }
+            let Some(lin) = self.linearise(&params, &poses) else {
+                reason = "a corner stopped projecting".into();
+                break;
+            };
+            iterations += 1;
+            loop {
+                let Some(step) = damped_step(&lin, lambda) else {
+                    lambda *= nu;
+                    nu *= 2.0;
+                    if lambda > MAX_LAMBDA {
+                        reason = "the normal equations are singular".into();
+                        break 'outer;
+                    }
+                    continue;
+                };
+                let dparams = &self.layout.map * &step.cam;
+                let new_params: Vec<f64> = params.iter().zip(dparams.iter()).map(|(p, d)| p + d).collect();
+                let new_poses: Vec<Pose> = poses.iter().zip(&step.poses).map(|(p, d)| p.moved(d)).collect();
+                let new_cost = self.cost(&new_params, &new_poses).unwrap_or(f64::INFINITY);
+                let rho = (cost - new_cost) / step.predicted.max(f64::MIN_POSITIVE);
+                if new_cost.is_finite() && new_cost <= cost && rho > 0.0 {
+                    let small = step_is_small(&params, dparams.as_slice(), &step, &poses);
+                    let decrease = cost - new_cost;
+                    params = new_params;
+                    poses = new_poses;
+                    cost = new_cost;
+                    lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
+                    nu = 2.0;
+                    if small {
+                        converged = true;
+                        reason = "step below tolerance".into();
+                        break 'outer;
+                    }
+                    if decrease <= FUNCTION_TOLERANCE * cost {
+                        converged = true;
+                        reason = "cost decrease below tolerance".into();
+                        break 'outer;
+                    }
+                    break;
+                }
+                lambda *= nu;
+                nu *= 2.0;
+                if lambda > MAX_LAMBDA {
+                    converged = true;
+                    reason = "no step lowers the cost further".into();
+                    break 'outer;
+                }
+            }
+        }
+        let (cov_free, pose_cov) = match self.linearise(&params, &poses) {
+            Some(lin) => covariance(&lin),
+            None => (None, vec![None; poses.len()]),
+        };
+        Solution { params, poses, iterations, converged, reason, initial_cost, final_cost: cost, cov_free, pose_cov }
+    }
+}
+
+/// A damped step.
+struct Step {
+    cam: DVector<f64>,
+    poses: Vec<Vector6<f64>>,
+    predicted: f64,
+}
+
+fn damped_step(lin: &Linearised, lambda: f64) -> Option<Step> {
+    let nf = lin.u.nrows();
+    let mut s = lin.u.clone();
+    let dcam: Vec<f64> = (0..nf).map(|i| lin.u[(i, i)].max(MIN_DIAGONAL)).collect();
+    for i in 0..nf {
+        s[(i, i)] += lambda * dcam[i];
+    }
+    let mut rhs = -&lin.g;
+    let mut vinv = Vec::with_capacity(lin.v.len());
+    let mut dposes = Vec::with_capacity(lin.v.len());
+    for ((w, v), gp) in lin.w.iter().zip(&lin.v).zip(&lin.gp) {
+        let mut vd = *v;
+        let diag = Vector6::from_fn(|i, _| v[(i, i)].max(MIN_DIAGONAL));
+        for i in 0..6 {
+            vd[(i, i)] += lambda * diag[i];
+        }
+        let vi = vd.cholesky()?.inverse();
+        let y = w * vi; // nf x 6
+        s -= &y * w.transpose();
+        rhs += &y * gp;
+        vinv.push(vi);
+        dposes.push(diag);
+    }
+    let cam = if nf > 0 { s.cholesky()?.solve(&rhs) } else { DVector::zeros(0) };
+    let mut predicted = 0.5 * (0..nf).map(|i| cam[i] * (lambda * dcam[i] * cam[i] - lin.g[i])).sum::<f64>();
+    let mut poses = Vec::with_capacity(lin.v.len());
+    for (((w, gp), vi), diag) in lin.w.iter().zip(&lin.gp).zip(&vinv).zip(&dposes) {
+        let d = vi * (-gp - w.transpose() * &cam);
+        predicted += 0.5 * (0..6).map(|i| d[i] * (lambda * diag[i] * d[i] - gp[i])).sum::<f64>();
+        poses.push(d);
+    }
+    if !cam.iter().chain(poses.iter().flat_map(|p| p.iter())).all(|v| v.is_finite()) {
+        return None;
+    }
+    Some(Step { cam, poses, predicted })
+}
+
+fn step_is_small(params: &[f64], dparams: &[f64], step: &Step, poses: &[Pose]) -> bool {
+    let cam_ok = params.iter().zip(dparams).all(|(p, d)| d.abs() <= STEP_TOLERANCE * (1.0 + p.abs()));
+    let pose_ok = step.poses.iter().zip(poses).all(|(d, p)| {
+        let rot = Vector3::new(d[0], d[1], d[2]).norm();
+        let tr = Vector3::new(d[3], d[4], d[5]).norm();
+        rot <= STEP_TOLERANCE && tr <= STEP_TOLERANCE * (1.0 + p.t.norm())
+    });
+    cam_ok && pose_ok
+}
+
+/// Unscaled covariances from the undamped blocks.
+fn covariance(lin: &Linearised) -> (Option<DMatrix<f64>>, Vec<Option<Matrix6<f64>>>) {
+    let nf = lin.u.nrows();
+    let mut s = lin.u.clone();
+    let mut ys = Vec::with_capacity(lin.v.len());
+    for (w, v) in lin.w.iter().zip(&lin.v) {
+        let Some(ch) = v.cholesky() else {
+            ys.push(None);
+            continue;
+        };
+        let vi = ch.inverse();
+        let y = w * vi;
+        s -= &y * w.transpose();
+        ys.push(Some((vi, y)));
+    }
+    if ys.iter().any(|y| y.is_none()) {
+        return (None, vec![None; lin.v.len()]);
+    }
+    let sinv = if nf == 0 { Some(DMatrix::zeros(0, 0)) } else { s.cholesky().map(|c| c.inverse()) };
+    let pose_cov = ys
+        .into_iter()
+        .map(|y| {
+            let (vi, y) = y?;
+            let extra = match &sinv {
+                Some(si) => y.transpose() * si * &y,
+                None => return None,
+            };
+            Some(vi + Matrix6::from_iterator(extra.iter().copied()))
+        })
+        .collect();
+    (sinv, pose_cov)
+}

@@ -1,0 +1,565 @@
+//! Mono calibration: Zhang's initialisation, then Levenberg-Marquardt over the camera and every board pose.
+//!
+//! [`calibrate`] takes views ([`CalibView`]: planar board points and their measured pixels) and
+//! [`CalibOptions`], and returns a [`Calibration`]: the camera, parameter standard deviations and covariance,
+//! per-view poses, residuals and outlier flags. The steps, one file each:
+//! 1. [`homography`]: a normalised-DLT homography per view. A view whose corners do not fit any plane's image
+//!    (corners in the wrong order) is set aside as an outlier, with the reason.
+//! 2. [`zhang`]: the closed-form intrinsics (with skew, or with the constraints asked for) and the board poses;
+//!    degenerate views (all fronto-parallel) stop here with [`Error::Degenerate`].
+//! 3. [`distortion`]: the linear start of `k1 k2` with the camera and poses of step 2 (Zhang 1998 eq. 13).
+//! 4. [`lm`]: Levenberg-Marquardt with the pose blocks eliminated by a Schur complement, fixed and tied
+//!    parameters ([`params`]) and an optional robust [`Loss`].
+//! 5. [`outliers`]: views and corners whose residuals stand out are flagged; by default outlier views are set
+//!    aside and the solve is repeated (reported as `used: false` with the reason), outlier corners are only
+//!    flagged. Nothing is dropped without a trace in the result.
+//! 6. Covariance: the inverse of the undamped normal equations (Schur complement) times the residual variance
+//!    `sum |r|^2 / (2 N - n)` (N corners, n free parameters including 6 per pose).
+//!
+//! Skew: the pinhole models of the registry have none, and then the skew is zero throughout. The model
+//! `pinhole-k1k2-skew` has one (`skew`, Zhang's gamma): it is estimated, or held at zero when fixed.
+
+pub mod corner_files;
+pub mod distortion;
+pub mod homography;
+pub mod lm;
+pub mod loss;
+pub mod outliers;
+pub mod params;
+pub mod report;
+pub mod zhang;
+
+#[cfg(test)]
+mod tests;
+
+use std::time::Instant;
+
+use nalgebra::{DMatrix, Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
+
+
+pub use loss::Loss;
+pub use params::{FixedParam, ParamLayout};
+pub use report::CalibReport;
+pub use zhang::{ZhangConstraints, ZhangIntrinsics};
+
+use crate::camera::{Camera, ModelKind};
+use crate::error::{Error, Result};
+use lm::{Obs, Pose, Problem};
+
+/// Fewest usable views for a calibration.
+pub const MIN_VIEWS: usize = 3;
+/// Fewest corners in a view.
+pub const MIN_CORNERS_PER_VIEW: usize = homography::MIN_POINTS;
+/// A view whose homography residual exceeds this fraction of its corners' extent in the image cannot be the
+/// image of a plane with its corners in order; it is set aside before the closed form.
+pub const HOMOGRAPHY_OUTLIER_FRACTION: f64 = 0.05;
+/// Board points farther than this from the plane z = 0 (in units of the board's extent) are refused.
+const PLANAR_TOLERANCE: f64 = 1e-9;
+/// Default iteration limit of the solver.
+pub const DEFAULT_MAX_ITERATIONS: usize = 100;
+/// Most solve rounds (each after setting outliers aside).
+const MAX_ROUNDS: usize = 5;
+/// When the relative standard deviation of a focal length exceeds this the focal length is not observable.
+pub const MAX_FOCAL_REL_STD: f64 = 0.1;
+
+/// One view: board points (board frame, metres or any unit, `z = 0`) and their measured pixels, in the same order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CalibView {
+    /// Name for reports (the image file, or the corner file).
+    pub name: String,
+    /// Board points, board frame; all with `z = 0`.
+    pub object: Vec<Vector3<f64>>,
+    /// Measured pixels (pixel centres at integers, top-left pixel at (0, 0)).
+    pub image: Vec<Vector2<f64>>,
+}
+
+/// What to estimate and how.
+#[derive(Clone, Debug)]
+pub struct CalibOptions {
+    /// The camera model.
+    pub model: ModelKind,
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// Parameters held fixed. Without a value: `cx`, `cy` at the image centre `((W - 1) / 2, (H - 1) / 2)`,
+    /// `skew` and distortion coefficients at 0, `fx`, `fy` at the closed-form estimate.
+    pub fixed: Vec<FixedParam>,
+    /// `fy / fx` held at this ratio.
+    pub aspect: Option<f64>,
+    /// The robust loss.
+    pub loss: Loss,
+    /// Set outlier views aside and solve again (default); otherwise they are only flagged.
+    pub drop_outlier_views: bool,
+    /// Set outlier corners aside and solve again; by default they are only flagged.
+    pub drop_outlier_corners: bool,
+    /// Iteration limit of each solve.
+    pub max_iterations: usize,
+    /// Starting parameters (model order) instead of the closed form.
+    pub initial: Option<Vec<f64>>,
+}
+
+impl CalibOptions {
+    /// Defaults for a model and image size: nothing fixed, squared loss, outlier views set aside.
+    pub fn new(model: ModelKind, width: u32, height: u32) -> Self {
+        CalibOptions {
+            model,
+            width,
+            height,
+            fixed: Vec::new(),
+            aspect: None,
+            loss: Loss::Squared,
+            drop_outlier_views: true,
+            drop_outlier_corners: false,
+            max_iterations: DEFAULT_MAX_ITERATIONS,
+            initial: None,
+        }
+    }
+}
+
+/// The outcome for one view.
+#[derive(Clone, Debug)]
+pub struct ViewResult {
+    /// The view's name.
+    pub name: String,
+    /// Whether the view took part in the final solve.
+    pub used: bool,
+    /// Whether it was flagged as an outlier.
+    pub outlier: bool,
+    /// Why it was not used or was flagged.
+    pub note: Option<String>,
+    /// The board pose (for a view set aside: refitted with the final camera), when known.
+    pub cam_from_board: Option<Isometry3<f64>>,
+    /// Standard deviations of the pose: rotation (radians, about the camera axes) and translation (board units).
+    pub pose_std: Option<[f64; 6]>,
+    /// RMS reprojection error over its corners (used corners for a used view), pixels.
+    pub rms_px: Option<f64>,
+    /// Per corner: projected minus measured pixel, or `None` where the corner does not project.
+    pub residuals: Vec<Option<[f64; 2]>>,
+    /// Corners flagged as outliers.
+    pub outlier_corners: Vec<usize>,
+    /// Corners left out of the solve.
+    pub dropped_corners: Vec<usize>,
+}
+
+/// Solver figures.
+#[derive(Clone, Debug)]
+pub struct SolverInfo {
+    /// Iterations of the last solve.
+    pub iterations: usize,
+    /// Whether the last solve met a convergence test.
+    pub converged: bool,
+    /// The test that stopped it.
+    pub reason: String,
+    /// RMS at the start of the first solve (after the closed form and the linear distortion start), pixels.
+    pub initial_rms_px: f64,
+    /// Solve rounds (one more each time outliers were set aside).
+    pub rounds: usize,
+    /// Total time, milliseconds.
+    pub ms: f64,
+}
+
+/// A calibration.
+#[derive(Clone, Debug)]
+pub struct Calibration {
+    /// The camera.
+    pub camera: Camera,
+    /// Standard deviation of each parameter (model order); 0 for fixed ones.
+    pub std: Vec<f64>,
+    /// Whether each parameter was fixed (or tied to another).
+    pub held: Vec<bool>,
+    /// Covariance of the parameters (model order), scaled by the residual variance.
+    pub covariance: DMatrix<f64>,
+    /// Estimated standard deviation of a corner coordinate, pixels.
+    pub sigma_px: f64,
+    /// RMS reprojection error over the used corners of the used views, pixels.
+    pub rms_px: f64,
+    /// The closed-form start, when it was computed.
+    pub zhang: Option<ZhangIntrinsics>,
+    /// One entry per input view, in order.
+    pub views: Vec<ViewResult>,
+    /// Solver figures.
+    pub solver: SolverInfo,
+    /// The loss used.
+    pub loss: Loss,
+    /// Things worth knowing that did not stop the calibration.
+    pub warnings: Vec<String>,
+}
+
+impl Calibration {
+    /// Number of views used.
+    pub fn views_used(&self) -> usize {
+        self.views.iter().filter(|v| v.used).count()
+    }
+}
+
+/// Per-view state during the pipeline.
+struct ViewState {
+    usable: bool,
+    outlier: bool,
+    note: Option<String>,
+    pose: Option<Pose>,
+    active: Vec<bool>,
+    outlier_corners: Vec<usize>,
+}
+
+fn pose_from_iso(iso: &Isometry3<f64>) -> Pose {
+    Pose { rot: iso.rotation.to_rotation_matrix().into_inner(), t: iso.translation.vector }
+}
+
+fn iso_from_pose(p: &Pose) -> Isometry3<f64> {
+    let rot = Rotation3::from_matrix_eps(&p.rot, 1e-15, 20, Rotation3::identity());
+    Isometry3::from_parts(Translation3::from(p.t), UnitQuaternion::from_rotation_matrix(&rot))
+}
+
+/// Checks the views' shapes and numbers.
+fn check_views(views: &[CalibView]) -> Result<()> {
+    for v in views {
+        if v.object.len() != v.image.len() {
+            return Err(Error::InvalidArgument(format!(
+                "view {}: {} board points but {} pixels",
+                v.name,
+                v.object.len(),
+                v.image.len()
+            )));
+        }
+        if let Some(k) = v.object.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(Error::InvalidArgument(format!("view {}: board point {k} is not finite", v.name)));
+        }
+        if let Some(k) = v.image.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(Error::InvalidArgument(format!("view {}: pixel {k} is not finite", v.name)));
+        }
+        let extent = v.object.iter().map(|p| p.xy().norm()).fold(0.0, f64::max);
+        if let Some(k) = v.object.iter().position(|p| p.z.abs() > PLANAR_TOLERANCE * (1.0 + extent)) {
+            return Err(Error::InvalidArgument(format!(
+                "view {}: board point {k} has z = {}; board points must lie in the plane z = 0",
+                v.name, v.object[k].z
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The starting value of a parameter held fixed without a value.
+fn default_fixed_value(name: &str, opts: &CalibOptions, closed: Option<&ZhangIntrinsics>) -> f64 {
+    match (name, closed) {
+        ("cx", _) => (opts.width as f64 - 1.0) / 2.0,
+        ("cy", _) => (opts.height as f64 - 1.0) / 2.0,
+        ("fx", Some(z)) => z.fx,
+        ("fy", Some(z)) => z.fy,
+        _ => 0.0,
+    }
+}
+
+/// Calibrates one camera from views of a planar board (see the module documentation).
+pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration> {
+    let t0 = Instant::now();
+    opts.loss.check()?;
+    if opts.width == 0 || opts.height == 0 {
+        return Err(Error::InvalidArgument(format!("image size {}x{} has no pixels", opts.width, opts.height)));
+    }
+    check_views(views)?;
+    let model = opts.model;
+    let names = model.param_names();
+    let layout = ParamLayout::new(model, &opts.fixed, opts.aspect)?;
+    let fixed_value = |name: &str| opts.fixed.iter().find(|f| f.name == name);
+
+    // 1. Homographies.
+    let mut states: Vec<ViewState> = Vec::with_capacity(views.len());
+    let mut homs: Vec<Option<Matrix3<f64>>> = Vec::with_capacity(views.len());
+    for v in views {
+        let mut st = ViewState {
+            usable: false,
+            outlier: false,
+            note: None,
+            pose: None,
+            active: vec![true; v.image.len()],
+            outlier_corners: Vec::new(),
+        };
+        let mut hom = None;
+        if v.image.len() < MIN_CORNERS_PER_VIEW {
+            st.note = Some(format!("{} corners, at least {MIN_CORNERS_PER_VIEW} are needed", v.image.len()));
+        } else {
+            let board: Vec<Vector2<f64>> = v.object.iter().map(|p| p.xy()).collect();
+            match homography::fit_homography(&board, &v.image) {
+                None => st.note = Some("the board points are collinear or the corners degenerate".into()),
+                Some(h) => {
+                    let extent = outliers::extent(&v.image);
+                    if h.rms_px > HOMOGRAPHY_OUTLIER_FRACTION * extent {
+                        st.outlier = true;
+                        st.note = Some(format!(
+                            "the corners do not fit the image of a plane (homography residual {:.1} px, {:.0} % of \
+                             the corners' extent): corners in the wrong order?",
+                            h.rms_px,
+                            100.0 * h.rms_px / extent
+                        ));
+                    } else {
+                        st.usable = true;
+                        hom = Some(h.h);
+                    }
+                }
+            }
+        }
+        states.push(st);
+        homs.push(hom);
+    }
+    let too_few = |states: &[ViewState]| {
+        let usable = states.iter().filter(|s| s.usable).count();
+        let mut detail = String::new();
+        for (v, s) in views.iter().zip(states) {
+            if let (false, Some(n)) = (s.usable, &s.note) {
+                detail.push_str(&format!("; {}: {n}", v.name));
+            }
+        }
+        Error::TooFewViews { usable, needed: MIN_VIEWS, detail }
+    };
+    if states.iter().filter(|s| s.usable).count() < MIN_VIEWS {
+        return Err(too_few(&states));
+    }
+
+    // 2. Closed form and poses.
+    let has = |n: &str| names.contains(&n);
+    let mut params = vec![0.0; names.len()];
+    let mut closed = None;
+    match &opts.initial {
+        Some(p) => {
+            Camera::new(model, p.clone(), opts.width, opts.height)?;
+            params.clone_from(p);
+        }
+        None => {
+            let skew_fixed = fixed_value("skew");
+            let zero_skew = !has("skew") || skew_fixed.is_some_and(|f| f.value.unwrap_or(0.0) == 0.0);
+            let pp = match (fixed_value("cx"), fixed_value("cy")) {
+                (Some(a), Some(b)) => Some(Vector2::new(
+                    a.value.unwrap_or(default_fixed_value("cx", opts, None)),
+                    b.value.unwrap_or(default_fixed_value("cy", opts, None)),
+                )),
+                _ => None,
+            };
+            let c = ZhangConstraints { zero_skew, aspect: opts.aspect, principal_point: pp };
+            let hs: Vec<Matrix3<f64>> = homs.iter().flatten().copied().collect();
+            let z = zhang::intrinsics_from_homographies(&hs, opts.width, opts.height, &c)?;
+            for (i, n) in names.iter().enumerate() {
+                params[i] = match *n {
+                    "fx" => z.fx,
+                    "fy" => z.fy,
+                    "cx" => z.cx,
+                    "cy" => z.cy,
+                    "skew" => z.skew,
+                    _ => 0.0,
+                };
+            }
+            closed = Some(z);
+        }
+    }
+    for f in &opts.fixed {
+        let i = params::param_index(model, &f.name)?;
+        if opts.initial.is_none() || f.value.is_some() {
+            params[i] = f.value.unwrap_or_else(|| default_fixed_value(&f.name, opts, closed.as_ref()));
+        }
+    }
+    if let Some((iy, ix, a)) = layout.tie {
+        params[iy] = a * params[ix];
+    }
+    let kmat = {
+        let g = |n: &str| names.iter().position(|m| *m == n).map_or(0.0, |i| params[i]);
+        Matrix3::new(g("fx"), g("skew"), g("cx"), 0.0, g("fy"), g("cy"), 0.0, 0.0, 1.0)
+    };
+    for (st, h) in states.iter_mut().zip(&homs) {
+        if let Some(h) = h {
+            match zhang::cam_from_board_from_homography(&kmat, h) {
+                Some(iso) => st.pose = Some(pose_from_iso(&iso)),
+                None => {
+                    st.usable = false;
+                    st.note = Some("no board pose fits the corners".into());
+                }
+            }
+        }
+    }
+
+    // 3. Linear distortion start.
+    if opts.initial.is_none() {
+        let obs: Vec<(Obs, Pose)> = views
+            .iter()
+            .zip(&states)
+            .filter(|(_, s)| s.usable)
+            .filter_map(|(v, s)| Some((Obs { object: &v.object, image: &v.image, active: &s.active }, s.pose?)))
+            .collect();
+        distortion::linear_start(model, &mut params, &layout, &obs);
+    }
+
+    // 4-5. Solve, flag, set aside, solve again.
+    let mut rounds = 0;
+    let mut initial_rms = None;
+    let (solution, used_idx) = loop {
+        rounds += 1;
+        let used_idx: Vec<usize> = (0..views.len()).filter(|&i| states[i].usable && states[i].pose.is_some()).collect();
+        if used_idx.len() < MIN_VIEWS {
+            return Err(too_few(&states));
+        }
+        let problem = Problem {
+            model: model.model(),
+            views: used_idx
+                .iter()
+                .map(|&i| Obs { object: &views[i].object, image: &views[i].image, active: &states[i].active })
+                .collect(),
+            layout: &layout,
+            loss: opts.loss,
+        };
+        let poses: Vec<Pose> = used_idx.iter().filter_map(|&i| states[i].pose).collect();
+        let sol = problem.solve(params.clone(), poses, opts.max_iterations);
+        if initial_rms.is_none() {
+            initial_rms = Some((2.0 * sol.initial_cost / problem.num_corners().max(1) as f64).sqrt());
+        }
+        params.clone_from(&sol.params);
+        for (&i, p) in used_idx.iter().zip(&sol.poses) {
+            states[i].pose = Some(*p);
+        }
+        let residuals: Vec<Vec<Option<Vector2<f64>>>> = used_idx
+            .iter()
+            .map(|&i| outliers::residuals(model, &params, &states[i].pose, &views[i]))
+            .collect();
+        let actives: Vec<&[bool]> = used_idx.iter().map(|&i| states[i].active.as_slice()).collect();
+        let flags = outliers::find(&residuals, &actives);
+        let mut changed = false;
+        for (k, &i) in used_idx.iter().enumerate() {
+            states[i].outlier_corners.clone_from(&flags.corners[k]);
+            if let Some(why) = &flags.views[k] {
+                states[i].outlier = true;
+                if opts.drop_outlier_views && rounds < MAX_ROUNDS {
+                    states[i].usable = false;
+                    states[i].note = Some(format!("set aside as an outlier: {why}"));
+                    changed = true;
+                } else {
+                    states[i].note = Some(format!("outlier: {why}"));
+                }
+            }
+            if opts.drop_outlier_corners && rounds < MAX_ROUNDS && !flags.corners[k].is_empty() {
+                for &c in &flags.corners[k] {
+                    if states[i].active[c] {
+                        states[i].active[c] = false;
+                        changed = true;
+                    }
+                }
+            }
+        }
+        if !changed {
+            break (sol, used_idx);
+        }
+    };
+
+    // 6. Covariance.
+    let mut used_corners = 0usize;
+    let mut sum_sq = 0.0;
+    for &i in &used_idx {
+        for (r, &on) in outliers::residuals(model, &params, &states[i].pose, &views[i]).iter().zip(&states[i].active) {
+            if let (Some(r), true) = (r, on) {
+                sum_sq += r.norm_squared();
+                used_corners += 1;
+            }
+        }
+    }
+    let n_free = layout.num_free() + 6 * used_idx.len();
+    let dof = (2 * used_corners).saturating_sub(n_free);
+    let rms_px = (sum_sq / used_corners.max(1) as f64).sqrt();
+    let weighted = 2.0 * solution.final_cost;
+    let sigma2 = if dof > 0 { weighted / dof as f64 } else { 0.0 };
+    let n = names.len();
+    let Some(cov_free) = &solution.cov_free else {
+        return Err(Error::Degenerate(
+            "the normal equations are singular at the solution: some parameters are not determined by the views \
+             (fix them, or add views tilted in different directions)"
+                .into(),
+        ));
+    };
+    let covariance = &layout.map * cov_free * layout.map.transpose() * sigma2;
+    let std: Vec<f64> = (0..n).map(|i| covariance[(i, i)].max(0.0).sqrt()).collect();
+    let mut warnings = Vec::new();
+    for name in ["fx", "fy"] {
+        if let Some(i) = names.iter().position(|m| *m == name) {
+            let rel = std[i] / params[i].abs().max(f64::MIN_POSITIVE);
+            if rel > MAX_FOCAL_REL_STD {
+                return Err(Error::Degenerate(format!(
+                    "the focal length is not observable from these views ({name} = {:.1} +- {:.1} px): tilt the \
+                     board by 20 to 50 degrees about different axes and vary its distance",
+                    params[i], std[i]
+                )));
+            }
+        }
+    }
+    if !solution.converged {
+        warnings.push(format!("the solver did not converge: {}", solution.reason));
+    }
+    let camera = Camera::new(model, params.clone(), opts.width, opts.height)?;
+
+    // Views set aside: refit their pose with the final camera to report their error.
+    let all_fixed = ParamLayout::new(
+        model,
+        &names.iter().map(|n| FixedParam::new(n)).collect::<Vec<_>>(),
+        None,
+    )?;
+    let mut results = Vec::with_capacity(views.len());
+    for (i, (v, st)) in views.iter().zip(&states).enumerate() {
+        let used = used_idx.contains(&i);
+        let mut pose = st.pose;
+        let mut pose_std = None;
+        if used {
+            let k = used_idx.iter().position(|&j| j == i).unwrap_or(0);
+            pose_std = solution.pose_cov.get(k).copied().flatten().map(|c| {
+                std::array::from_fn(|d| (c[(d, d)] * sigma2).max(0.0).sqrt())
+            });
+        } else if let Some(p) = pose {
+            let all = vec![true; v.image.len()];
+            let problem = Problem {
+                model: model.model(),
+                views: vec![Obs { object: &v.object, image: &v.image, active: &all }],
+                layout: &all_fixed,
+                loss: opts.loss,
+            };
+            pose = problem.solve(params.clone(), vec![p], opts.max_iterations).poses.first().copied();
+        }
+        let residuals = outliers::residuals(model, &params, &pose, v);
+        let rms = {
+            let (mut s, mut c) = (0.0, 0usize);
+            for (r, &on) in residuals.iter().zip(&st.active) {
+                if let (Some(r), true) = (r, on || !used) {
+                    s += r.norm_squared();
+                    c += 1;
+                }
+            }
+            (c > 0).then(|| (s / c as f64).sqrt())
+        };
+        results.push(ViewResult {
+            name: v.name.clone(),
+            used,
+            outlier: st.outlier,
+            note: st.note.clone(),
+            cam_from_board: pose.as_ref().map(iso_from_pose),
+            pose_std,
+            rms_px: rms,
+            residuals: residuals.iter().map(|r| r.map(|r| [r.x, r.y])).collect(),
+            outlier_corners: st.outlier_corners.clone(),
+            dropped_corners: st.active.iter().enumerate().filter(|(_, &a)| !a).map(|(k, _)| k).collect(),
+        });
+    }
+    Ok(Calibration {
+        camera,
+        std,
+        held: layout.held.clone(),
+        covariance,
+        sigma_px: sigma2.sqrt(),
+        rms_px,
+        zhang: closed,
+        views: results,
+        solver: SolverInfo {
+            iterations: solution.iterations,
+            converged: solution.converged,
+            reason: solution.reason.clone(),
+            initial_rms_px: initial_rms.unwrap_or(f64::NAN),
+            rounds,
+            ms: t0.elapsed().as_secs_f64() * 1e3,
+        },
+        loss: opts.loss,
+        warnings,
+    })
+}

@@ -1,0 +1,98 @@
+//! Residuals, and the views and corners whose residuals stand out.
+//!
+//! - A view is an outlier when its RMS exceeds [`VIEW_OUTLIER_FACTOR`] times the median view RMS and
+//!   [`VIEW_OUTLIER_MIN_PX`]: a board whose corners were found in the wrong order, a moved camera, a bad frame.
+//! - A corner is an outlier when its error exceeds [`CORNER_OUTLIER_SIGMAS`] robust standard deviations and
+//!   [`CORNER_OUTLIER_MIN_PX`]. The robust standard deviation of a coordinate is the median corner error
+//!   divided by `sqrt(2 ln 2)` (the median of a 2D Gaussian error's length, Rayleigh-distributed).
+
+use nalgebra::Vector2;
+
+use super::lm::Pose;
+use super::CalibView;
+use crate::camera::ModelKind;
+
+/// A view is an outlier above this multiple of the median view RMS ...
+pub const VIEW_OUTLIER_FACTOR: f64 = 4.0;
+/// ... and above this RMS, pixels.
+pub const VIEW_OUTLIER_MIN_PX: f64 = 1.0;
+/// A corner is an outlier above this many robust standard deviations ...
+pub const CORNER_OUTLIER_SIGMAS: f64 = 5.0;
+/// ... and above this error, pixels.
+pub const CORNER_OUTLIER_MIN_PX: f64 = 0.5;
+
+/// Diagonal of the bounding box of pixels.
+pub fn extent(px: &[Vector2<f64>]) -> f64 {
+    let (mut lo, mut hi) = (Vector2::repeat(f64::MAX), Vector2::repeat(f64::MIN));
+    for p in px {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    (hi - lo).norm().max(f64::MIN_POSITIVE)
+}
+
+/// Projected minus measured pixel of every corner of a view (`None` where it does not project, or without a pose).
+pub fn residuals(model: ModelKind, params: &[f64], pose: &Option<Pose>, view: &CalibView) -> Vec<Option<Vector2<f64>>> {
+    let m = model.model();
+    view.object
+        .iter()
+        .zip(&view.image)
+        .map(|(x, meas)| pose.as_ref().and_then(|p| m.project(params, &p.apply(x), None)).map(|px| px - meas))
+        .collect()
+}
+
+/// The flags of one solve.
+pub struct Flags {
+    /// Per view, why it is an outlier.
+    pub views: Vec<Option<String>>,
+    /// Per view, its outlier corners.
+    pub corners: Vec<Vec<usize>>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Flags outlier views and corners among the active corners of the solved views.
+pub fn find(residuals: &[Vec<Option<Vector2<f64>>>], active: &[&[bool]]) -> Flags {
+    let mut view_rms = Vec::with_capacity(residuals.len());
+    let mut all = Vec::new();
+    for (res, act) in residuals.iter().zip(active) {
+        let (mut s, mut c) = (0.0, 0usize);
+        for (r, &on) in res.iter().zip(act.iter()) {
+            if let (Some(r), true) = (r, on) {
+                s += r.norm_squared();
+                c += 1;
+                all.push(r.norm());
+            }
+        }
+        view_rms.push(if c > 0 { (s / c as f64).sqrt() } else { f64::INFINITY });
+    }
+    let med_view = median(view_rms.iter().copied().filter(|v| v.is_finite()).collect());
+    let sigma = median(all) / (2.0 * std::f64::consts::LN_2).sqrt();
+    let views = view_rms
+        .iter()
+        .map(|&r| {
+            (r > VIEW_OUTLIER_FACTOR * med_view && r > VIEW_OUTLIER_MIN_PX).then(|| {
+                format!("RMS {r:.2} px is more than {VIEW_OUTLIER_FACTOR} times the median view RMS {med_view:.2} px")
+            })
+        })
+        .collect();
+    let limit = (CORNER_OUTLIER_SIGMAS * sigma).max(CORNER_OUTLIER_MIN_PX);
+    let corners = residuals
+        .iter()
+        .map(|res| {
+            res.iter().enumerate().filter(|(_, r)| r.is_none_or(|r| r.norm() > limit)).map(|(k, _)| k).collect()
+        })
+        .collect();
+    Flags { views, corners }
+}

@@ -1,0 +1,204 @@
+//! The JSON report of a calibration (`rigcal calibrate --report`; fields documented in `docs/calibrate.md`).
+//!
+//! Stable names that scripts rely on: `rms_px`, `cameras[].name`, `cameras[].model`, `cameras[].params` (a map
+//! from the registry's parameter names to values), `views[].file`, `views[].used`, `views[].rms_px`.
+
+use serde::{Deserialize, Serialize};
+
+use super::Calibration;
+use crate::synth::truth::ParamMap;
+use crate::transform::RigidFile;
+
+/// The whole report.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct CalibReport {
+    /// Version of rigcal that wrote it.
+    pub rigcal_version: String,
+    /// RMS reprojection error over the used corners of the used views, pixels.
+    pub rms_px: f64,
+    /// Estimated standard deviation of a corner coordinate, pixels (from the residuals and degrees of freedom).
+    pub sigma_px: f64,
+    /// Views used in the final solve.
+    pub views_used: usize,
+    /// Views given.
+    pub views_total: usize,
+    /// The calibrated cameras (one for a mono calibration).
+    pub cameras: Vec<ReportCamera>,
+    /// One entry per input view, in input order.
+    pub views: Vec<ReportView>,
+    /// Outlier views and corners.
+    pub outliers: ReportOutliers,
+    /// Solver figures.
+    pub solver: ReportSolver,
+    /// Things worth knowing that did not stop the calibration.
+    pub warnings: Vec<String>,
+}
+
+/// One camera.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ReportCamera {
+    /// `cam0`, ...
+    pub name: String,
+    /// Registry name of the model.
+    pub model: String,
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// Parameters by registry name, in registry order.
+    pub params: ParamMap,
+    /// Standard deviations by name (0 for fixed parameters).
+    pub std: ParamMap,
+    /// Parameters held fixed or tied.
+    pub fixed: Vec<String>,
+    /// Covariance of the parameters, registry order (rows).
+    pub covariance: Vec<Vec<f64>>,
+    /// The closed-form start (Zhang), when it was computed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub closed_form: Option<ParamMap>,
+}
+
+/// One view.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ReportView {
+    /// The image or corner file.
+    pub file: String,
+    /// Whether it took part in the final solve.
+    pub used: bool,
+    /// Whether it was flagged as an outlier.
+    pub outlier: bool,
+    /// Why it was not used or was flagged.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+    /// RMS reprojection error over its corners, pixels (null when it has no pose).
+    pub rms_px: Option<f64>,
+    /// Largest corner error, pixels.
+    pub max_px: Option<f64>,
+    /// Number of corners.
+    pub corners: usize,
+    /// The board pose in the camera.
+    pub cam_from_board: Option<RigidFile>,
+    /// Standard deviations of the pose: rotation about the camera's x y z (radians), translation x y z (board units).
+    pub pose_std: Option<[f64; 6]>,
+    /// Per corner, projected minus measured `[du, dv]` pixels (null where the corner does not project).
+    pub residuals: Vec<Option<[f64; 2]>>,
+    /// Indices of outlier corners.
+    pub outlier_corners: Vec<usize>,
+    /// Indices of corners left out of the solve.
+    pub dropped_corners: Vec<usize>,
+}
+
+/// Outliers, gathered.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct ReportOutliers {
+    /// Files of outlier views.
+    pub views: Vec<String>,
+    /// Outlier corners.
+    pub corners: Vec<ReportCorner>,
+}
+
+/// One outlier corner.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ReportCorner {
+    /// The view's file.
+    pub view: String,
+    /// Corner index in the view.
+    pub corner: usize,
+    /// Its error, pixels (null when it does not project).
+    pub error_px: Option<f64>,
+}
+
+/// Solver figures.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ReportSolver {
+    /// Iterations of the last solve.
+    pub iterations: usize,
+    /// Whether it converged.
+    pub converged: bool,
+    /// What stopped it.
+    pub reason: String,
+    /// RMS at the start (closed form and linear distortion), pixels.
+    pub initial_rms_px: f64,
+    /// Solve rounds.
+    pub rounds: usize,
+    /// Milliseconds.
+    pub ms: f64,
+    /// The loss.
+    pub loss: String,
+}
+
+impl CalibReport {
+    /// The report of a calibration, its camera named `name`.
+    pub fn new(cal: &Calibration, name: &str) -> Self {
+        let cam = &cal.camera;
+        let names = cam.model.param_names();
+        let map = |v: &[f64]| ParamMap(names.iter().zip(v).map(|(n, x)| (n.to_string(), *x)).collect());
+        let closed_form = cal.zhang.as_ref().map(|z| {
+            ParamMap(
+                [("fx", z.fx), ("fy", z.fy), ("cx", z.cx), ("cy", z.cy), ("skew", z.skew), ("condition", z.condition)]
+                    .iter()
+                    .map(|(n, v)| (n.to_string(), *v))
+                    .collect(),
+            )
+        });
+        let mut outliers = ReportOutliers::default();
+        let views = cal
+            .views
+            .iter()
+            .map(|v| {
+                if v.outlier {
+                    outliers.views.push(v.name.clone());
+                }
+                for &k in &v.outlier_corners {
+                    let e = v.residuals.get(k).copied().flatten().map(|r| r[0].hypot(r[1]));
+                    outliers.corners.push(ReportCorner { view: v.name.clone(), corner: k, error_px: e });
+                }
+                ReportView {
+                    file: v.name.clone(),
+                    used: v.used,
+                    outlier: v.outlier,
+                    note: v.note.clone(),
+                    rms_px: v.rms_px,
+                    max_px: v.residuals.iter().flatten().map(|r| r[0].hypot(r[1])).reduce(f64::max),
+                    corners: v.residuals.len(),
+                    cam_from_board: v.cam_from_board.as_ref().map(RigidFile::from),
+                    pose_std: v.pose_std,
+                    residuals: v.residuals.clone(),
+                    outlier_corners: v.outlier_corners.clone(),
+                    dropped_corners: v.dropped_corners.clone(),
+                }
+            })
+            .collect();
+        let n = names.len();
+        CalibReport {
+            rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
+            rms_px: cal.rms_px,
+            sigma_px: cal.sigma_px,
+            views_used: cal.views_used(),
+            views_total: cal.views.len(),
+            cameras: vec![ReportCamera {
+                name: name.to_string(),
+                model: cam.model.name().to_string(),
+                width: cam.width,
+                height: cam.height,
+                params: map(&cam.params),
+                std: map(&cal.std),
+                fixed: names.iter().zip(&cal.held).filter(|(_, &h)| h).map(|(n, _)| n.to_string()).collect(),
+                covariance: (0..n).map(|i| (0..n).map(|j| cal.covariance[(i, j)]).collect()).collect(),
+                closed_form,
+            }],
+            views,
+            outliers,
+            solver: ReportSolver {
+                iterations: cal.solver.iterations,
+                converged: cal.solver.converged,
+                reason: cal.solver.reason.clone(),
+                initial_rms_px: cal.solver.initial_rms_px,
+                rounds: cal.solver.rounds,
+                ms: cal.solver.ms,
+                loss: cal.loss.name(),
+            },
+            warnings: cal.warnings.clone(),
+        }
+    }
+}
