@@ -1,6 +1,7 @@
 //! # rigcal: camera calibration from folders of checkerboard images
 //!
 //! ## Entry points
+//! - [`calib`]: mono calibration ([`calib::calibrate`]: Zhang's closed form, then Levenberg-Marquardt).
 //! - [`camera`]: the model registry ([`camera::MODELS`]) and [`camera::Camera`] (project, unproject, Jacobians).
 //! - [`board`]: checkerboard geometry ([`board::Board`]).
 //! - [`detect`]: the checkerboard corner detector ([`detect::detect_board`], [`detect::detect_files`]).
@@ -13,6 +14,7 @@
 #![deny(missing_docs)]
 
 pub mod board;
+pub mod calib;
 pub mod camera;
 pub mod detect;
 pub mod error;

@@ -112,7 +112,6 @@ struct ViewLin {
     v: Matrix6<f64>,
     g_cam: Vec<f64>,
     g_pose: Vector6<f64>,
-    cost: f64,
 }
 
 fn view_cost(model: &dyn CameraModel, params: &[f64], pose: &Pose, obs: &Obs, loss: Loss) -> Option<f64> {
@@ -135,7 +134,6 @@ fn linearise_view(model: &dyn CameraModel, params: &[f64], pose: &Pose, obs: &Ob
     let mut jac = ProjectJacobians { d_point: Matrix2x3::zeros(), d_params: Matrix2xX::zeros(n) };
     let mut j0 = vec![0.0; m];
     let mut j1 = vec![0.0; m];
-    let mut cost = 0.0;
     for ((x, meas), &on) in obs.object.iter().zip(obs.image).zip(obs.active) {
         if !on {
             continue;
@@ -143,8 +141,7 @@ fn linearise_view(model: &dyn CameraModel, params: &[f64], pose: &Pose, obs: &Ob
         let q = pose.rot * x;
         let px = model.project(params, &(q + pose.t), Some(&mut jac))?;
         let r = px - meas;
-        let (rho, w) = loss.eval(r.norm_squared());
-        cost += rho;
+        let (_, w) = loss.eval(r.norm_squared());
         let d = &jac.d_point;
         for (row, j) in [&mut j0, &mut j1].into_iter().enumerate() {
             for k in 0..n {
@@ -186,7 +183,7 @@ fn linearise_view(model: &dyn CameraModel, params: &[f64], pose: &Pose, obs: &Ob
     }
     let g_pose = Vector6::from_iterator(g[n..].iter().copied());
     g.truncate(n);
-    Some(ViewLin { u, w: wmat, v, g_cam: g, g_pose, cost: 0.5 * cost })
+    Some(ViewLin { u, w: wmat, v, g_cam: g, g_pose })
 }
 
 /// The blocks reduced to the free camera parameters.
@@ -196,7 +193,6 @@ struct Linearised {
     w: Vec<DMatrix<f64>>,
     v: Vec<Matrix6<f64>>,
     gp: Vec<Vector6<f64>>,
-    cost: f64,
 }
 
 impl Problem<'_> {
@@ -222,7 +218,6 @@ impl Problem<'_> {
         let map = &self.layout.map;
         let mut u_full = DMatrix::zeros(n, n);
         let mut g_full = DVector::zeros(n);
-        let mut cost = 0.0;
         let mut w = Vec::with_capacity(lins.len());
         let mut v = Vec::with_capacity(lins.len());
         let mut gp = Vec::with_capacity(lins.len());
@@ -230,12 +225,11 @@ impl Problem<'_> {
         for l in lins {
             u_full += DMatrix::from_row_slice(n, n, &l.u);
             g_full += DVector::from_column_slice(&l.g_cam);
-            cost += l.cost;
             w.push(&mt * DMatrix::from_row_slice(n, 6, &l.w));
             v.push(l.v);
             gp.push(l.g_pose);
         }
-        Some(Linearised { u: &mt * u_full * map, g: &mt * g_full, w, v, gp, cost })
+        Some(Linearised { u: &mt * u_full * map, g: &mt * g_full, w, v, gp })
     }
 
     /// Total number of corners taking part.

@@ -329,12 +329,16 @@ impl ModelF32 {
     }
 }
 
-/// `exp(-t)` for `t >= 0` in `f32`, branch-free (relative error below 1e-6; `t` clamped at 80).
+/// `exp(-t)` for `t >= 0` in `f32`, branch-free (relative error below 3e-7; `t` clamped at 80).
 #[inline(always)]
 fn exp_neg_f32(t: f32) -> f32 {
     let x = -t.min(80.0);
     let k = (x * std::f32::consts::LOG2_E - 0.5) as i32;
-    let r = x - k as f32 * std::f32::consts::LN_2;
+    // Cody-Waite reduction: ln 2 split into a part exact in few bits and the rest.
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    let kf = k as f32;
+    let r = (x - kf * LN2_HI) - kf * LN2_LO;
     let p = 1.0 + r * (1.0 + r * (0.5 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
     p * f32::from_bits(((k + 127) as u32) << 23)
 }
@@ -486,7 +490,7 @@ mod tests {
         for i in 0..=8000 {
             let t = i as f32 / 100.0;
             let (a, b) = (exp_neg_f32(t) as f64, (-(t as f64)).exp());
-            assert!((a - b).abs() <= 1e-6 * b + 1e-37, "{t}: {a} vs {b}");
+            assert!((a - b).abs() <= 3e-7 * b + 1e-37, "{t}: {a} vs {b}");
         }
         for i in 0..=70000 {
             let t = i as f64 / 100.0;
