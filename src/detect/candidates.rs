@@ -116,11 +116,15 @@ impl<'a> ResponseMap<'a> {
     /// first fails (squares seen at a grazing angle or compressed by the lens are narrower than the ring).
     pub fn candidate_at(&self, start: Vector2<f64>, ring_radius: f64) -> Option<Candidate> {
         let p = saddle_point(self.smooth, start)?;
-        let dirs = RING_SCALES
-            .iter()
-            .map(|f| (f * ring_radius).max(MIN_RING_RADIUS))
-            .find_map(|r| ring_test(self.smooth, &p, r))?;
-        Some(Candidate { p, dirs, strength: self.response_at(&p) as f64 })
+        for f in RING_SCALES {
+            match ring_test(self.smooth, &p, (f * ring_radius).max(MIN_RING_RADIUS)) {
+                Ok(dirs) => return Some(Candidate { p, dirs, strength: self.response_at(&p) as f64 }),
+                // Only a ring that crossed more edges than an X-junction has may fit inside smaller squares.
+                Err(RingFailure::TooManyCrossings) => continue,
+                Err(RingFailure::NotAJunction) => return None,
+            }
+        }
+        None
     }
 }
 
@@ -161,9 +165,19 @@ pub fn saddle_point(s: &GreyImage, start: Vector2<f64>) -> Option<Vector2<f64>> 
     Some(p)
 }
 
+/// Why a ring test failed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RingFailure {
+    /// The ring crossed more than four edges: squares smaller than the ring, or clutter.
+    TooManyCrossings,
+    /// No X-junction pattern at all.
+    NotAJunction,
+}
+
 /// Samples a ring around `p` and checks for the X-junction pattern: four alternating sectors, point-symmetric,
 /// dominated by the second harmonic. Returns the directions of the two lines through the corner.
-pub fn ring_test(s: &GreyImage, p: &Vector2<f64>, radius: f64) -> Option<[Vector2<f64>; 2]> {
+pub fn ring_test(s: &GreyImage, p: &Vector2<f64>, radius: f64) -> Result<[Vector2<f64>; 2], RingFailure> {
+    use RingFailure::{NotAJunction, TooManyCrossings};
     let n = RING_SAMPLES;
     let mut v = [0.0f64; RING_SAMPLES];
     for (k, val) in v.iter_mut().enumerate() {
@@ -178,7 +192,7 @@ pub fn ring_test(s: &GreyImage, p: &Vector2<f64>, radius: f64) -> Option<[Vector
     }
     let amp = hi - lo;
     if amp <= 1e-6 {
-        return None;
+        return Err(NotAJunction);
     }
     // Harmonics 1 and 2.
     let (mut c1, mut s1, mut c2, mut s2) = (0.0, 0.0, 0.0, 0.0);
@@ -191,15 +205,7 @@ pub fn ring_test(s: &GreyImage, p: &Vector2<f64>, radius: f64) -> Option<[Vector
     }
     let h1 = (c1 * c1 + s1 * s1).sqrt();
     let h2 = (c2 * c2 + s2 * s2).sqrt();
-    if h2 < 1.5 * h1 {
-        return None;
-    }
-    // Point symmetry: opposite samples agree.
-    let asym = (0..n / 2).map(|k| (v[k] - v[k + n / 2]).abs()).sum::<f64>() / (n / 2) as f64;
-    if asym > 0.3 * amp {
-        return None;
-    }
-    // Exactly four crossings of the mean, with interpolated angles.
+    // Count the crossings of the mean first: too many means the ring is too big for the squares.
     let mut cross = Vec::with_capacity(8);
     for k in 0..n {
         let (a, b) = (v[k] - mean, v[(k + 1) % n] - mean);
@@ -208,8 +214,20 @@ pub fn ring_test(s: &GreyImage, p: &Vector2<f64>, radius: f64) -> Option<[Vector
             cross.push((k as f64 + t) * std::f64::consts::TAU / n as f64);
         }
     }
+    if cross.len() > 4 {
+        return Err(TooManyCrossings);
+    }
+    if h2 < 1.5 * h1 {
+        return Err(NotAJunction);
+    }
+    // Point symmetry: opposite samples agree.
+    let asym = (0..n / 2).map(|k| (v[k] - v[k + n / 2]).abs()).sum::<f64>() / (n / 2) as f64;
+    if asym > 0.3 * amp {
+        return Err(NotAJunction);
+    }
+    // Exactly four crossings of the mean.
     if cross.len() != 4 {
-        return None;
+        return Err(NotAJunction);
     }
     // Lines through crossings 0 and 2, and 1 and 3: average the doubled angles.
     let line = |a: f64, b: f64| {
@@ -220,7 +238,7 @@ pub fn ring_test(s: &GreyImage, p: &Vector2<f64>, radius: f64) -> Option<[Vector
     let d1 = line(cross[1], cross[3]);
     // The two lines must be clearly distinct.
     if d0.dot(&d1).abs() > 0.97 {
-        return None;
+        return Err(NotAJunction);
     }
-    Some([d0, d1])
+    Ok([d0, d1])
 }

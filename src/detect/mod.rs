@@ -179,6 +179,7 @@ fn refine_all(img: &GreyImage, grid: &[Vec<Vector2<f64>>], opts: &DetectOptions)
     let w = grid[0].len();
     let mut out = grid.to_vec();
     let mut unrefined = 0;
+    let mut fitter = refine::CornerFitter::default();
     for r in 0..h {
         for c in 0..w {
             let p = grid[r][c];
@@ -193,7 +194,7 @@ fn refine_all(img: &GreyImage, grid: &[Vec<Vector2<f64>>], opts: &DetectOptions)
                 }
             }
             let radius = (REFINE_RADIUS_FRACTION * nearest).clamp(MIN_REFINE_RADIUS, opts.refine_radius);
-            match refine::fit_corner(img, p, [row_dir, col_dir], radius) {
+            match fitter.fit(img, p, [row_dir, col_dir], radius) {
                 Some(f) => out[r][c] = f.c,
                 None => unrefined += 1,
             }

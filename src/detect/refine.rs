@@ -22,6 +22,8 @@ const MAX_ITER: usize = 10;
 const STEP_TOL: f64 = 1e-3;
 /// Largest distance the fit may move a corner from its start, pixels.
 const MAX_MOVE: f64 = 2.0;
+/// Fewest pixels a window may hold.
+const MIN_WINDOW_PIXELS: usize = 12;
 /// Rounds of re-centring the window on the fitted corner.
 const MAX_ROUNDS: usize = 1;
 /// The window is re-centred while the fitted corner is farther than this from its centre, pixels.
@@ -44,7 +46,7 @@ pub struct Refined {
 
 /// erf(x) from exp(-x^2), which the model needs anyway for the derivative: Abramowitz and Stegun 7.1.26,
 /// absolute error below 1.5e-7 (2.5e-5 grey levels at a contrast of 170, far below the noise).
-#[inline]
+#[cfg(test)]
 fn erf_with_exp(x: f64, exp_mx2: f64) -> f64 {
     const P: f64 = 0.327_591_1;
     const A: [f64; 5] = [0.254_829_592, -0.284_496_736, 1.421_413_741, -1.453_152_027, 1.061_405_429];
@@ -55,44 +57,61 @@ fn erf_with_exp(x: f64, exp_mx2: f64) -> f64 {
     if x < 0.0 { -y } else { y }
 }
 
-#[inline]
+#[cfg(test)]
 fn erf(x: f64) -> f64 {
     erf_with_exp(x, exp_neg(x * x))
 }
 
 /// Fits the model in a window of `radius` around `start`, with the lines initially along `dirs`.
 pub fn fit_corner(img: &GreyImage, start: Vector2<f64>, dirs: [Vector2<f64>; 2], radius: f64) -> Option<Refined> {
-    // Normals of the lines.
-    let t1 = dirs[0].y.atan2(dirs[0].x) + std::f64::consts::FRAC_PI_2;
-    let t2 = dirs[1].y.atan2(dirs[1].x) + std::f64::consts::FRAC_PI_2;
-    let mut q = V9::from_column_slice(&[start.x, start.y, t1, t2, S_INIT, 0.0, 0.0, 0.0, 0.0]);
-    // The window is centred on the current estimate and the fit repeated until the two agree: the model and
-    // the image are both point-symmetric about the true corner, so a window symmetric about it leaves no bias.
-    let mut centre = start;
-    let mut cost = f64::NAN;
-    let mut px = None;
-    for round in 0..MAX_ROUNDS {
-        let win = px.insert(window(img, centre, radius)?);
-        if round == 0 {
-            // Linear parameters (mu, A, gx, gy) by weighted least squares with the geometry fixed.
-            linear_init(win, &mut q)?;
+    CornerFitter::default().fit(img, start, dirs, radius)
+}
+
+/// Reusable buffers for fitting many corners without allocating for each.
+#[derive(Default)]
+pub struct CornerFitter {
+    win: Window,
+    scratch: Scratch,
+}
+
+impl CornerFitter {
+    /// Fits the model in a window of `radius` around `start`, with the lines initially along `dirs`.
+    pub fn fit(&mut self, img: &GreyImage, start: Vector2<f64>, dirs: [Vector2<f64>; 2], radius: f64) -> Option<Refined> {
+        // Normals of the lines.
+        let t1 = dirs[0].y.atan2(dirs[0].x) + std::f64::consts::FRAC_PI_2;
+        let t2 = dirs[1].y.atan2(dirs[1].x) + std::f64::consts::FRAC_PI_2;
+        let mut q = V9::from_column_slice(&[start.x, start.y, t1, t2, S_INIT, 0.0, 0.0, 0.0, 0.0]);
+        // The window may be re-centred on the fitted corner and the fit repeated (MAX_ROUNDS): the model and the
+        // image are both point-symmetric about the true corner, so a window symmetric about it leaves no bias.
+        let mut centre = start;
+        let mut cost = f64::NAN;
+        for round in 0..MAX_ROUNDS {
+            if !self.win.fill(img, centre, radius) {
+                return None;
+            }
+            self.scratch.resize(self.win.len());
+            if round == 0 {
+                // Linear parameters (mu, A, gx, gy) by weighted least squares with the geometry fixed.
+                linear_init(&self.win, &mut q, &mut self.scratch)?;
+            }
+            cost = levenberg_marquardt(&self.win, &mut q, &mut self.scratch);
+            let c = Vector2::new(q[0], q[1]);
+            if !(c.x.is_finite() && c.y.is_finite()) || (c - start).norm() > MAX_MOVE {
+                return None;
+            }
+            let shift = (c - centre).norm();
+            centre = c;
+            if shift < RECENTRE_TOL {
+                break;
+            }
         }
-        cost = levenberg_marquardt(win, &mut q);
-        let c = Vector2::new(q[0], q[1]);
-        if !(c.x.is_finite() && c.y.is_finite()) || (c - start).norm() > MAX_MOVE {
-            return None;
-        }
-        let shift = (c - centre).norm();
-        centre = c;
-        if shift < RECENTRE_TOL {
-            break;
-        }
+        finish(&q, &start, cost, &self.win)
     }
-    finish(&q, &start, cost, px.as_ref()?)
 }
 
 /// Window pixels in structure-of-arrays form (so that the model vectorises over pixels), coordinates relative to
 /// an integer origin so that `f32` keeps full sub-pixel precision.
+#[derive(Default)]
 struct Window {
     ox: f64,
     oy: f64,
@@ -106,47 +125,41 @@ impl Window {
     fn len(&self) -> usize {
         self.x.len()
     }
-}
 
-/// The pixels within `radius` of `centre`, with weights tapering to zero at the edge.
-fn window(img: &GreyImage, centre: Vector2<f64>, radius: f64) -> Option<Window> {
-    let r = radius.ceil() as isize;
-    let (cx, cy) = (centre.x.round() as isize, centre.y.round() as isize);
-    if cx - r < 0 || cy - r < 0 || cx + r >= img.width as isize || cy + r >= img.height as isize {
-        return None;
-    }
-    let cap = ((2 * r + 1) * (2 * r + 1)) as usize;
-    let mut win = Window {
-        ox: cx as f64,
-        oy: cy as f64,
-        x: Vec::with_capacity(cap),
-        y: Vec::with_capacity(cap),
-        v: Vec::with_capacity(cap),
-        w: Vec::with_capacity(cap),
-    };
-    for y in cy - r..=cy + r {
-        for x in cx - r..=cx + r {
-            let (dx, dy) = (x as f64 - centre.x, y as f64 - centre.y);
-            let rho2 = (dx * dx + dy * dy) / (radius * radius);
-            if rho2 >= 1.0 {
-                continue;
-            }
-            win.x.push((x - cx) as f32);
-            win.y.push((y - cy) as f32);
-            win.v.push(img.at(x as usize, y as usize));
-            win.w.push((1.0 - rho2) as f32);
+    /// Takes the pixels within `radius` of `centre`, with weights tapering to zero at the edge. False when the
+    /// window leaves the image or holds too few pixels.
+    fn fill(&mut self, img: &GreyImage, centre: Vector2<f64>, radius: f64) -> bool {
+        let r = radius.ceil() as isize;
+        let (cx, cy) = (centre.x.round() as isize, centre.y.round() as isize);
+        if cx - r < 0 || cy - r < 0 || cx + r >= img.width as isize || cy + r >= img.height as isize {
+            return false;
         }
+        self.ox = cx as f64;
+        self.oy = cy as f64;
+        self.x.clear();
+        self.y.clear();
+        self.v.clear();
+        self.w.clear();
+        for y in cy - r..=cy + r {
+            for x in cx - r..=cx + r {
+                let (dx, dy) = (x as f64 - centre.x, y as f64 - centre.y);
+                let rho2 = (dx * dx + dy * dy) / (radius * radius);
+                if rho2 >= 1.0 {
+                    continue;
+                }
+                self.x.push((x - cx) as f32);
+                self.y.push((y - cy) as f32);
+                self.v.push(img.at(x as usize, y as usize));
+                self.w.push((1.0 - rho2) as f32);
+            }
+        }
+        self.len() >= MIN_WINDOW_PIXELS
     }
-    if win.len() < 12 {
-        return None;
-    }
-    Some(win)
 }
 
 /// Levenberg-Marquardt from `q`; each pass computes cost and normal equations together. Returns the cost.
-fn levenberg_marquardt(px: &Window, q: &mut V9) -> f64 {
-    let mut scratch = Scratch::new(px.len());
-    let (mut cost, mut jtj, mut jtr) = normal_equations(px, q, &mut scratch);
+fn levenberg_marquardt(px: &Window, q: &mut V9, scratch: &mut Scratch) -> f64 {
+    let (mut cost, mut jtj, mut jtr) = normal_equations(px, q, scratch);
     let mut lambda = 1e-3;
     for _ in 0..MAX_ITER {
         let mut accepted = None;
@@ -160,7 +173,7 @@ fn levenberg_marquardt(px: &Window, q: &mut V9) -> f64 {
                 continue;
             };
             let cand = *q - step;
-            let (c, ja, jb) = normal_equations(px, &cand, &mut scratch);
+            let (c, ja, jb) = normal_equations(px, &cand, scratch);
             if c.is_finite() && c <= cost {
                 accepted = Some((cand, c, ja, jb, Vector2::new(step[0], step[1]).norm()));
                 break;
@@ -181,6 +194,7 @@ fn levenberg_marquardt(px: &Window, q: &mut V9) -> f64 {
 }
 
 /// Per-pass buffers: the Jacobian's columns (weighted and not) and the weighted residuals.
+#[derive(Default)]
 struct Scratch {
     j: [Vec<f32>; 9],
     wj: [Vec<f32>; 9],
@@ -189,14 +203,12 @@ struct Scratch {
 }
 
 impl Scratch {
-    fn new(n: usize) -> Self {
-        let col = || vec![0.0f32; n];
-        Scratch {
-            j: std::array::from_fn(|_| col()),
-            wj: std::array::from_fn(|_| col()),
-            wr: col(),
-            r: col(),
+    fn resize(&mut self, n: usize) {
+        for c in self.j.iter_mut().chain(self.wj.iter_mut()) {
+            c.resize(n, 0.0);
         }
+        self.wr.resize(n, 0.0);
+        self.r.resize(n, 0.0);
     }
 }
 
@@ -363,21 +375,22 @@ fn finish(q: &V9, start: &Vector2<f64>, cost: f64, px: &Window) -> Option<Refine
     Some(Refined { c, s, contrast: q[6], rms: (cost / wsum).sqrt() })
 }
 
-/// Solves for mu, A, gx, gy with the geometry of `q` fixed.
-fn linear_init(px: &Window, q: &mut V9) -> Option<()> {
+/// Solves for mu, A, gx, gy with the geometry of `q` fixed (the model's columns for them are 1, E1 E2, dx, dy).
+fn linear_init(px: &Window, q: &mut V9, sc: &mut Scratch) -> Option<()> {
+    q[6] = 1.0;
+    normal_equations(px, q, sc);
+    let n = px.len();
     let mut ata = SMatrix::<f64, 4, 4>::zeros();
     let mut atb = SVector::<f64, 4>::zeros();
-    let (n1, n2) = (Vector2::new(q[2].cos(), q[2].sin()), Vector2::new(q[3].cos(), q[3].sin()));
-    for i in 0..px.len() {
-        let (x, y) = (px.x[i] as f64 + px.ox, px.y[i] as f64 + px.oy);
-        let (v, w) = (px.v[i] as f64, px.w[i] as f64);
-        let d = Vector2::new(x - q[0], y - q[1]);
-        let e = erf(n1.dot(&d) / q[4]) * erf(n2.dot(&d) / q[4]);
-        let a = SVector::<f64, 4>::new(1.0, e, d.x, d.y);
-        ata += w * a * a.transpose();
-        atb += w * v * a;
+    let cols = [5, 6, 7, 8];
+    for (a, &ka) in cols.iter().enumerate() {
+        atb[a] = px.w[..n].iter().zip(&sc.j[ka][..n]).zip(&px.v[..n]).map(|((w, j), v)| (w * j * v) as f64).sum();
+        for (b, &kb) in cols.iter().enumerate() {
+            ata[(a, b)] = dot(&sc.wj[ka][..n], &sc.j[kb][..n]);
+        }
     }
     let sol = ata.cholesky()?.solve(&atb);
+    // The linear columns above do not depend on mu, A, gx, gy; the gradient terms are measured from the corner.
     q[5] = sol[0];
     q[6] = sol[1];
     q[7] = sol[2];
@@ -449,7 +462,7 @@ fn model(q: &V9, x: f64, y: f64) -> (f64, V9) {
 
 /// `exp(-t)` for `t >= 0`, relative error below 1e-8: range reduction by powers of two and a degree-7 Taylor
 /// polynomial on `|r| <= ln 2 / 2`. Zero beyond `t = 700`.
-#[inline(always)]
+#[cfg(test)]
 fn exp_neg(t: f64) -> f64 {
     if t > 700.0 {
         return 0.0;
@@ -496,6 +509,15 @@ mod tests {
             let t = i as f64 / 100.0;
             let (a, b) = (exp_neg(t), (-t).exp());
             assert!((a - b).abs() <= 1e-8 * b + 1e-300, "{t}: {a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn f32_erf_is_accurate() {
+        for i in -400..=400 {
+            let x = i as f32 / 100.0;
+            let e = erf_with_exp_f32(x, exp_neg_f32(x * x)) as f64;
+            assert!((e - libm::erf(x as f64)).abs() < 5e-7, "{x}");
         }
     }
 
