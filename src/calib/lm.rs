@@ -51,7 +51,7 @@ impl Pose {
         self.rot * x + self.t
     }
     /// The pose moved by a local step `(dw, dt)`.
-    fn moved(&self, d: &Vector6<f64>) -> Pose {
+    pub(crate) fn moved(&self, d: &Vector6<f64>) -> Pose {
         let dw = Vector3::new(d[0], d[1], d[2]);
         Pose { rot: Rotation3::new(dw).into_inner() * self.rot, t: self.t + Vector3::new(d[3], d[4], d[5]) }
     }
@@ -97,8 +97,11 @@ pub struct Solution {
     pub initial_cost: f64,
     /// `1/2 sum rho` at the end.
     pub final_cost: f64,
-    /// Inverse of the undamped Schur complement (free camera parameters), `None` when singular.
+    /// Pseudo-inverse of the undamped Schur complement (free camera parameters) without its undetermined
+    /// directions; `None` when a pose block is singular.
     pub cov_free: Option<DMatrix<f64>>,
+    /// Directions of the free camera parameters (Jacobi-scaled) that the data do not determine.
+    pub null_directions: Vec<DVector<f64>>,
     /// Per view, the unscaled covariance of the local pose step `(dw, dt)`.
     pub pose_cov: Vec<Option<Matrix6<f64>>>,
 }
@@ -232,6 +235,25 @@ impl Problem<'_> {
         Some(Linearised { u: &mt * u_full * map, g: &mt * g_full, w, v, gp })
     }
 
+    /// `1/2 sum rho` over all views (tests).
+    #[cfg(test)]
+    pub(crate) fn total_cost(&self, params: &[f64], poses: &[Pose]) -> Option<f64> {
+        self.cost(params, poses)
+    }
+
+    /// The gradient of `1/2 sum rho` in model parameters and per pose (tests).
+    #[cfg(test)]
+    pub(crate) fn gradient(&self, params: &[f64], poses: &[Pose]) -> Option<(Vec<f64>, Vec<Vector6<f64>>)> {
+        let mut g = vec![0.0; params.len()];
+        let mut gp = Vec::new();
+        for (o, p) in self.views.iter().zip(poses) {
+            let l = linearise_view(self.model, params, p, o, self.loss)?;
+            g.iter_mut().zip(&l.g_cam).for_each(|(a, b)| *a += b);
+            gp.push(l.g_pose);
+        }
+        Some((g, gp))
+    }
+
     /// Total number of corners taking part.
     pub fn num_corners(&self) -> usize {
         self.views.iter().map(|o| o.active.iter().filter(|&&a| a).count()).sum()
@@ -307,11 +329,22 @@ impl Problem<'_> {
                 }
             }
         }
-        let (cov_free, pose_cov) = match self.linearise(&params, &poses) {
+        let (cov_free, null_directions, pose_cov) = match self.linearise(&params, &poses) {
             Some(lin) => covariance(&lin),
-            None => (None, vec![None; poses.len()]),
+            None => (None, Vec::new(), vec![None; poses.len()]),
         };
-        Solution { params, poses, iterations, converged, reason, initial_cost, final_cost: cost, cov_free, pose_cov }
+        Solution {
+            params,
+            poses,
+            iterations,
+            converged,
+            reason,
+            initial_cost,
+            final_cost: cost,
+            cov_free,
+            null_directions,
+            pose_cov,
+        }
     }
 }
 
@@ -345,7 +378,7 @@ fn damped_step(lin: &Linearised, lambda: f64) -> Option<Step> {
         vinv.push(vi);
         dposes.push(diag);
     }
-    let cam = if nf > 0 { s.cholesky()?.solve(&rhs) } else { DVector::zeros(0) };
+    let cam = if nf > 0 { scaled_inverse(&s)? * &rhs } else { DVector::zeros(0) };
     let mut predicted = 0.5 * (0..nf).map(|i| cam[i] * (lambda * dcam[i] * cam[i] - lin.g[i])).sum::<f64>();
     let mut poses = Vec::with_capacity(lin.v.len());
     for (((w, gp), vi), diag) in lin.w.iter().zip(&lin.gp).zip(&vinv).zip(&dposes) {
@@ -369,8 +402,44 @@ fn step_is_small(params: &[f64], dparams: &[f64], step: &Step, poses: &[Pose]) -
     cam_ok && pose_ok
 }
 
+/// The inverse of a symmetric positive definite matrix, through the Cholesky factor of its Jacobi-scaled form
+/// `D^-1/2 S D^-1/2` (parameters of very different units, like focal lengths and high-order distortion
+/// coefficients, would otherwise make the factorisation fail on conditioning alone).
+fn scaled_inverse(s: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let n = s.nrows();
+    let d: Vec<f64> = (0..n).map(|i| 1.0 / s[(i, i)].max(MIN_DIAGONAL).sqrt()).collect();
+    let scaled = DMatrix::from_fn(n, n, |i, j| s[(i, j)] * d[i] * d[j]);
+    let inv = scaled.cholesky()?.inverse();
+    Some(DMatrix::from_fn(n, n, |i, j| inv[(i, j)] * d[i] * d[j]))
+}
+
+/// Below this fraction of the largest eigenvalue of the Jacobi-scaled Schur complement, a direction of the free
+/// camera parameters is not determined by the data.
+pub const NULL_EIGENVALUE_FRACTION: f64 = 1e-11;
+
+/// The pseudo-inverse of the (scaled) Schur complement without its undetermined directions, and those
+/// directions (unit vectors over the free parameters, in scaled coordinates).
+fn scaled_pseudo_inverse(s: &DMatrix<f64>) -> (DMatrix<f64>, Vec<DVector<f64>>) {
+    let n = s.nrows();
+    let d: Vec<f64> = (0..n).map(|i| 1.0 / s[(i, i)].max(MIN_DIAGONAL).sqrt()).collect();
+    let scaled = DMatrix::from_fn(n, n, |i, j| s[(i, j)] * d[i] * d[j]);
+    let eig = nalgebra::SymmetricEigen::new(scaled);
+    let top = eig.eigenvalues.iter().copied().fold(0.0, f64::max);
+    let mut inv = DMatrix::zeros(n, n);
+    let mut null = Vec::new();
+    for (k, &e) in eig.eigenvalues.iter().enumerate() {
+        let v = eig.eigenvectors.column(k);
+        if e > NULL_EIGENVALUE_FRACTION * top {
+            inv += v * v.transpose() / e;
+        } else {
+            null.push(v.into_owned());
+        }
+    }
+    (DMatrix::from_fn(n, n, |i, j| inv[(i, j)] * d[i] * d[j]), null)
+}
+
 /// Unscaled covariances from the undamped blocks.
-fn covariance(lin: &Linearised) -> (Option<DMatrix<f64>>, Vec<Option<Matrix6<f64>>>) {
+fn covariance(lin: &Linearised) -> (Option<DMatrix<f64>>, Vec<DVector<f64>>, Vec<Option<Matrix6<f64>>>) {
     let nf = lin.u.nrows();
     let mut s = lin.u.clone();
     let mut ys = Vec::with_capacity(lin.v.len());
@@ -385,9 +454,10 @@ fn covariance(lin: &Linearised) -> (Option<DMatrix<f64>>, Vec<Option<Matrix6<f64
         ys.push(Some((vi, y)));
     }
     if ys.iter().any(|y| y.is_none()) {
-        return (None, vec![None; lin.v.len()]);
+        return (None, Vec::new(), vec![None; lin.v.len()]);
     }
-    let sinv = if nf == 0 { Some(DMatrix::zeros(0, 0)) } else { s.cholesky().map(|c| c.inverse()) };
+    let (sinv, null) = if nf == 0 { (DMatrix::zeros(0, 0), Vec::new()) } else { scaled_pseudo_inverse(&s) };
+    let sinv = Some(sinv);
     let pose_cov = ys
         .into_iter()
         .map(|y| {
@@ -399,5 +469,5 @@ fn covariance(lin: &Linearised) -> (Option<DMatrix<f64>>, Vec<Option<Matrix6<f64
             Some(vi + Matrix6::from_iterator(extra.iter().copied()))
         })
         .collect();
-    (sinv, pose_cov)
+    (sinv, null, pose_cov)
 }

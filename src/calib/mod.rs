@@ -59,6 +59,10 @@ const PLANAR_TOLERANCE: f64 = 1e-9;
 pub const DEFAULT_MAX_ITERATIONS: usize = 100;
 /// Most solve rounds (each after setting outliers aside).
 const MAX_ROUNDS: usize = 5;
+/// Parameters of the pinhole part: an undetermined direction involving one of them stops the calibration.
+const PINHOLE_PARAMS: [&str; 5] = ["fx", "fy", "cx", "cy", "skew"];
+/// A parameter takes part in an undetermined direction when its (scaled) component exceeds this.
+const NULL_PARTICIPATION: f64 = 0.05;
 /// When the relative standard deviation of a focal length exceeds this the focal length is not observable.
 pub const MAX_FOCAL_REL_STD: f64 = 0.1;
 
@@ -164,7 +168,8 @@ pub struct SolverInfo {
 pub struct Calibration {
     /// The camera.
     pub camera: Camera,
-    /// Standard deviation of each parameter (model order); 0 for fixed ones.
+    /// Standard deviation of each parameter (model order); 0 for fixed ones, NaN for ones the views do not
+    /// determine separately (see `warnings`).
     pub std: Vec<f64>,
     /// Whether each parameter was fixed (or tied to another).
     pub held: Vec<bool>,
@@ -249,6 +254,52 @@ fn default_fixed_value(name: &str, opts: &CalibOptions, closed: Option<&ZhangInt
         ("fy", Some(z)) => z.fy,
         _ => 0.0,
     }
+}
+
+/// A layout with every parameter of the model fixed (pose-only refits).
+fn all_fixed(model: ModelKind) -> Result<ParamLayout> {
+    ParamLayout::new(model, &model.param_names().iter().map(|n| FixedParam::new(n)).collect::<Vec<_>>(), None)
+}
+
+/// Refits one view's pose with the camera fixed, using the active corners.
+fn refit_pose(model: ModelKind, params: &[f64], view: &CalibView, active: &[bool], pose: Pose, opts: &CalibOptions) -> Option<Pose> {
+    let layout = all_fixed(model).ok()?;
+    let problem = Problem {
+        model: model.model(),
+        views: vec![Obs { object: &view.object, image: &view.image, active }],
+        layout: &layout,
+        loss: opts.loss,
+    };
+    problem.solve(params.to_vec(), vec![pose], opts.max_iterations).poses.first().copied()
+}
+
+/// The outlier corners of a view, worst first, refitting the pose without the flagged ones after each.
+fn flag_corners(model: ModelKind, params: &[f64], view: &CalibView, st: &ViewState, limit: f64, opts: &CalibOptions) -> Vec<usize> {
+    let Some(mut pose) = st.pose else { return Vec::new() };
+    let mut active = st.active.clone();
+    let mut flagged = Vec::new();
+    loop {
+        let res = outliers::residuals(model, params, &Some(pose), view);
+        let worst = res
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| active[*k])
+            .map(|(k, r)| (k, r.map_or(f64::INFINITY, |r| r.norm())))
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        match worst {
+            Some((k, e)) if e > limit && active.iter().filter(|&&a| a).count() > MIN_CORNERS_PER_VIEW => {
+                flagged.push(k);
+                active[k] = false;
+                match refit_pose(model, params, view, &active, pose, opts) {
+                    Some(p) => pose = p,
+                    None => break,
+                }
+            }
+            _ => break,
+        }
+    }
+    flagged.sort_unstable();
+    flagged
 }
 
 /// Calibrates one camera from views of a planar board (see the module documentation).
@@ -423,7 +474,11 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
         let flags = outliers::find(&residuals, &actives);
         let mut changed = false;
         for (k, &i) in used_idx.iter().enumerate() {
-            states[i].outlier_corners.clone_from(&flags.corners[k]);
+            states[i].outlier_corners = if flags.corners[k].is_empty() || flags.views[k].is_some() {
+                flags.corners[k].clone()
+            } else {
+                flag_corners(model, &params, &views[i], &states[i], flags.corner_limit, opts)
+            };
             if let Some(why) = &flags.views[k] {
                 states[i].outlier = true;
                 if opts.drop_outlier_views && rounds < MAX_ROUNDS {
@@ -434,8 +489,8 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
                     states[i].note = Some(format!("outlier: {why}"));
                 }
             }
-            if opts.drop_outlier_corners && rounds < MAX_ROUNDS && !flags.corners[k].is_empty() {
-                for &c in &flags.corners[k] {
+            if opts.drop_outlier_corners && rounds < MAX_ROUNDS && !states[i].outlier_corners.is_empty() {
+                for c in states[i].outlier_corners.clone() {
                     if states[i].active[c] {
                         states[i].active[c] = false;
                         changed = true;
@@ -473,8 +528,27 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
         ));
     };
     let covariance = &layout.map * cov_free * layout.map.transpose() * sigma2;
-    let std: Vec<f64> = (0..n).map(|i| covariance[(i, i)].max(0.0).sqrt()).collect();
+    let mut std: Vec<f64> = (0..n).map(|i| covariance[(i, i)].max(0.0).sqrt()).collect();
     let mut warnings = Vec::new();
+    // Undetermined directions: an error when they involve the pinhole part, a warning for distortion alone.
+    let free_names: Vec<usize> =
+        (0..layout.num_free()).map(|j| (0..n).find(|&i| layout.map[(i, j)] == 1.0).unwrap_or(0)).collect();
+    for dir in &solution.null_directions {
+        let involved: Vec<usize> =
+            (0..dir.len()).filter(|&j| dir[j].abs() > NULL_PARTICIPATION).map(|j| free_names[j]).collect();
+        let list = involved.iter().map(|&i| names[i]).collect::<Vec<_>>().join(" ");
+        if involved.iter().any(|&i| PINHOLE_PARAMS.contains(&names[i])) {
+            return Err(Error::Degenerate(format!(
+                "the views do not determine the parameters {list} (only a combination of them): fix some of them,                  or add views tilted by 20 to 50 degrees about different axes"
+            )));
+        }
+        for &i in &involved {
+            std[i] = f64::NAN;
+        }
+        warnings.push(format!(
+            "the distortion coefficients {list} are not separately determined by these views (only a combination              is); their standard deviations are unknown: the projection is still fitted, but consider a model with              fewer coefficients or fixing some"
+        ));
+    }
     for name in ["fx", "fy"] {
         if let Some(i) = names.iter().position(|m| *m == name) {
             let rel = std[i] / params[i].abs().max(f64::MIN_POSITIVE);
@@ -493,11 +567,6 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
     let camera = Camera::new(model, params.clone(), opts.width, opts.height)?;
 
     // Views set aside: refit their pose with the final camera to report their error.
-    let all_fixed = ParamLayout::new(
-        model,
-        &names.iter().map(|n| FixedParam::new(n)).collect::<Vec<_>>(),
-        None,
-    )?;
     let mut results = Vec::with_capacity(views.len());
     for (i, (v, st)) in views.iter().zip(&states).enumerate() {
         let used = used_idx.contains(&i);
@@ -509,14 +578,7 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
                 std::array::from_fn(|d| (c[(d, d)] * sigma2).max(0.0).sqrt())
             });
         } else if let Some(p) = pose {
-            let all = vec![true; v.image.len()];
-            let problem = Problem {
-                model: model.model(),
-                views: vec![Obs { object: &v.object, image: &v.image, active: &all }],
-                layout: &all_fixed,
-                loss: opts.loss,
-            };
-            pose = problem.solve(params.clone(), vec![p], opts.max_iterations).poses.first().copied();
+            pose = refit_pose(model, &params, v, &vec![true; v.image.len()], p, opts);
         }
         let residuals = outliers::residuals(model, &params, &pose, v);
         let rms = {

@@ -1,10 +1,13 @@
 //! Residuals, and the views and corners whose residuals stand out.
 //!
-//! - A view is an outlier when its RMS exceeds [`VIEW_OUTLIER_FACTOR`] times the median view RMS and
-//!   [`VIEW_OUTLIER_MIN_PX`]: a board whose corners were found in the wrong order, a moved camera, a bad frame.
+//! - A view is an outlier when the median error of its corners exceeds [`VIEW_OUTLIER_FACTOR`] times the median
+//!   over all corners and [`VIEW_OUTLIER_MIN_PX`]: a board whose corners were found in the wrong order, a moved
+//!   camera, a bad frame. (The median, not the RMS: one gross corner makes its corner an outlier, not its view.)
 //! - A corner is an outlier when its error exceeds [`CORNER_OUTLIER_SIGMAS`] robust standard deviations and
 //!   [`CORNER_OUTLIER_MIN_PX`]. The robust standard deviation of a coordinate is the median corner error
-//!   divided by `sqrt(2 ln 2)` (the median of a 2D Gaussian error's length, Rayleigh-distributed).
+//!   divided by `sqrt(2 ln 2)` (the median of a 2D Gaussian error's length, Rayleigh-distributed). A gross
+//!   corner drags its view's pose and so its neighbours' errors: corners are flagged one at a time, worst first,
+//!   the view's pose refitted without the flagged ones each time (see [`super::calibrate`]).
 
 use nalgebra::Vector2;
 
@@ -12,9 +15,9 @@ use super::lm::Pose;
 use super::CalibView;
 use crate::camera::ModelKind;
 
-/// A view is an outlier above this multiple of the median view RMS ...
+/// A view is an outlier when its median corner error is above this multiple of the median over all corners ...
 pub const VIEW_OUTLIER_FACTOR: f64 = 4.0;
-/// ... and above this RMS, pixels.
+/// ... and above this, pixels.
 pub const VIEW_OUTLIER_MIN_PX: f64 = 1.0;
 /// A corner is an outlier above this many robust standard deviations ...
 pub const CORNER_OUTLIER_SIGMAS: f64 = 5.0;
@@ -45,8 +48,10 @@ pub fn residuals(model: ModelKind, params: &[f64], pose: &Option<Pose>, view: &C
 pub struct Flags {
     /// Per view, why it is an outlier.
     pub views: Vec<Option<String>>,
-    /// Per view, its outlier corners.
+    /// Per view, the corners above the limit (before any refit of the view's pose).
     pub corners: Vec<Vec<usize>>,
+    /// The corner error above which a corner is an outlier, pixels.
+    pub corner_limit: f64,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -64,26 +69,28 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// Flags outlier views and corners among the active corners of the solved views.
 pub fn find(residuals: &[Vec<Option<Vector2<f64>>>], active: &[&[bool]]) -> Flags {
-    let mut view_rms = Vec::with_capacity(residuals.len());
+    let mut view_median = Vec::with_capacity(residuals.len());
     let mut all = Vec::new();
     for (res, act) in residuals.iter().zip(active) {
-        let (mut s, mut c) = (0.0, 0usize);
-        for (r, &on) in res.iter().zip(act.iter()) {
-            if let (Some(r), true) = (r, on) {
-                s += r.norm_squared();
-                c += 1;
-                all.push(r.norm());
-            }
-        }
-        view_rms.push(if c > 0 { (s / c as f64).sqrt() } else { f64::INFINITY });
+        let errs: Vec<f64> = res
+            .iter()
+            .zip(act.iter())
+            .filter(|(_, &on)| on)
+            .map(|(r, _)| r.map_or(f64::INFINITY, |r| r.norm()))
+            .collect();
+        all.extend(errs.iter().copied().filter(|e| e.is_finite()));
+        view_median.push(if errs.is_empty() { f64::INFINITY } else { median(errs) });
     }
-    let med_view = median(view_rms.iter().copied().filter(|v| v.is_finite()).collect());
-    let sigma = median(all) / (2.0 * std::f64::consts::LN_2).sqrt();
-    let views = view_rms
+    let med_all = median(all);
+    let sigma = med_all / (2.0 * std::f64::consts::LN_2).sqrt();
+    let views = view_median
         .iter()
-        .map(|&r| {
-            (r > VIEW_OUTLIER_FACTOR * med_view && r > VIEW_OUTLIER_MIN_PX).then(|| {
-                format!("RMS {r:.2} px is more than {VIEW_OUTLIER_FACTOR} times the median view RMS {med_view:.2} px")
+        .map(|&m| {
+            (m > VIEW_OUTLIER_FACTOR * med_all && m > VIEW_OUTLIER_MIN_PX).then(|| {
+                format!(
+                    "its median corner error {m:.2} px is more than {VIEW_OUTLIER_FACTOR} times the median over all \
+                     corners ({med_all:.2} px)"
+                )
             })
         })
         .collect();
@@ -94,5 +101,5 @@ pub fn find(residuals: &[Vec<Option<Vector2<f64>>>], active: &[&[bool]]) -> Flag
             res.iter().enumerate().filter(|(_, r)| r.is_none_or(|r| r.norm() > limit)).map(|(k, _)| k).collect()
         })
         .collect();
-    Flags { views, corners }
+    Flags { views, corners, corner_limit: limit }
 }

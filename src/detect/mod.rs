@@ -86,8 +86,10 @@ pub fn detect_board(img: &GreyImage, size: BoardSize, opts: &DetectOptions) -> B
     let mut best_partial = (0usize, 0usize);
     let levels: &[u32] = if first_level == 1 { &[1, 0] } else { &[0, 1] };
     for (attempt, &level) in levels.iter().enumerate() {
-        // A second scale only when the first saw part of a board: an image without one costs one scale.
-        if attempt > 0 && best_partial.0 * best_partial.1 < 9 {
+        // A second scale only when the first saw part of a board: an image without one costs one scale, and so
+        // does one with a grid larger than the board (another board, or the wrong size asked for).
+        let larger = |g: (usize, usize)| !fits(g, size);
+        if attempt > 0 && (best_partial.0 * best_partial.1 < 9 || larger(best_partial)) {
             break;
         }
         if level == 1 && img.width.min(img.height) < 200 {
@@ -102,18 +104,29 @@ pub fn detect_board(img: &GreyImage, size: BoardSize, opts: &DetectOptions) -> B
                 }
             }
             Err(partial) => {
-                if partial.0 * partial.1 > best_partial.0 * best_partial.1 {
+                if !fits(partial, size) || partial.0 * partial.1 > best_partial.0 * best_partial.1 {
                     best_partial = partial;
                 }
             }
         }
     }
-    let note = if best_partial.0 * best_partial.1 >= 4 {
+    let note = if !fits(best_partial, size) {
+        format!(
+            "no {size} board: found a grid of corners larger than the board ({}x{} and growing); is the board size right?",
+            best_partial.0, best_partial.1
+        )
+    } else if best_partial.0 * best_partial.1 >= 4 {
         format!("no {size} board: the largest grid of corners found is {}x{}", best_partial.0, best_partial.1)
     } else {
         format!("no {size} board: no grid of corners found")
     };
     BoardDetection { corners: Vec::new(), note: Some(note), unrefined: 0 }
+}
+
+/// Whether a `w x h` grid fits inside the board in one of its two orientations.
+fn fits(g: (usize, usize), size: BoardSize) -> bool {
+    let (c, r) = (size.cols as usize, size.rows as usize);
+    (g.0 <= c && g.1 <= r) || (g.0 <= r && g.1 <= c)
 }
 
 /// Finds the grid at one scale; returns the grid (full-resolution coarse positions, `[row][col]`) or the size of
@@ -165,6 +178,10 @@ fn detect_at_level(
                 .iter()
                 .map(|r| r.iter().map(|&i| finder.cands[i].p * scale + Vector2::new(offset, offset)).collect())
                 .collect());
+        }
+        if !fits((w, h), size) {
+            // Every seed on this grid would grow the same grid: stop here.
+            return Err((w, h));
         }
         if w * h > best.0 * best.1 {
             best = (w, h);
