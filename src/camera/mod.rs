@@ -7,9 +7,11 @@
 //! Conventions (see `docs/conventions.md`): camera frame x right, y down, z forward; the centre of the top-left
 //! pixel is (0, 0). `project` maps a point in the camera frame to a pixel; `unproject` maps a pixel to a unit ray.
 
+mod kannala_brandt;
 mod pinhole_radtan;
 mod pinhole_skew;
 
+pub use kannala_brandt::KannalaBrandt;
 pub use pinhole_radtan::PinholeRadtan;
 pub use pinhole_skew::PinholeSkew;
 
@@ -32,6 +34,8 @@ pub enum ModelKind {
     PinholeRational8,
     /// Pinhole with a skew between the image axes and radial distortion k1 k2: Zhang 1998's full model.
     PinholeK1k2Skew,
+    /// Kannala-Brandt fisheye, 4 coefficients (OpenCV `cv::fisheye`, Kalibr `equidistant`).
+    KannalaBrandt,
 }
 
 /// One row of the model registry.
@@ -79,6 +83,12 @@ pub const MODELS: &[ModelInfo] = &[
         params: &["fx", "fy", "cx", "cy", "skew", "k1", "k2"],
         description: "pinhole with axis skew (u = fx xd + skew yd + cx), radial k1 k2 (Zhang 1998's model)",
     },
+    ModelInfo {
+        kind: ModelKind::KannalaBrandt,
+        name: "kannala-brandt",
+        params: &["fx", "fy", "cx", "cy", "k1", "k2", "k3", "k4"],
+        description: "fisheye, Kannala-Brandt equidistant with 4 coefficients (OpenCV fisheye, Kalibr equidistant)",
+    },
 ];
 
 impl ModelKind {
@@ -113,6 +123,7 @@ impl ModelKind {
             ModelKind::PinholeRadtan4 => &PinholeRadtan::RADTAN4,
             ModelKind::PinholeRadtan5 => &PinholeRadtan::RADTAN5,
             ModelKind::PinholeRational8 => &PinholeRadtan::RATIONAL8,
+            ModelKind::KannalaBrandt => &KannalaBrandt,
             ModelKind::PinholeK1k2Skew => &PinholeSkew::K1K2,
         }
     }

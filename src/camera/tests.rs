@@ -96,6 +96,23 @@ fn jacobians_match_central_differences() {
 }
 
 #[test]
+fn fisheye_sees_beyond_ninety_degrees() {
+    let cam = Camera::new(ModelKind::KannalaBrandt, vec![200.0, 200.0, 320.0, 240.0, 0.0, 0.0, 0.0, 0.0], 640, 480)
+        .unwrap();
+    // 100 degrees off axis: theta_d = 1.745 rad, 349 px from the centre.
+    let a = 100f64.to_radians();
+    let p = Vector3::new(a.sin(), 0.0, a.cos());
+    let px = cam.project(&p).expect("projects");
+    assert!((px.x - (320.0 + 200.0 * a)).abs() < 1e-9 && (px.y - 240.0).abs() < 1e-9);
+    let ray = cam.unproject(&px).expect("unprojects");
+    assert!((ray - p).norm() < 1e-9);
+    // On the axis, and the Jacobian there.
+    let (c, jac) = cam.project_with_jacobians(&Vector3::new(0.0, 0.0, 2.0)).unwrap();
+    assert!((c - Vector2::new(320.0, 240.0)).norm() < 1e-12);
+    assert!((jac.d_point[(0, 0)] - 100.0).abs() < 1e-9);
+}
+
+#[test]
 fn points_beyond_the_distortion_fold_do_not_project() {
     // k1 = -0.5: r (1 - 0.5 r^2) folds at r^2 = 2/3.
     let cam = Camera::new(ModelKind::PinholeK1k2, vec![500.0, 500.0, 320.0, 240.0, -0.5, 0.0], 640, 480).unwrap();
