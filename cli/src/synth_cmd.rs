@@ -36,7 +36,8 @@ pub struct Args {
     /// Camera model (see `rigcal models`).
     #[arg(long, default_value = "pinhole-radtan5")]
     model: String,
-    /// Camera parameters in the model's order, comma-separated (default: the default camera, scaled to --size).
+    /// Camera parameters in the model's order, comma-separated. Default: the default camera scaled to --size (for
+    /// kannala-brandt: the fisheye of the ros-fisheye-8x6 data set, scaled).
     #[arg(long, allow_hyphen_values = true)]
     params: Option<String>,
     /// Gaussian blur sigma, pixels.
@@ -104,6 +105,11 @@ fn plan(args: &Args) -> Result<SynthPlan> {
             .split(',')
             .map(|v| v.trim().parse::<f64>().with_context(|| format!("--params: '{v}' is not a number")))
             .collect::<Result<Vec<_>>>()?,
+        None if model == ModelKind::KannalaBrandt => {
+            // The fisheye of ../shared/data/ros-fisheye-8x6 (OpenCV fisheye fit, 800x503), scaled to the size.
+            let (sx, sy) = (w as f64 / 800.0, h as f64 / 503.0);
+            vec![290.11 * sx, 289.29 * sx, 400.01 * sx, 274.07 * sy, -0.0321, -0.0181, 0.0011, 0.0013]
+        }
         None => {
             let d = &plan.cameras[0].camera;
             let (sx, sy) = (w as f64 / d.width as f64, h as f64 / d.height as f64);

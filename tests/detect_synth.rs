@@ -1,0 +1,98 @@
+//! The detector on renders with exact ground truth (issue 2, items 2 and 5): accuracy with tolerances that
+//! OpenCV's findChessboardCorners + cornerSubPix (median 0.031 px, 95th percentile 0.056 px on these renders)
+//! would fail, and the canonical corner order.
+
+use std::path::Path;
+
+use rigcal::board::Board;
+use rigcal::camera::{Camera, ModelKind};
+use rigcal::detect::{compare_with_truth, detect_files, DetectOptions, TruthStats};
+use rigcal::synth::{self, SynthPlan, ViewSpec};
+
+fn render(dir: &Path, board: (u32, u32), views: usize, blur: f64, noise: f64, seed: u64, camera: Option<Camera>) {
+    let mut plan = SynthPlan::default_mono();
+    plan.board = Board { cols: board.0, rows: board.1, square: 0.03 };
+    if let ViewSpec::Generated { count, .. } = &mut plan.views {
+        *count = views;
+    }
+    plan.blur = blur;
+    plan.noise = noise;
+    plan.seed = seed;
+    if let Some(c) = camera {
+        plan.cameras[0].camera = c;
+    }
+    synth::render_set(&plan, dir).expect("render");
+}
+
+fn detect_and_score(dir: &Path) -> (TruthStats, usize) {
+    let truth_path = dir.join(synth::TRUTH_FILE);
+    let truth = synth::load_truth(&truth_path).expect("truth");
+    let size = truth.board().size();
+    let report = detect_files(&[dir.to_path_buf()], size, &DetectOptions::default(), &|_| {}).expect("detect");
+    (compare_with_truth(&report, &truth, &truth_path).expect("compare"), report.images.len())
+}
+
+/// The issue's renders: 640x480, 10x10 inner corners, tilt up to 50 degrees, blur 0.7 px, noise 2 grey levels.
+#[test]
+fn corner_accuracy_beats_opencv_on_sharp_renders() {
+    let dir = tempfile::tempdir().unwrap();
+    render(dir.path(), (10, 10), 14, 0.7, 2.0, 11, None);
+    let (s, n) = detect_and_score(dir.path());
+    eprintln!("sharp: {}/{} found, median {:.4} p95 {:.4} max {:.4}", s.images_matched, n, s.median, s.p95, s.max);
+    assert!(s.images_matched as f64 >= 0.85 * n as f64, "found {}/{n}", s.images_matched);
+    assert!(s.median <= 0.016, "median {:.4} px", s.median);
+    assert!(s.p95 <= 0.035, "95th percentile {:.4} px", s.p95);
+    assert!(s.max <= 0.2, "max {:.4} px", s.max);
+}
+
+/// Noise-free renders: what is left is the detector's own bias.
+#[test]
+fn corner_bias_on_noise_free_renders_is_tiny() {
+    let dir = tempfile::tempdir().unwrap();
+    render(dir.path(), (10, 10), 6, 0.7, 0.0, 12, None);
+    let (s, _) = detect_and_score(dir.path());
+    eprintln!("noise-free: median {:.4} p95 {:.4}", s.median, s.p95);
+    assert!(s.corners >= 500);
+    assert!(s.median <= 0.004 && s.p95 <= 0.008, "median {:.4} p95 {:.4}", s.median, s.p95);
+}
+
+/// Blur 1.5 px and noise 5: OpenCV classic gives median 0.091 / p95 0.19 px on such renders.
+#[test]
+fn corner_accuracy_on_blurry_noisy_renders() {
+    let dir = tempfile::tempdir().unwrap();
+    render(dir.path(), (10, 10), 10, 1.5, 5.0, 13, None);
+    let (s, n) = detect_and_score(dir.path());
+    eprintln!("blurry: {}/{} found, median {:.4} p95 {:.4}", s.images_matched, n, s.median, s.p95);
+    assert!(s.images_matched as f64 >= 0.8 * n as f64);
+    assert!(s.median <= 0.07 && s.p95 <= 0.15, "median {:.4} p95 {:.4}", s.median, s.p95);
+}
+
+/// A 9x6 board (cols + rows odd) seen at every in-plane rotation: the colours fix the order, which must be the
+/// ground truth's in every image.
+#[test]
+fn corner_order_follows_the_board_colours() {
+    let dir = tempfile::tempdir().unwrap();
+    render(dir.path(), (9, 6), 12, 0.7, 2.0, 14, None);
+    let (s, n) = detect_and_score(dir.path());
+    assert_eq!(s.images_matched, n);
+    assert_eq!(s.misordered, 0);
+    assert!(s.max < 0.1, "max {:.4}", s.max);
+}
+
+/// A fisheye (Kannala-Brandt) render: the board is found through strong distortion and refined as accurately.
+#[test]
+fn fisheye_render() {
+    let dir = tempfile::tempdir().unwrap();
+    let cam = Camera::new(
+        ModelKind::KannalaBrandt,
+        vec![232.1, 231.4, 320.0, 243.5, -0.0321, -0.0181, 0.0011, 0.0013],
+        640,
+        480,
+    )
+    .unwrap();
+    render(dir.path(), (9, 6), 10, 0.7, 2.0, 15, Some(cam));
+    let (s, n) = detect_and_score(dir.path());
+    eprintln!("fisheye: {}/{} found, median {:.4} p95 {:.4}", s.images_matched, n, s.median, s.p95);
+    assert!(s.images_matched * 2 >= n, "found {}/{n}", s.images_matched);
+    assert!(s.median <= 0.02 && s.p95 <= 0.05, "median {:.4} p95 {:.4}", s.median, s.p95);
+}
