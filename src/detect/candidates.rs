@@ -46,6 +46,18 @@ impl<'a> ResponseMap<'a> {
         Self { resp: saddle_response(smooth), smooth }
     }
 
+    /// The median absolute response over a sparse sample of pixels: the level of texture and noise (a board's
+    /// corners cover far too few pixels to move it).
+    pub fn typical_response(&self) -> f32 {
+        const STRIDE: usize = 61;
+        let mut sample: Vec<f32> = self.resp.iter().step_by(STRIDE).map(|v| v.abs()).collect();
+        if sample.is_empty() {
+            return 0.0;
+        }
+        let mid = sample.len() / 2;
+        *sample.select_nth_unstable_by(mid, f32::total_cmp).1
+    }
+
     /// Local maxima above `floor`, strongest first.
     pub fn local_maxima(&self, floor: f32) -> Vec<(usize, usize, f32)> {
         let (w, h) = (self.smooth.width, self.smooth.height);

@@ -97,9 +97,24 @@ impl<'m, 'a> GridFinder<'m, 'a> {
 
     /// The nearest candidate from `i` along `dir` whose own lines include the line joining them.
     fn neighbour(&self, i: usize, dir: Vector2<f64>, taken: &[bool]) -> Option<usize> {
+        // Search discs of doubling radius: a hit within one is the nearest of all.
+        let mut radius = 4.0 * BUCKET;
+        loop {
+            let r = radius.min(self.max_dist);
+            if let Some(j) = self.neighbour_within(i, dir, taken, r) {
+                return Some(j);
+            }
+            if r >= self.max_dist {
+                return None;
+            }
+            radius *= 2.0;
+        }
+    }
+
+    fn neighbour_within(&self, i: usize, dir: Vector2<f64>, taken: &[bool], radius: f64) -> Option<usize> {
         let p = self.cands[i].p;
         let mut best: Option<(usize, f64)> = None;
-        self.near(&p, self.max_dist, |j| {
+        self.near(&p, radius, |j| {
             if j == i || taken.get(j).copied().unwrap_or(false) {
                 return;
             }

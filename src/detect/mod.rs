@@ -53,6 +53,8 @@ impl Default for DetectOptions {
 /// Most candidates kept per corner of the board (plus a fixed allowance).
 const CANDIDATES_PER_CORNER: usize = 5;
 const CANDIDATES_EXTRA: usize = 200;
+/// Responses below this multiple of the typical (median absolute) response are texture or noise.
+const NOISE_MULTIPLE: f32 = 10.0;
 /// Fraction of the strongest response below which pixels are not considered for maxima at all.
 const PREFILTER_FRACTION: f32 = 0.005;
 /// Corners looked for again at a predicted place may be this much weaker than the candidate threshold.
@@ -86,10 +88,12 @@ pub fn detect_board(img: &GreyImage, size: BoardSize, opts: &DetectOptions) -> B
     let mut best_partial = (0usize, 0usize);
     let levels: &[u32] = if first_level == 1 { &[1, 0] } else { &[0, 1] };
     for (attempt, &level) in levels.iter().enumerate() {
-        // A second scale only when the first saw part of a board: an image without one costs one scale, and so
-        // does one with a grid larger than the board (another board, or the wrong size asked for).
-        let larger = |g: (usize, usize)| !fits(g, size);
-        if attempt > 0 && (best_partial.0 * best_partial.1 < 9 || larger(best_partial)) {
+        // After a half-resolution search, the full-resolution one always follows (boards with small squares are
+        // invisible at half resolution), unless a grid larger than the board was found. After a full-resolution
+        // search, the half-resolution one only follows when part of a board was seen (heavy blur).
+        let larger = !fits(best_partial, size);
+        let saw_part = best_partial.0 * best_partial.1 >= 9;
+        if attempt > 0 && (larger || (level == 1 && !saw_part)) {
             break;
         }
         if level == 1 && img.width.min(img.height) < 200 {
@@ -137,13 +141,17 @@ fn detect_at_level(
     opts: &DetectOptions,
     level: u32,
 ) -> Result<Vec<Vec<Vector2<f64>>>, (usize, usize)> {
-    let work = if level == 1 { filter::downsample2(img) } else { img.clone() };
-    let smooth = filter::gaussian_blur(&work, opts.sigma);
+    let smooth = if level == 1 {
+        filter::gaussian_blur(&filter::downsample2(img), opts.sigma)
+    } else {
+        filter::gaussian_blur(img, opts.sigma)
+    };
     let map = ResponseMap::new(&smooth);
     // Responses far below the strongest cannot be corners of a visible board: skipping them makes the
     // non-maximum suppression cheap. The final threshold is set from the maxima below.
     let peak = map.resp.iter().copied().fold(0.0f32, f32::max);
-    let maxima = map.local_maxima((PREFILTER_FRACTION * peak).max(RESPONSE_FLOOR));
+    let noise = map.typical_response();
+    let maxima = map.local_maxima((PREFILTER_FRACTION * peak).max(NOISE_MULTIPLE * noise).max(RESPONSE_FLOOR));
     if maxima.is_empty() {
         return Err((0, 0));
     }
