@@ -19,7 +19,7 @@ type M9 = SMatrix<f64, 9, 9>;
 /// Iterations of the fit.
 const MAX_ITER: usize = 10;
 /// Convergence on the corner's step, pixels.
-const STEP_TOL: f64 = 1e-3;
+const STEP_TOL: f64 = 3e-3;
 /// Largest distance the fit may move a corner from its start, pixels.
 const MAX_MOVE: f64 = 2.0;
 /// Fewest pixels a window may hold.
@@ -160,7 +160,7 @@ impl Window {
 /// Levenberg-Marquardt from `q`; each pass computes cost and normal equations together. Returns the cost.
 fn levenberg_marquardt(px: &Window, q: &mut V9, scratch: &mut Scratch) -> f64 {
     let (mut cost, mut jtj, mut jtr) = normal_equations(px, q, scratch);
-    let mut lambda = 1e-3;
+    let mut lambda = 1e-6;
     for _ in 0..MAX_ITER {
         let mut accepted = None;
         for _ in 0..6 {
@@ -375,22 +375,28 @@ fn finish(q: &V9, start: &Vector2<f64>, cost: f64, px: &Window) -> Option<Refine
     Some(Refined { c, s, contrast: q[6], rms: (cost / wsum).sqrt() })
 }
 
-/// Solves for mu, A, gx, gy with the geometry of `q` fixed (the model's columns for them are 1, E1 E2, dx, dy).
+/// Solves for mu, A, gx, gy with the geometry of `q` fixed: the model is linear in them, with columns
+/// 1, E1 E2, dx and dy; only E1 E2 needs computing, in one cheap vectorised loop.
 fn linear_init(px: &Window, q: &mut V9, sc: &mut Scratch) -> Option<()> {
-    q[6] = 1.0;
-    normal_equations(px, q, sc);
     let n = px.len();
+    let m = ModelF32::new(q, px.ox, px.oy);
+    let e = &mut sc.r[..n];
+    for ((e, &x), &y) in e.iter_mut().zip(&px.x[..n]).zip(&px.y[..n]) {
+        let (dx, dy) = (x - m.cx, y - m.cy);
+        let u1 = (m.c1 * dx + m.s1 * dy) * m.inv_s;
+        let u2 = (m.c2 * dx + m.s2 * dy) * m.inv_s;
+        *e = erf_with_exp_f32(u1, exp_neg_f32(u1 * u1)) * erf_with_exp_f32(u2, exp_neg_f32(u2 * u2));
+    }
     let mut ata = SMatrix::<f64, 4, 4>::zeros();
     let mut atb = SVector::<f64, 4>::zeros();
-    let cols = [5, 6, 7, 8];
-    for (a, &ka) in cols.iter().enumerate() {
-        atb[a] = px.w[..n].iter().zip(&sc.j[ka][..n]).zip(&px.v[..n]).map(|((w, j), v)| (w * j * v) as f64).sum();
-        for (b, &kb) in cols.iter().enumerate() {
-            ata[(a, b)] = dot(&sc.wj[ka][..n], &sc.j[kb][..n]);
-        }
+    for i in 0..n {
+        let (dx, dy) = ((px.x[i] - m.cx) as f64, (px.y[i] - m.cy) as f64);
+        let a = SVector::<f64, 4>::new(1.0, sc.r[i] as f64, dx, dy);
+        let w = px.w[i] as f64;
+        ata += (w * a) * a.transpose();
+        atb += (w * px.v[i] as f64) * a;
     }
     let sol = ata.cholesky()?.solve(&atb);
-    // The linear columns above do not depend on mu, A, gx, gy; the gradient terms are measured from the corner.
     q[5] = sol[0];
     q[6] = sol[1];
     q[7] = sol[2];
