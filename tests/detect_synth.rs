@@ -45,7 +45,8 @@ fn corner_accuracy_beats_opencv_on_sharp_renders() {
     assert!(s.max <= 0.2, "max {:.4} px", s.max);
 }
 
-/// Noise-free renders: what is left is the detector's own bias.
+/// Noise-free renders: what is left is the detector's own bias. Also the regression test of the renderer's first
+/// blur, applied at pixel rate: its edges moved with their sub-pixel phase and this median was 0.0104 px.
 #[test]
 fn corner_bias_on_noise_free_renders_is_tiny() {
     let dir = tempfile::tempdir().unwrap();

@@ -75,6 +75,45 @@ fn fronto_parallel_render_is_exact_area_coverage() {
     assert!((img.at(8, 40) as f64 - want).abs() < 1e-4);
 }
 
+/// The fine grid used for blur before pixel integration is exact too: averaging its cells over each pixel gives
+/// the pixel's exact coverage (no blur), and each fine cell matches the analytic coverage of its own area.
+#[test]
+fn fine_grid_cells_average_to_the_exact_pixels() {
+    let cam = pinhole(100.0, 49.5, 39.5, 100, 80);
+    let board = Board { cols: 5, rows: 4, square: 0.1 };
+    let look = Appearance::default();
+    let t = Vector3::new(-0.2137, -0.1363, 1.0);
+    let pose = Isometry3::from_parts(Translation3::from(t), UnitQuaternion::identity());
+    let k = BLUR_SUPERSAMPLE;
+    let fine = raster::render_view_scaled(&cam, &pose, &board, &look, 4, k);
+    assert_eq!(fine.len(), 100 * 80 * k * k);
+    for j in 0..80 {
+        for i in 0..100 {
+            let mut acc = 0.0;
+            for b in 0..k {
+                for a in 0..k {
+                    acc += fine[(j * k + b) * 100 * k + i * k + a];
+                }
+            }
+            let want = analytic_fronto(&cam, &t, &board, &look, i, j);
+            assert!((acc / (k * k) as f64 - want).abs() <= 1e-9 * want, "pixel ({i},{j})");
+        }
+    }
+    // A cell of the fine grid is the pixel of a camera with k times the focal length, centred to match.
+    let fine_cam = pinhole(100.0 * k as f64, (49.5 + 0.5) * k as f64 - 0.5, (39.5 + 0.5) * k as f64 - 0.5, 400, 320);
+    for (j, i) in [(33usize, 35usize), (160, 200), (23, 351), (300, 17)] {
+        let want = analytic_fronto(&fine_cam, &t, &board, &look, i, j);
+        let got = fine[j * 100 * k + i];
+        assert!((got - want).abs() <= 1e-9 * want, "cell ({i},{j}): {got} vs {want}");
+    }
+    // With blur, the mean grey level over the image is unchanged (the blur and the averaging both preserve it,
+    // up to the clamped border), and an unblurred plan renders the exact pixels.
+    let sharp = render_view(&cam, &pose, &board, &look, 4);
+    let blurred = render_blurred(&cam, &pose, &board, &look, 4, 0.7);
+    let mean = |img: &GreyImage| img.data.iter().map(|&v| v as f64).sum::<f64>() / img.data.len() as f64;
+    assert!((mean(&sharp) - mean(&blurred)).abs() < 0.05, "{} vs {}", mean(&sharp), mean(&blurred));
+}
+
 /// Signed area of a polygon (shoelace).
 fn shoelace(p: &[Vector2<f64>]) -> f64 {
     let mut a = 0.0;
