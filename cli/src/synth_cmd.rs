@@ -10,6 +10,7 @@ use rigcal::board::{Board, BoardSize};
 use rigcal::camera::{Camera, ModelKind};
 use rigcal::detect::DetectionReport;
 use rigcal::synth::{self, OutputFormat, RigCamera, SynthPlan, ViewSpec};
+use rigcal::transform::RigidFile;
 
 /// Render synthetic checkerboard views with exact ground truth.
 ///
@@ -67,6 +68,14 @@ pub struct Args {
     /// Bits per sample for PNG: 8 or 16.
     #[arg(long, default_value_t = 8)]
     bit_depth: u8,
+    /// Board poses instead of generated ones: a JSON file holding a list of rig_from_board transforms
+    /// `[{"R": [[..],[..],[..]], "t": [x, y, z]}, ...]` (metres), one view each; --views is then ignored.
+    #[arg(long)]
+    poses: Option<PathBuf>,
+    /// Rig extrinsics instead of a row of cameras: a JSON file holding a list of cam_from_rig transforms, one per
+    /// camera, camera 0 the identity; every camera uses --model and --params.
+    #[arg(long, conflicts_with_all = ["cameras", "baseline", "toe_in"])]
+    rig: Option<PathBuf>,
     /// Number of cameras: more than one renders a rig of cameras in a row along x.
     #[arg(long, default_value_t = 1)]
     cameras: usize,
@@ -93,6 +102,29 @@ fn parse_size(s: &str) -> Result<(u32, u32)> {
         bail!("invalid image size '{s}': at least 16x16");
     }
     Ok((w, h))
+}
+
+/// How far a file's R may be from a rotation (|R^T R - I|): rounded numbers are fine, and are re-orthonormalised.
+const ROTATION_TOL: f64 = 1e-3;
+
+/// Reads a JSON list of transforms in file form (`{"R": rows, "t": [x, y, z]}`).
+fn read_transforms(path: &Path) -> Result<Vec<nalgebra::Isometry3<f64>>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let list: Vec<RigidFile> = serde_json::from_str(&text)
+        .with_context(|| format!("{}: expected a JSON list of {{\"R\": 3x3 rows, \"t\": [x, y, z]}}", path.display()))?;
+    if list.is_empty() {
+        bail!("{}: the list of transforms is empty", path.display());
+    }
+    for (i, t) in list.iter().enumerate() {
+        if t.r.iter().flatten().chain(&t.t).any(|v| !v.is_finite()) {
+            bail!("{}: transform {i} holds a value that is not a finite number", path.display());
+        }
+        let m = nalgebra::Matrix3::from_fn(|a, b| t.r[a][b]);
+        if (m.transpose() * m - nalgebra::Matrix3::identity()).norm() > ROTATION_TOL || m.determinant() < 0.0 {
+            bail!("{}: transform {i} has an R that is not a rotation matrix", path.display());
+        }
+    }
+    Ok(list.iter().map(RigidFile::to_isometry).collect())
 }
 
 /// Builds the checked plan from the flags.
@@ -125,7 +157,10 @@ fn plan(args: &Args) -> Result<SynthPlan> {
         }
     };
     let camera = Camera::new(model, params, w, h)?;
-    let rig = synth::simple_rig(args.cameras, args.baseline, args.toe_in)?;
+    let rig = match &args.rig {
+        Some(path) => read_transforms(path)?,
+        None => synth::simple_rig(args.cameras, args.baseline, args.toe_in)?,
+    };
     plan.cameras = rig.into_iter().map(|cam_from_rig| RigCamera { camera: camera.clone(), cam_from_rig }).collect();
     plan.board = Board::new(args.board, args.square)?;
     let mut options = match &plan.views {
@@ -133,7 +168,10 @@ fn plan(args: &Args) -> Result<SynthPlan> {
         ViewSpec::Explicit(_) => Default::default(),
     };
     options.max_tilt_deg = args.max_tilt;
-    plan.views = ViewSpec::Generated { count: args.views, options };
+    plan.views = match &args.poses {
+        Some(path) => ViewSpec::Explicit(read_transforms(path)?),
+        None => ViewSpec::Generated { count: args.views, options },
+    };
     plan.blur = args.blur;
     plan.noise = args.noise;
     plan.gradient = args.gradient;
