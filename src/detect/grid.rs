@@ -14,17 +14,33 @@ const DIR_COS: f64 = 0.93; // about 21.5 degrees
 const LINE_COS: f64 = 0.906; // about 25 degrees
 /// Search radius around a predicted corner, as a fraction of the local spacing.
 const PREDICT_RADIUS: f64 = 0.35;
+/// A candidate this close to a prediction (as a fraction of the step) is taken without checking line directions.
+const EXACT_PREDICTION: f64 = 0.12;
 /// Range of a step along a grid line, relative to the predicted step.
 const MIN_STEP: f64 = 0.35;
 const MAX_STEP: f64 = 1.5;
 /// Closest two distinct corners can be, in pixels at the working scale.
-const MIN_SPACING: f64 = 4.0;
+const MIN_SPACING: f64 = 2.5;
 /// Largest ratio between the spacings on the two sides of a seed.
 const MAX_SPACING_RATIO: f64 = 2.2;
 /// Number of seeds tried before giving up.
 pub const MAX_SEEDS: usize = 60;
 /// Bucket side of the spatial index, in pixels.
 const BUCKET: f64 = 24.0;
+
+/// The next corner along a line after `p3, p2, p1`: quadratic extrapolation, which follows perspective and lens
+/// curvature, unless the steps shrink so fast that it would turn back (a board seen at a grazing angle at the edge
+/// of a fisheye); then the last step scaled by the last ratio of steps.
+fn predict(p1: Vector2<f64>, p2: Vector2<f64>, p3: Vector2<f64>) -> Vector2<f64> {
+    let quad = 3.0 * p1 - 3.0 * p2 + p3;
+    let last = p1 - p2;
+    let l2 = last.norm_squared();
+    if (quad - p1).dot(&last) >= MIN_STEP * l2 {
+        return quad;
+    }
+    let ratio = (last.norm() / (p2 - p3).norm().max(1e-9)).clamp(MIN_STEP, 1.0);
+    p1 + last * ratio
+}
 
 /// A rectangle of corners, `pts[row][col]` indexing the candidate list.
 #[derive(Clone, Debug)]
@@ -208,7 +224,10 @@ impl<'m, 'a> GridFinder<'m, 'a> {
             if d < MIN_STEP * step || d > MAX_STEP * step || v.dot(&dir) < DIR_COS * d {
                 return;
             }
-            if !self.on_common_line(Some(from), &self.cands[j]) {
+            // A candidate right at the prediction needs no agreement of line directions (which rings too big
+            // for compressed squares measure badly); others must lie on a line of both corners.
+            let at_prediction = (self.cands[j].p - q).norm() <= EXACT_PREDICTION * step;
+            if !at_prediction && !self.on_common_line(Some(from), &self.cands[j]) {
                 return;
             }
             if best.is_none_or(|b| d < b.1) {
@@ -308,12 +327,7 @@ impl<'m, 'a> GridFinder<'m, 'a> {
         for line in lines {
             let p1 = self.cands[line[0]].p;
             let p2 = self.cands[line[1]].p;
-            let q = if line.len() >= 3 {
-                let p3 = self.cands[line[2]].p;
-                3.0 * p1 - 3.0 * p2 + p3
-            } else {
-                2.0 * p1 - p2
-            };
+            let q = if line.len() >= 3 { predict(p1, p2, self.cands[line[2]].p) } else { 2.0 * p1 - p2 };
             let spacing = (p1 - p2).norm().min((q - p1).norm());
             if spacing < MIN_SPACING {
                 return None;
