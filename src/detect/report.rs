@@ -53,8 +53,27 @@ impl DetectionReport {
     }
 }
 
-/// Detects the board in one file; a file that cannot be used gives an entry with `error` set.
+/// Detects the board in one file; a file that cannot be used gives an entry with `error` set. A panic in a
+/// decoder (a bug, never seen in fuzzing, but a third-party decoder on hostile bytes) becomes an error entry for
+/// that file instead of ending the whole run.
 pub fn detect_path(path: &Path, size: BoardSize, opts: &DetectOptions) -> ImageDetection {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| detect_path_inner(path, size, opts))) {
+        Ok(d) => d,
+        Err(_) => ImageDetection {
+            file: path.display().to_string(),
+            width: 0,
+            height: 0,
+            found: false,
+            corners: Vec::new(),
+            ms: 0.0,
+            load_ms: 0.0,
+            note: None,
+            error: Some(format!("{}: internal error while reading or searching this file (please report it)", path.display())),
+        },
+    }
+}
+
+fn detect_path_inner(path: &Path, size: BoardSize, opts: &DetectOptions) -> ImageDetection {
     let file = path.display().to_string();
     let t0 = Instant::now();
     let img = match load_grey(path) {
