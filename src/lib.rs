@@ -2,6 +2,7 @@
 //!
 //! ## Entry points
 //! - [`calib`]: mono calibration ([`calib::calibrate`]: Zhang's closed form, then Levenberg-Marquardt).
+//! - [`calibfile`]: the calibration file (YAML), [`calibfile::load`] and [`calibfile::save`] for every consumer.
 //! - [`camera`]: the model registry ([`camera::MODELS`]) and [`camera::Camera`] (project, unproject, Jacobians).
 //! - [`board`]: checkerboard geometry ([`board::Board`]).
 //! - [`detect`]: the checkerboard corner detector ([`detect::detect_board`], [`detect::detect_files`]).
@@ -15,6 +16,7 @@
 
 pub mod board;
 pub mod calib;
+pub mod calibfile;
 pub mod camera;
 pub mod detect;
 pub mod error;

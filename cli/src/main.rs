@@ -1,6 +1,7 @@
 //! `rigcal`: camera calibration from folders of checkerboard images. Thin: parse, build a checked plan, call the
 //! library, print.
 
+mod calibrate_cmd;
 mod detect_cmd;
 mod synth_cmd;
 
@@ -18,6 +19,8 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Calibrate a camera from board images (or given corners): writes a calibration file and a report.
+    Calibrate(calibrate_cmd::Args),
     /// Find checkerboard corners in images (files or folders).
     Detect(detect_cmd::Args),
     /// Render synthetic checkerboard views with exact ground truth.
@@ -29,6 +32,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Calibrate(a) => calibrate_cmd::run(a),
         Command::Detect(a) => detect_cmd::run(a),
         Command::Synth(a) => synth_cmd::run(a),
         Command::Models => {

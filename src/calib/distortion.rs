@@ -6,7 +6,8 @@
 //! ```
 //! Written for any model through its parameter Jacobian: one Gauss-Newton step on the free coefficients named
 //! `k1` and `k2` from zero, which for the radial-tangential family is exactly Zhang's linear least squares. The
-//! step is kept only when it lowers the reprojection error.
+//! step is kept only when it lowers the reprojection error. With many views, every few views are used (the two
+//! unknowns need few equations).
 
 use nalgebra::{DMatrix, DVector, Matrix2x3, Matrix2xX};
 
@@ -16,6 +17,8 @@ use crate::camera::{ModelKind, ProjectJacobians};
 
 /// The coefficients given a linear start.
 const LINEAR_START: [&str; 2] = ["k1", "k2"];
+/// Two unknowns need few equations: with more corners than this, every few views are used (evenly spread).
+const MAX_CORNERS: usize = 5000;
 
 fn sum_sq(model: ModelKind, params: &[f64], views: &[(Obs, Pose)]) -> Option<f64> {
     let m = model.model();
@@ -38,11 +41,16 @@ pub fn linear_start(model: ModelKind, params: &mut [f64], layout: &ParamLayout, 
     if idx.is_empty() {
         return;
     }
+    let total: usize = views.iter().map(|(o, _)| o.image.len()).sum();
+    let stride = total.div_ceil(MAX_CORNERS).max(1);
+    let subset: Vec<(Obs, Pose)> = views.iter().step_by(stride).copied().collect();
+    let views = &subset[..];
     let m = model.model();
     let k = idx.len();
     let mut ata = DMatrix::<f64>::zeros(k, k);
     let mut atb = DVector::<f64>::zeros(k);
     let mut jac = ProjectJacobians { d_point: Matrix2x3::zeros(), d_params: Matrix2xX::zeros(params.len()) };
+    let mut before = 0.0;
     for (o, p) in views {
         for ((x, meas), &on) in o.object.iter().zip(o.image).zip(o.active) {
             if !on {
@@ -50,6 +58,7 @@ pub fn linear_start(model: ModelKind, params: &mut [f64], layout: &ParamLayout, 
             }
             let Some(px) = m.project(params, &p.apply(x), Some(&mut jac)) else { return };
             let r = px - meas;
+            before += r.norm_squared();
             for row in 0..2 {
                 for a in 0..k {
                     let ja = jac.d_params[(row, idx[a])];
@@ -62,13 +71,12 @@ pub fn linear_start(model: ModelKind, params: &mut [f64], layout: &ParamLayout, 
         }
     }
     let Some(delta) = ata.cholesky().map(|c| c.solve(&atb)) else { return };
-    let before = sum_sq(model, params, views);
     let mut trial = params.to_vec();
     for (a, &i) in idx.iter().enumerate() {
         trial[i] += delta[a];
     }
-    if let (Some(b), Some(a)) = (before, sum_sq(model, &trial, views)) {
-        if a < b {
+    if let Some(a) = sum_sq(model, &trial, views) {
+        if a < before {
             params.copy_from_slice(&trial);
         }
     }

@@ -32,7 +32,7 @@ const MIN_DIAGONAL: f64 = 1e-12;
 /// Converged when no parameter moves by more than this relative to `|value| + 1`.
 const STEP_TOLERANCE: f64 = 1e-11;
 /// Converged when an accepted step lowers the cost by less than this fraction.
-const FUNCTION_TOLERANCE: f64 = 1e-12;
+const FUNCTION_TOLERANCE: f64 = 1e-7;
 /// Converged when the mean squared residual is below this (pixels squared): exact data.
 const ZERO_COST_PX2: f64 = 1e-22;
 
@@ -104,6 +104,9 @@ pub struct Solution {
     pub null_directions: Vec<DVector<f64>>,
     /// Per view, the unscaled covariance of the local pose step `(dw, dt)`.
     pub pose_cov: Vec<Option<Matrix6<f64>>>,
+    /// Per view, projected minus measured pixel of every corner at the solution (empty when the solution
+    /// could not be linearised; then compute them with [`super::outliers::residuals`]).
+    pub residuals: Vec<Vec<Option<Vector2<f64>>>>,
 }
 
 /// The normal-equation blocks of one view.
@@ -115,8 +118,12 @@ struct ViewLin {
     v: Matrix6<f64>,
     g_cam: Vec<f64>,
     g_pose: Vector6<f64>,
+    cost: f64,
+    /// Projected minus measured pixel of every corner (inactive ones too), `None` where it does not project.
+    residuals: Vec<Option<Vector2<f64>>>,
 }
 
+#[cfg(test)]
 fn view_cost(model: &dyn CameraModel, params: &[f64], pose: &Pose, obs: &Obs, loss: Loss) -> Option<f64> {
     let mut cost = 0.0;
     for ((x, m), &on) in obs.object.iter().zip(obs.image).zip(obs.active) {
@@ -130,25 +137,53 @@ fn view_cost(model: &dyn CameraModel, params: &[f64], pose: &Pose, obs: &Obs, lo
 
 /// Linearises one view: `None` when a corner does not project.
 fn linearise_view(model: &dyn CameraModel, params: &[f64], pose: &Pose, obs: &Obs, loss: Loss) -> Option<ViewLin> {
+    // Fixed-size rows for the common sizes (the loops unroll and vectorise), any size otherwise.
+    match params.len() + 6 {
+        12 => linearise_view_m::<12>(model, params, pose, obs, loss),
+        13 => linearise_view_m::<13>(model, params, pose, obs, loss),
+        14 => linearise_view_m::<14>(model, params, pose, obs, loss),
+        15 => linearise_view_m::<15>(model, params, pose, obs, loss),
+        18 => linearise_view_m::<18>(model, params, pose, obs, loss),
+        m if m <= MAX_BLOCK => linearise_view_m::<MAX_BLOCK>(model, params, pose, obs, loss),
+        _ => None,
+    }
+}
+
+/// Largest camera block plus pose block handled (camera models with up to 26 parameters).
+const MAX_BLOCK: usize = 32;
+
+/// Linearises one view with rows of `M >= n + 6` entries (entries past `n + 6` stay zero).
+fn linearise_view_m<const M: usize>(
+    model: &dyn CameraModel,
+    params: &[f64],
+    pose: &Pose,
+    obs: &Obs,
+    loss: Loss,
+) -> Option<ViewLin> {
     let n = params.len();
     let m = n + 6;
-    let mut h = vec![0.0; m * m];
-    let mut g = vec![0.0; m];
+    let mut h = [[0.0f64; M]; M];
+    let mut g = [0.0f64; M];
     let mut jac = ProjectJacobians { d_point: Matrix2x3::zeros(), d_params: Matrix2xX::zeros(n) };
-    let mut j0 = vec![0.0; m];
-    let mut j1 = vec![0.0; m];
+    let mut j0 = [0.0f64; M];
+    let mut j1 = [0.0f64; M];
+    let mut cost = 0.0;
+    let mut residuals = Vec::with_capacity(obs.image.len());
     for ((x, meas), &on) in obs.object.iter().zip(obs.image).zip(obs.active) {
         if !on {
+            residuals.push(model.project(params, &pose.apply(x), None).map(|px| px - meas));
             continue;
         }
         let q = pose.rot * x;
         let px = model.project(params, &(q + pose.t), Some(&mut jac))?;
         let r = px - meas;
-        let (_, w) = loss.eval(r.norm_squared());
+        residuals.push(Some(r));
+        let (rho, w) = loss.eval(r.norm_squared());
+        cost += rho;
         let d = &jac.d_point;
         for (row, j) in [&mut j0, &mut j1].into_iter().enumerate() {
-            for k in 0..n {
-                j[k] = jac.d_params[(row, k)];
+            for (k, jk) in j.iter_mut().enumerate().take(n) {
+                *jk = jac.d_params[(row, k)];
             }
             let dr = Vector3::new(d[(row, 0)], d[(row, 1)], d[(row, 2)]);
             let rot = q.cross(&dr);
@@ -156,37 +191,33 @@ fn linearise_view(model: &dyn CameraModel, params: &[f64], pose: &Pose, obs: &Ob
             j[n + 3..n + 6].copy_from_slice(dr.as_slice());
         }
         let (r0, r1) = (w * r.x, w * r.y);
-        for a in 0..m {
-            let (a0, a1) = (w * j0[a], w * j1[a]);
+        for a in 0..M {
             g[a] += j0[a] * r0 + j1[a] * r1;
-            let row = &mut h[a * m..(a + 1) * m];
-            for b in a..m {
+        }
+        // Upper triangle of w J^T J.
+        for a in 0..M {
+            let (a0, a1) = (w * j0[a], w * j1[a]);
+            let row = &mut h[a];
+            for b in a..M {
                 row[b] += a0 * j0[b] + a1 * j1[b];
             }
         }
     }
     let mut u = vec![0.0; n * n];
     let mut wmat = vec![0.0; n * 6];
-    let mut v = Matrix6::zeros();
-    for a in 0..m {
-        for b in a..m {
-            let val = h[a * m + b];
-            match (a < n, b < n) {
-                (true, true) => {
-                    u[a * n + b] = val;
-                    u[b * n + a] = val;
-                }
-                (true, false) => wmat[a * 6 + (b - n)] = val,
-                _ => {
-                    v[(a - n, b - n)] = val;
-                    v[(b - n, a - n)] = val;
-                }
-            }
+    for a in 0..n {
+        for b in a..n {
+            u[a * n + b] = h[a][b];
+            u[b * n + a] = h[a][b];
+        }
+        for b in 0..6 {
+            wmat[a * 6 + b] = h[a][n + b];
         }
     }
-    let g_pose = Vector6::from_iterator(g[n..].iter().copied());
-    g.truncate(n);
-    Some(ViewLin { u, w: wmat, v, g_cam: g, g_pose })
+    let v = Matrix6::from_fn(|a, b| if a <= b { h[n + a][n + b] } else { h[n + b][n + a] });
+    let g_pose = Vector6::from_fn(|a, _| g[n + a]);
+    debug_assert!(m <= M);
+    Some(ViewLin { u, w: wmat, v, g_cam: g[..n].to_vec(), g_pose, cost: 0.5 * cost, residuals })
 }
 
 /// The blocks reduced to the free camera parameters.
@@ -196,9 +227,14 @@ struct Linearised {
     w: Vec<DMatrix<f64>>,
     v: Vec<Matrix6<f64>>,
     gp: Vec<Vector6<f64>>,
+    /// `1/2 sum rho` at the linearisation point.
+    cost: f64,
+    /// Per view, the residuals of every corner.
+    residuals: Vec<Vec<Option<Vector2<f64>>>>,
 }
 
 impl Problem<'_> {
+    #[cfg(test)]
     fn cost(&self, params: &[f64], poses: &[Pose]) -> Option<f64> {
         let costs: Option<Vec<f64>> = self
             .views
@@ -221,18 +257,22 @@ impl Problem<'_> {
         let map = &self.layout.map;
         let mut u_full = DMatrix::zeros(n, n);
         let mut g_full = DVector::zeros(n);
+        let mut cost = 0.0;
         let mut w = Vec::with_capacity(lins.len());
         let mut v = Vec::with_capacity(lins.len());
         let mut gp = Vec::with_capacity(lins.len());
+        let mut residuals = Vec::with_capacity(lins.len());
         let mt = map.transpose();
         for l in lins {
+            residuals.push(l.residuals);
             u_full += DMatrix::from_row_slice(n, n, &l.u);
             g_full += DVector::from_column_slice(&l.g_cam);
+            cost += l.cost;
             w.push(&mt * DMatrix::from_row_slice(n, 6, &l.w));
             v.push(l.v);
             gp.push(l.g_pose);
         }
-        Some(Linearised { u: &mt * u_full * map, g: &mt * g_full, w, v, gp })
+        Some(Linearised { u: &mt * u_full * map, g: &mt * g_full, w, v, gp, cost, residuals })
     }
 
     /// `1/2 sum rho` over all views (tests).
@@ -266,27 +306,27 @@ impl Problem<'_> {
         let corners = self.num_corners().max(1) as f64;
         let mut lambda = INITIAL_LAMBDA;
         let mut nu = 2.0;
-        let initial_cost = self.cost(&params, &poses).unwrap_or(f64::INFINITY);
+        // Every trial point is linearised at once (one pass over the corners gives its cost and, when it is
+        // accepted, the next normal equations), so `current` is always the linearisation at `params, poses`.
+        let mut current = self.linearise(&params, &poses);
+        let initial_cost = current.as_ref().map_or(f64::INFINITY, |l| l.cost);
         let mut cost = initial_cost;
         let mut converged = false;
         let mut reason = format!("stopped after {max_iterations} iterations without meeting a convergence test");
         let mut iterations = 0;
-        if !cost.is_finite() {
+        if current.is_none() {
             reason = "a corner does not project at the starting point".into();
         }
-        'outer: while iterations < max_iterations && cost.is_finite() {
+        'outer: while iterations < max_iterations {
+            let Some(lin) = current.as_ref() else { break };
             if 2.0 * cost / corners < ZERO_COST_PX2 {
                 converged = true;
                 reason = "residuals at rounding level (exact data)".into();
                 break;
             }
-            let Some(lin) = self.linearise(&params, &poses) else {
-                reason = "a corner stopped projecting".into();
-                break;
-            };
             iterations += 1;
             loop {
-                let Some(step) = damped_step(&lin, lambda) else {
+                let Some(step) = damped_step(lin, lambda) else {
                     lambda *= nu;
                     nu *= 2.0;
                     if lambda > MAX_LAMBDA {
@@ -298,7 +338,8 @@ impl Problem<'_> {
                 let dparams = &self.layout.map * &step.cam;
                 let new_params: Vec<f64> = params.iter().zip(dparams.iter()).map(|(p, d)| p + d).collect();
                 let new_poses: Vec<Pose> = poses.iter().zip(&step.poses).map(|(p, d)| p.moved(d)).collect();
-                let new_cost = self.cost(&new_params, &new_poses).unwrap_or(f64::INFINITY);
+                let trial = self.linearise(&new_params, &new_poses);
+                let new_cost = trial.as_ref().map_or(f64::INFINITY, |l| l.cost);
                 let rho = (cost - new_cost) / step.predicted.max(f64::MIN_POSITIVE);
                 if new_cost.is_finite() && new_cost <= cost && rho > 0.0 {
                     let small = step_is_small(&params, dparams.as_slice(), &step, &poses);
@@ -306,6 +347,7 @@ impl Problem<'_> {
                     params = new_params;
                     poses = new_poses;
                     cost = new_cost;
+                    current = trial;
                     lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
                     nu = 2.0;
                     if small {
@@ -329,7 +371,9 @@ impl Problem<'_> {
                 }
             }
         }
-        let (cov_free, null_directions, pose_cov) = match self.linearise(&params, &poses) {
+        let mut lin = current;
+        let residuals = lin.as_mut().map(|l| std::mem::take(&mut l.residuals)).unwrap_or_default();
+        let (cov_free, null_directions, pose_cov) = match lin {
             Some(lin) => covariance(&lin),
             None => (None, Vec::new(), vec![None; poses.len()]),
         };
@@ -344,6 +388,7 @@ impl Problem<'_> {
             cov_free,
             null_directions,
             pose_cov,
+            residuals,
         }
     }
 }
@@ -438,8 +483,11 @@ fn scaled_pseudo_inverse(s: &DMatrix<f64>) -> (DMatrix<f64>, Vec<DVector<f64>>) 
     (DMatrix::from_fn(n, n, |i, j| inv[(i, j)] * d[i] * d[j]), null)
 }
 
+/// The covariance outputs: camera block, undetermined directions, pose blocks.
+type Covariances = (Option<DMatrix<f64>>, Vec<DVector<f64>>, Vec<Option<Matrix6<f64>>>);
+
 /// Unscaled covariances from the undamped blocks.
-fn covariance(lin: &Linearised) -> (Option<DMatrix<f64>>, Vec<DVector<f64>>, Vec<Option<Matrix6<f64>>>) {
+fn covariance(lin: &Linearised) -> Covariances {
     let nf = lin.u.nrows();
     let mut s = lin.u.clone();
     let mut ys = Vec::with_capacity(lin.v.len());

@@ -27,6 +27,7 @@ pub mod loss;
 pub mod outliers;
 pub mod params;
 pub mod report;
+pub mod truth;
 pub mod zhang;
 
 #[cfg(test)]
@@ -442,7 +443,7 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
     // 4-5. Solve, flag, set aside, solve again.
     let mut rounds = 0;
     let mut initial_rms = None;
-    let (solution, used_idx) = loop {
+    let solution_and_residuals = loop {
         rounds += 1;
         let used_idx: Vec<usize> = (0..views.len()).filter(|&i| states[i].usable && states[i].pose.is_some()).collect();
         if used_idx.len() < MIN_VIEWS {
@@ -458,7 +459,7 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
             loss: opts.loss,
         };
         let poses: Vec<Pose> = used_idx.iter().filter_map(|&i| states[i].pose).collect();
-        let sol = problem.solve(params.clone(), poses, opts.max_iterations);
+        let mut sol = problem.solve(params.clone(), poses, opts.max_iterations);
         if initial_rms.is_none() {
             initial_rms = Some((2.0 * sol.initial_cost / problem.num_corners().max(1) as f64).sqrt());
         }
@@ -466,10 +467,11 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
         for (&i, p) in used_idx.iter().zip(&sol.poses) {
             states[i].pose = Some(*p);
         }
-        let residuals: Vec<Vec<Option<Vector2<f64>>>> = used_idx
-            .iter()
-            .map(|&i| outliers::residuals(model, &params, &states[i].pose, &views[i]))
-            .collect();
+        let residuals: Vec<Vec<Option<Vector2<f64>>>> = if sol.residuals.len() == used_idx.len() {
+            std::mem::take(&mut sol.residuals)
+        } else {
+            used_idx.iter().map(|&i| outliers::residuals(model, &params, &states[i].pose, &views[i])).collect()
+        };
         let actives: Vec<&[bool]> = used_idx.iter().map(|&i| states[i].active.as_slice()).collect();
         let flags = outliers::find(&residuals, &actives);
         let mut changed = false;
@@ -499,15 +501,21 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
             }
         }
         if !changed {
-            break (sol, used_idx);
+            break (sol, used_idx, residuals);
         }
     };
+    let (solution, used_idx, used_residuals) = solution_and_residuals;
+    let mut final_res: Vec<Option<Vec<Option<Vector2<f64>>>>> = vec![None; views.len()];
+    for (&i, r) in used_idx.iter().zip(used_residuals) {
+        final_res[i] = Some(r);
+    }
 
     // 6. Covariance.
     let mut used_corners = 0usize;
     let mut sum_sq = 0.0;
     for &i in &used_idx {
-        for (r, &on) in outliers::residuals(model, &params, &states[i].pose, &views[i]).iter().zip(&states[i].active) {
+        let res = final_res[i].as_deref().unwrap_or(&[]);
+        for (r, &on) in res.iter().zip(&states[i].active) {
             if let (Some(r), true) = (r, on) {
                 sum_sq += r.norm_squared();
                 used_corners += 1;
@@ -568,19 +576,25 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
 
     // Views set aside: refit their pose with the final camera to report their error.
     let mut results = Vec::with_capacity(views.len());
+    let mut slot = vec![None; views.len()];
+    for (k, &i) in used_idx.iter().enumerate() {
+        slot[i] = Some(k);
+    }
     for (i, (v, st)) in views.iter().zip(&states).enumerate() {
-        let used = used_idx.contains(&i);
+        let used = slot[i].is_some();
         let mut pose = st.pose;
         let mut pose_std = None;
-        if used {
-            let k = used_idx.iter().position(|&j| j == i).unwrap_or(0);
+        if let Some(k) = slot[i] {
             pose_std = solution.pose_cov.get(k).copied().flatten().map(|c| {
                 std::array::from_fn(|d| (c[(d, d)] * sigma2).max(0.0).sqrt())
             });
         } else if let Some(p) = pose {
             pose = refit_pose(model, &params, v, &vec![true; v.image.len()], p, opts);
         }
-        let residuals = outliers::residuals(model, &params, &pose, v);
+        let residuals = match final_res[i].take() {
+            Some(r) if used => r,
+            _ => outliers::residuals(model, &params, &pose, v),
+        };
         let rms = {
             let (mut s, mut c) = (0.0, 0usize);
             for (r, &on) in residuals.iter().zip(&st.active) {

@@ -126,7 +126,7 @@ pub fn intrinsics_from_homographies(
     let condition = if sv(k - 1) > 0.0 { sv(1) / sv(k - 1) } else { 0.0 };
     let unobservable = "the views do not determine the focal length and principal point: are all views \
         fronto-parallel (board facing the camera squarely)? Tilt the board by 20 to 50 degrees about different axes";
-    if !(condition >= MIN_CONDITION) {
+    if condition.is_nan() || condition < MIN_CONDITION {
         return Err(Error::Degenerate(format!(
             "{unobservable} (condition {condition:.2e} of Zhang's system is below {MIN_CONDITION:.0e})"
         )));
@@ -149,7 +149,8 @@ pub fn intrinsics_from_homographies(
     }
     let v0 = (b12 * b13 - b11 * b23) / den;
     let lambda = b33 - (b13 * b13 + v0 * (b12 * b13 - b11 * b23)) / b11;
-    if !(lambda / b11 > 0.0) {
+    let ratio = lambda / b11;
+    if ratio.is_nan() || ratio <= 0.0 {
         return Err(bad());
     }
     let alpha = (lambda / b11).sqrt();

@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Solve time, rigcal vs OpenCV calibrateCamera, on the same synthetic corners (issue 3, item 4).
+#
+# Usage: bench/solve_vs_opencv.sh [--no-build] [--repeat R] [VIEWS...]      (default views 13 100 500)
+#
+# `cargo run --release --example bench_solve` draws the views (10x10 board, 30 mm squares, the default
+# pinhole-radtan5 camera 640x480, poses tilted up to 50 degrees, seed 1, corner noise 0.2 px), times
+# rigcal::calib::calibrate on them (closed form, linear distortion start, Levenberg-Marquardt, outlier checks
+# and covariance: the whole call) and writes the corners to OUT/corners-N.json; bench/calib_vs_opencv.py then
+# times cv2.calibrateCamera (default flags, 5 coefficients) on the same files. Both single-threaded
+# (RAYON_NUM_THREADS=1, cv2.setNumThreads(1)), median of R runs. Prints a markdown table.
+# Environment: OUT (default /tmp/rigcal-bench/solve).
+set -euo pipefail
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$ROOT"
+OUT=${OUT:-/tmp/rigcal-bench/solve}
+BUILD=1 REPEAT=5
+VIEWS=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --no-build) BUILD=0 ;;
+    --repeat) REPEAT=$2; shift ;;
+    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+    *) VIEWS+=("$1") ;;
+  esac
+  shift
+done
+[ "${#VIEWS[@]}" -gt 0 ] || VIEWS=(13 100 500)
+[ "$BUILD" = 0 ] || CARGO_BUILD_JOBS=1 cargo build --release --example bench_solve >&2
+mkdir -p "$OUT"
+RAYON_NUM_THREADS=1 target/release/examples/bench_solve --out "$OUT" --repeat "$REPEAT" "${VIEWS[@]}" >"$OUT/rigcal.jsonl"
+files=(); for n in "${VIEWS[@]}"; do files+=("$OUT/corners-$n.json"); done
+python3 bench/calib_vs_opencv.py corners "${files[@]}" --repeat "$REPEAT" >"$OUT/opencv.jsonl"
+python3 - "$OUT" <<'PY'
+import json, sys
+out = sys.argv[1]
+r = {d["views"]: d for d in map(json.loads, open(f"{out}/rigcal.jsonl"))}
+o = {d["views"]: d for d in map(json.loads, open(f"{out}/opencv.jsonl"))}
+print("| views | rigcal ms | OpenCV ms | speed-up | rigcal RMS px | OpenCV RMS px | rigcal fx | OpenCV fx |")
+print("|---|---|---|---|---|---|---|---|")
+for n in sorted(r):
+    a, b = r[n], o[n]
+    print(f"| {n} | {a['ms']:.1f} | {b['ms']:.1f} | {b['ms']/a['ms']:.1f}x | {a['rms_px']:.5f} | {b['rms_px']:.5f} "
+          f"| {a['fx']:.4f} | {b['fx']:.4f} |")
+PY

@@ -1,0 +1,393 @@
+//! `rigcal calibrate`: from a folder of board images (or given corners) to a calibration file and a report.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{bail, Context, Result};
+use clap::Parser;
+use rigcal::board::{Board, BoardSize};
+use rigcal::calib::report::ReportView;
+use rigcal::calib::{calibrate, CalibOptions, CalibReport, CalibView, Calibration, FixedParam, Loss};
+use rigcal::calibfile::{self, CalibrationFile};
+use rigcal::camera::ModelKind;
+use rigcal::detect::{detect_files, DetectOptions, DetectionReport};
+
+/// Calibrate one camera from images of a checkerboard, or from given corners.
+///
+/// From images: `rigcal calibrate FOLDER --board 9x6 --square 0.030 -o camera.yaml`. From corners measured
+/// elsewhere: `rigcal calibrate --corners data1.txt data2.txt ... --model-points Model.txt --size 640x480 -o
+/// camera.yaml` (text files of u v pairs, see docs/calibrate.md). Exit status 0 on success, 2 on an error.
+#[derive(Parser, Debug)]
+pub struct Args {
+    /// Image files or folders of images (not recursive).
+    inputs: Vec<PathBuf>,
+    /// Board size in inner corners, COLSxROWS (OpenCV's 9x6 board has 10x7 squares).
+    #[arg(long, value_parser = parse_board)]
+    board: Option<BoardSize>,
+    /// Square side in metres (poses and the file's provenance use it; intrinsics do not depend on it).
+    #[arg(long)]
+    square: Option<f64>,
+    /// Camera model (see `rigcal models`).
+    #[arg(long, default_value = "pinhole-radtan5")]
+    model: String,
+    /// Output calibration file (YAML, written atomically).
+    #[arg(short, long)]
+    out: PathBuf,
+    /// Also write the JSON report here (per-view and per-corner residuals, outliers, standard deviations).
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Use these detections (JSON of `rigcal detect --json`, or bench/opencv_detect.py) instead of detecting.
+    #[arg(long, conflicts_with = "corners")]
+    detections: Option<PathBuf>,
+    /// Corner files, one per view: measured pixels as u v pairs (instead of images).
+    #[arg(long, num_args = 1.., requires = "model_points")]
+    corners: Vec<PathBuf>,
+    /// Board points X Y (any unit, Z = 0) of the corner files, in the same order.
+    #[arg(long, requires = "corners")]
+    model_points: Option<PathBuf>,
+    /// Image size WIDTHxHEIGHT (needed with --corners).
+    #[arg(long)]
+    size: Option<String>,
+    /// Hold parameters fixed: NAME (at its default start: cx, cy at the image centre, skew and distortion at 0)
+    /// or NAME=VALUE; repeat or separate by commas (e.g. --fix k3 --fix cx=320,cy=240).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    fix: Vec<String>,
+    /// Hold fy/fx at this ratio (1 when given without a value).
+    #[arg(long, num_args = 0..=1, default_missing_value = "1")]
+    fix_aspect: Option<f64>,
+    /// Hold the principal point at the image centre ((W-1)/2, (H-1)/2).
+    #[arg(long)]
+    fix_principal_point: bool,
+    /// Robust loss: huber:SCALE_PX or cauchy:SCALE_PX (default: plain least squares).
+    #[arg(long)]
+    loss: Option<String>,
+    /// Keep outlier views in the solve (they are still flagged in the report).
+    #[arg(long)]
+    keep_outlier_views: bool,
+    /// Leave outlier corners out of the solve (by default they are only flagged).
+    #[arg(long)]
+    drop_outlier_corners: bool,
+    /// Ground truth of a rendered set (`ground_truth.json` of `rigcal synth`): print the parameter errors, their
+    /// ratio to the standard deviations and the mean projection error over the image.
+    #[arg(long)]
+    truth: Option<PathBuf>,
+    /// Name of the camera in the file.
+    #[arg(long, default_value = "cam0")]
+    name: String,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Print only the summary line.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// `println!` that ignores a closed stdout (`rigcal calibrate ... | head` must not panic).
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
+fn parse_board(s: &str) -> Result<BoardSize, String> {
+    s.parse::<BoardSize>().map_err(|e| e.to_string())
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let bad = || format!("invalid --size '{s}': expected WIDTHxHEIGHT, for example 640x480");
+    let (w, h) = s.split_once(['x', 'X']).with_context(bad)?;
+    let (w, h): (u32, u32) = (w.trim().parse().with_context(bad)?, h.trim().parse().with_context(bad)?);
+    if w == 0 || h == 0 {
+        bail!(bad());
+    }
+    Ok((w, h))
+}
+
+fn parse_loss(s: &str) -> Result<Loss> {
+    let bad = || format!("invalid --loss '{s}': expected huber:SCALE_PX or cauchy:SCALE_PX, for example huber:1.0");
+    let (kind, scale) = s.split_once(':').with_context(bad)?;
+    let scale: f64 = scale.trim().parse().with_context(bad)?;
+    let loss = match kind {
+        "huber" => Loss::Huber(scale),
+        "cauchy" => Loss::Cauchy(scale),
+        _ => bail!(bad()),
+    };
+    loss.check()?;
+    Ok(loss)
+}
+
+fn parse_fixed(items: &[String]) -> Result<Vec<FixedParam>> {
+    items
+        .iter()
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| match s.split_once('=') {
+            Some((n, v)) => {
+                let v: f64 = v.trim().parse().with_context(|| format!("--fix {s}: '{v}' is not a number"))?;
+                if !v.is_finite() {
+                    bail!("--fix {s}: the value must be finite");
+                }
+                Ok(FixedParam::at(n.trim(), v))
+            }
+            None => Ok(FixedParam::new(s.trim())),
+        })
+        .collect()
+}
+
+/// The fields of a detection JSON that calibration needs (`rigcal detect --json`, `bench/opencv_detect.py`).
+#[derive(serde::Deserialize)]
+struct DetectionsFile {
+    board: BoardSize,
+    images: Vec<DetectedImage>,
+}
+
+#[derive(serde::Deserialize)]
+struct DetectedImage {
+    file: String,
+    #[serde(default)]
+    width: usize,
+    #[serde(default)]
+    height: usize,
+    found: bool,
+    #[serde(default)]
+    corners: Vec<[f64; 2]>,
+    #[serde(default)]
+    note: Option<String>,
+    #[serde(default)]
+    error: Option<String>,
+}
+
+impl DetectionsFile {
+    fn into_report(self) -> DetectionReport {
+        DetectionReport {
+            board: self.board,
+            images: self
+                .images
+                .into_iter()
+                .map(|i| rigcal::detect::ImageDetection {
+                    file: i.file,
+                    width: i.width,
+                    height: i.height,
+                    found: i.found,
+                    corners: i.corners,
+                    ms: 0.0,
+                    load_ms: 0.0,
+                    note: i.note,
+                    error: i.error,
+                })
+                .collect(),
+        }
+    }
+}
+
+/// Views, the files without a board (with the reason) and the image size.
+type DetectedViews = (Vec<CalibView>, Vec<(String, String)>, (u32, u32));
+
+/// Views from a detection report: found boards only; the others are returned as (file, note).
+fn views_from_detections(report: &DetectionReport, board: &Board) -> Result<DetectedViews> {
+    let mut views = Vec::new();
+    let mut missing = Vec::new();
+    let mut size = None;
+    for img in &report.images {
+        if !img.found || img.corners.len() != board.size().count() {
+            let why = img.error.clone().or_else(|| img.note.clone()).unwrap_or_else(|| "board not found".into());
+            missing.push((img.file.clone(), format!("board not found: {why}")));
+            continue;
+        }
+        let s = (img.width as u32, img.height as u32);
+        match size {
+            None => size = Some(s),
+            Some(t) if t != s => bail!(
+                "{}: image size {}x{} differs from the first image's {}x{}: one calibration is for one camera",
+                img.file,
+                s.0,
+                s.1,
+                t.0,
+                t.1
+            ),
+            _ => {}
+        }
+        views.push(CalibView {
+            name: img.file.clone(),
+            object: board.corners(),
+            image: img.corners.iter().map(|c| nalgebra::Vector2::new(c[0], c[1])).collect(),
+        });
+    }
+    let size = size.with_context(|| format!("the board {} was found in none of the {} images", board.size(), report.images.len()))?;
+    Ok((views, missing, size))
+}
+
+pub fn run(args: Args) -> Result<ExitCode> {
+    if let Some(t) = args.threads {
+        if t == 0 {
+            bail!("--threads must be at least 1");
+        }
+        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("cannot start the worker threads")?;
+    }
+    // Output folders must exist before any work (and before either file is written).
+    for p in std::iter::once(&args.out).chain(args.report.as_ref()) {
+        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        if !dir.is_dir() {
+            bail!("{}: the folder {} does not exist", p.display(), dir.display());
+        }
+    }
+    let model = ModelKind::from_name(&args.model)?;
+    let loss = args.loss.as_deref().map(parse_loss).transpose()?;
+    let mut fixed = parse_fixed(&args.fix)?;
+    if args.fix_principal_point {
+        fixed.retain(|f| f.name != "cx" && f.name != "cy");
+        fixed.push(FixedParam::new("cx"));
+        fixed.push(FixedParam::new("cy"));
+    }
+    // The views.
+    let (views, missing, (w, h), board) = if !args.corners.is_empty() {
+        if !args.inputs.is_empty() {
+            bail!("give either images or --corners, not both");
+        }
+        let Some(mp) = &args.model_points else { bail!("--corners needs --model-points") };
+        let (w, h) = parse_size(args.size.as_deref().context("--corners needs --size WIDTHxHEIGHT")?)?;
+        let views = rigcal::calib::corner_files::load_corner_views(&args.corners, mp)?;
+        (views, Vec::new(), (w, h), None)
+    } else {
+        let size = args.board.context("--board COLSxROWS is needed with images (or give --corners)")?;
+        let square = args.square.context("--square METRES is needed with images")?;
+        let board = Board::new(size, square)?;
+        let report = match &args.detections {
+            Some(p) => {
+                if !args.inputs.is_empty() {
+                    bail!("give either images or --detections, not both");
+                }
+                let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
+                let det: DetectionsFile =
+                    serde_json::from_str(&text).with_context(|| format!("{}: not a detection JSON", p.display()))?;
+                let det = det.into_report();
+                if det.board != size {
+                    bail!("{}: detections of a {} board, not {size}", p.display(), det.board);
+                }
+                det
+            }
+            None => {
+                if args.inputs.is_empty() {
+                    bail!("give image files or folders (or --corners, or --detections)");
+                }
+                detect_files(&args.inputs, size, &DetectOptions::default(), &|_| {})?
+            }
+        };
+        let (views, missing, wh) = views_from_detections(&report, &board)?;
+        let wh = match &args.size {
+            Some(s) => parse_size(s)?,
+            None => wh,
+        };
+        (views, missing, wh, Some(board))
+    };
+    let mut opts = CalibOptions::new(model, w, h);
+    opts.fixed = fixed;
+    opts.aspect = args.fix_aspect;
+    if let Some(l) = loss {
+        opts.loss = l;
+    }
+    opts.drop_outlier_views = !args.keep_outlier_views;
+    opts.drop_outlier_corners = args.drop_outlier_corners;
+    let cal = calibrate(&views, &opts)?;
+    let file = CalibrationFile::from_calibration(&cal, &args.name, board.as_ref());
+    let mut file = file;
+    file.provenance.views_total += missing.len();
+    // The report first: a calibration file is only written once its report is.
+    if let Some(path) = &args.report {
+        let mut report = CalibReport::new(&cal, &args.name);
+        for (f, note) in &missing {
+            report.views.push(ReportView {
+                file: f.clone(),
+                used: false,
+                outlier: false,
+                note: Some(note.clone()),
+                rms_px: None,
+                max_px: None,
+                corners: 0,
+                cam_from_board: None,
+                pose_std: None,
+                residuals: Vec::new(),
+                outlier_corners: Vec::new(),
+                dropped_corners: Vec::new(),
+            });
+        }
+        report.views_total += missing.len();
+        let text = serde_json::to_string_pretty(&report)?;
+        rigcal::fsutil::write_atomic(path, text.as_bytes())?;
+    }
+    calibfile::save(&args.out, &file)?;
+    print_summary(&cal, &missing, &args.out, args.report.as_deref(), args.quiet);
+    if let Some(t) = &args.truth {
+        print_truth(&cal, t)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_truth(cal: &Calibration, path: &Path) -> Result<()> {
+    let truth = rigcal::synth::load_truth(path)?;
+    let cam = truth.cameras.first().context("the ground truth has no camera")?.camera()?;
+    let c = rigcal::calib::truth::compare(cal, &cam);
+    out!(
+        "against {}: mean projection error {:.4} px over the image (max {:.4} px, {} pixels)",
+        path.display(),
+        c.mean_px,
+        c.max_px,
+        c.pixels
+    );
+    let items: Vec<String> = c
+        .params
+        .iter()
+        .map(|(n, e, z)| match z {
+            Some(z) => format!("{n} {e:+.3e} ({z:+.1} std)"),
+            None => format!("{n} {e:+.3e}"),
+        })
+        .collect();
+    out!("  errors: {}", items.join(", "));
+    Ok(())
+}
+
+/// Number of worst views listed.
+const WORST_VIEWS: usize = 3;
+
+fn print_summary(cal: &Calibration, missing: &[(String, String)], out: &Path, report: Option<&Path>, quiet: bool) {
+    let cam = &cal.camera;
+    let corners: usize = cal.views.iter().filter(|v| v.used).map(|v| v.residuals.len() - v.dropped_corners.len()).sum();
+    out!(
+        "calibrated {} {}x{} from {}/{} views ({corners} corners) in {:.1} ms: RMS {:.4} px",
+        cam.model.name(),
+        cam.width,
+        cam.height,
+        cal.views_used(),
+        cal.views.len() + missing.len(),
+        cal.solver.ms,
+        cal.rms_px
+    );
+    if quiet {
+        return;
+    }
+    for ((n, v), s) in cam.model.param_names().iter().zip(&cam.params).zip(&cal.std) {
+        let held = if *s == 0.0 { " (fixed)" } else { "" };
+        out!("  {n:<5} = {v:>12.6} +- {s:.6}{held}");
+    }
+    let mut worst: Vec<_> = cal.views.iter().filter(|v| v.used).filter_map(|v| Some((v.rms_px?, &v.name))).collect();
+    worst.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let list: Vec<String> = worst.iter().take(WORST_VIEWS).map(|(r, n)| format!("{n} {r:.3} px")).collect();
+    out!("worst views: {}", list.join(", "));
+    for v in cal.views.iter().filter(|v| !v.used || v.outlier) {
+        out!("  {}: {}", v.name, v.note.as_deref().unwrap_or("not used"));
+    }
+    for (f, n) in missing {
+        out!("  {f}: {n}");
+    }
+    let flagged: usize = cal.views.iter().map(|v| v.outlier_corners.len()).sum();
+    if flagged > 0 {
+        out!("{flagged} outlier corner(s) flagged (see the report)");
+    }
+    for w in &cal.warnings {
+        out!("warning: {w}");
+    }
+    match report {
+        Some(r) => out!("wrote {} and {}", out.display(), r.display()),
+        None => out!("wrote {}", out.display()),
+    }
+}

@@ -1,0 +1,273 @@
+//! The calibration file: native YAML with a schema version, read by every consumer (`docs/file-format.md`).
+//!
+//! ```yaml
+//! rigcal_calibration: 1                 # schema version
+//! cameras:
+//!   - name: cam0
+//!     model: pinhole-radtan5            # registry name (rigcal models)
+//!     image_size: [640, 480]            # width, height in pixels
+//!     params: {fx: 536.1, fy: 536.0, cx: 342.4, cy: 235.5, k1: -0.265, k2: -0.047, p1: 0.0018, p2: -0.0003, k3: 0.25}
+//!     std: {fx: 0.9, ...}               # optional: standard deviations, same names
+//!     cam_from_rig: {R: [[1, 0, 0], [0, 1, 0], [0, 0, 1]], t: [0, 0, 0]}   # optional
+//! provenance:
+//!   rigcal_version: 0.1.0
+//!   date: 2026-12-12T07:40:00Z
+//!   board: {cols: 9, rows: 6, square: 0.03}     # optional (absent for corner files)
+//!   views_used: 13
+//!   views_total: 13
+//!   rms_px: 0.39
+//! ```
+//! Written with `serde-saphyr` (pure Rust, maintained, budgets against alias bombs; `serde_yaml` is archived).
+//! [`save`] writes atomically; [`load`] checks the version, the models and that every parameter is present and
+//! finite, naming the file in its errors.
+
+use std::path::Path;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use nalgebra::Isometry3;
+use serde::{Deserialize, Serialize};
+
+use crate::board::Board;
+use crate::camera::{Camera, ModelKind};
+use crate::error::{Error, Result};
+use crate::fsutil::write_atomic;
+use crate::synth::truth::ParamMap;
+use crate::transform::RigidFile;
+
+/// The schema version this rigcal writes and reads.
+pub const SCHEMA_VERSION: u32 = 1;
+/// Largest file accepted, bytes.
+pub const MAX_FILE_BYTES: u64 = 16 << 20;
+
+/// The whole file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationFile {
+    /// Schema version ([`SCHEMA_VERSION`]).
+    pub rigcal_calibration: u32,
+    /// The cameras, camera 0 first.
+    pub cameras: Vec<CameraEntry>,
+    /// Where the calibration comes from.
+    pub provenance: Provenance,
+}
+
+/// One camera.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraEntry {
+    /// Its name (`cam0`, `left`, ...).
+    pub name: String,
+    /// Registry name of the model.
+    pub model: String,
+    /// `[width, height]`, pixels.
+    pub image_size: [u32; 2],
+    /// Parameters by registry name.
+    pub params: ParamMap,
+    /// Standard deviations by name (a parameter missing here has no known standard deviation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub std: Option<ParamMap>,
+    /// The camera's pose in the rig, for rigs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cam_from_rig: Option<RigidFile>,
+}
+
+/// The board of the calibration.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProvenanceBoard {
+    /// Inner corners along a row.
+    pub cols: u32,
+    /// Inner corners along a column.
+    pub rows: u32,
+    /// Square side, metres.
+    pub square: f64,
+}
+
+/// Where a calibration comes from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Provenance {
+    /// Version of rigcal that wrote the file.
+    pub rigcal_version: String,
+    /// UTC date and time of the calibration, `YYYY-MM-DDTHH:MM:SSZ`.
+    pub date: String,
+    /// The board, when the views were images of a checkerboard.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub board: Option<ProvenanceBoard>,
+    /// Views used in the final solve.
+    pub views_used: usize,
+    /// Views given.
+    pub views_total: usize,
+    /// RMS reprojection error, pixels.
+    pub rms_px: f64,
+}
+
+impl CameraEntry {
+    /// The file entry of a camera, with optional standard deviations (NaN ones are left out) and rig pose.
+    pub fn new(name: &str, camera: &Camera, std: Option<&[f64]>, cam_from_rig: Option<&Isometry3<f64>>) -> Self {
+        let names = camera.model.param_names();
+        CameraEntry {
+            name: name.to_string(),
+            model: camera.model.name().to_string(),
+            image_size: [camera.width, camera.height],
+            params: ParamMap(names.iter().zip(&camera.params).map(|(n, v)| (n.to_string(), *v)).collect()),
+            std: std.map(|s| {
+                ParamMap(names.iter().zip(s).filter(|(_, v)| v.is_finite()).map(|(n, v)| (n.to_string(), *v)).collect())
+            }),
+            cam_from_rig: cam_from_rig.map(RigidFile::from),
+        }
+    }
+
+    /// The camera; errors name the camera.
+    pub fn camera(&self) -> Result<Camera> {
+        let bad = |r: String| Error::InvalidArgument(format!("camera {}: {r}", self.name));
+        let model = ModelKind::from_name(&self.model).map_err(|e| bad(e.to_string()))?;
+        let names = model.param_names();
+        if let Some((n, _)) = self.params.0.iter().find(|(n, _)| !names.contains(&n.as_str())) {
+            return Err(bad(format!("model {} has no parameter '{n}' (its parameters: {})", self.model, names.join(" "))));
+        }
+        let params = names
+            .iter()
+            .map(|n| self.params.get(n).ok_or_else(|| bad(format!("parameter {n} of model {} is missing", self.model))))
+            .collect::<Result<Vec<f64>>>()?;
+        let [w, h] = self.image_size;
+        if w == 0 || h == 0 {
+            return Err(bad(format!("image size {w}x{h} has no pixels")));
+        }
+        Camera::new(model, params, w, h).map_err(|e| bad(e.to_string()))
+    }
+}
+
+impl ProvenanceBoard {
+    /// From a board.
+    pub fn from_board(b: &Board) -> Self {
+        ProvenanceBoard { cols: b.cols, rows: b.rows, square: b.square }
+    }
+}
+
+impl CalibrationFile {
+    /// The file of a mono calibration: one camera named `name`, with standard deviations and provenance.
+    pub fn from_calibration(cal: &crate::calib::Calibration, name: &str, board: Option<&Board>) -> Self {
+        CalibrationFile {
+            rigcal_calibration: SCHEMA_VERSION,
+            cameras: vec![CameraEntry::new(name, &cal.camera, Some(&cal.std), None)],
+            provenance: Provenance {
+                rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
+                date: utc_now(),
+                board: board.map(ProvenanceBoard::from_board),
+                views_used: cal.views_used(),
+                views_total: cal.views.len(),
+                rms_px: cal.rms_px,
+            },
+        }
+    }
+
+    /// Checks the version and every camera.
+    pub fn validate(&self) -> Result<()> {
+        if self.rigcal_calibration != SCHEMA_VERSION {
+            return Err(Error::InvalidArgument(format!(
+                "schema version {} is not supported (this rigcal reads version {SCHEMA_VERSION})",
+                self.rigcal_calibration
+            )));
+        }
+        if self.cameras.is_empty() {
+            return Err(Error::InvalidArgument("no cameras".into()));
+        }
+        for (i, c) in self.cameras.iter().enumerate() {
+            c.camera()?;
+            if self.cameras[..i].iter().any(|o| o.name == c.name) {
+                return Err(Error::InvalidArgument(format!("two cameras are named '{}'", c.name)));
+            }
+            if let Some(r) = &c.cam_from_rig {
+                if !r.r.iter().flatten().chain(&r.t).all(|v| v.is_finite()) {
+                    return Err(Error::InvalidArgument(format!("camera {}: cam_from_rig is not finite", c.name)));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The camera named `name`.
+    pub fn camera(&self, name: &str) -> Result<Camera> {
+        self.cameras
+            .iter()
+            .find(|c| c.name == name)
+            .ok_or_else(|| {
+                Error::InvalidArgument(format!(
+                    "no camera '{name}' (cameras: {})",
+                    self.cameras.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
+                ))
+            })?
+            .camera()
+    }
+
+    /// The YAML text, headed by a comment.
+    pub fn to_yaml(&self) -> Result<String> {
+        let body = serde_saphyr::to_string(self)
+            .map_err(|e| Error::InvalidArgument(format!("cannot write the calibration file: {e}")))?;
+        Ok(format!("# rigcal calibration file (docs/file-format.md)\n{body}"))
+    }
+
+    /// Parses YAML text; `path` names the file in errors.
+    pub fn from_yaml(text: &str, path: &Path) -> Result<Self> {
+        let file: CalibrationFile = serde_saphyr::from_str(text).map_err(|e| Error::Parse {
+            path: path.to_path_buf(),
+            reason: format!("not a rigcal calibration file: {e}"),
+        })?;
+        file.validate().map_err(|e| Error::Parse { path: path.to_path_buf(), reason: e.to_string() })?;
+        Ok(file)
+    }
+}
+
+/// Reads and checks a calibration file.
+pub fn load(path: &Path) -> Result<CalibrationFile> {
+    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(Error::Parse {
+            path: path.to_path_buf(),
+            reason: format!("{} bytes is larger than the limit of {MAX_FILE_BYTES}", meta.len()),
+        });
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    CalibrationFile::from_yaml(&text, path)
+}
+
+/// Checks and writes a calibration file atomically.
+pub fn save(path: &Path, file: &CalibrationFile) -> Result<()> {
+    file.validate().map_err(|e| Error::InvalidArgument(format!("{}: {e}", path.display())))?;
+    write_atomic(path, file.to_yaml()?.as_bytes())
+}
+
+/// The current UTC time as `YYYY-MM-DDTHH:MM:SSZ`.
+pub fn utc_now() -> String {
+    let secs = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    utc_from_unix(secs)
+}
+
+/// A Unix time as `YYYY-MM-DDTHH:MM:SSZ` (proleptic Gregorian calendar, days-from-civil inverted).
+pub fn utc_from_unix(secs: u64) -> String {
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!("{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z", rem / 3600, rem % 3600 / 60, rem % 60)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unix_times_format_as_utc_dates() {
+        assert_eq!(utc_from_unix(0), "1970-01-01T00:00:00Z");
+        assert_eq!(utc_from_unix(951_782_400), "2000-02-29T00:00:00Z");
+        assert_eq!(utc_from_unix(1_700_000_000), "2023-11-14T22:13:20Z");
+    }
+}

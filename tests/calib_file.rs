@@ -1,0 +1,96 @@
+//! The calibration file: golden files, round trips, bad files.
+
+use std::path::Path;
+
+use rigcal::calibfile::{load, save, CalibrationFile, CameraEntry, Provenance, ProvenanceBoard, SCHEMA_VERSION};
+use rigcal::camera::{Camera, ModelKind};
+use rigcal::Error;
+
+fn fixture(name: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/calib").join(name)
+}
+
+/// The file of the golden fixture, built in code.
+fn golden() -> CalibrationFile {
+    let cam = Camera::new(
+        ModelKind::PinholeRadtan5,
+        vec![536.07, 536.01, 342.37, 235.53, -0.2651, -0.0466, 0.00183, -0.00031, 0.2522],
+        640,
+        480,
+    )
+    .unwrap();
+    let std = [0.81, 0.79, 0.52, 0.47, 0.0041, 0.052, 0.00012, 0.00011, f64::NAN];
+    let right = Camera::new(ModelKind::PinholeK1k2Skew, vec![832.5, 832.53, 303.959, 206.585, 0.2045, -0.228, 0.19], 640, 480)
+        .unwrap();
+    let rig = nalgebra::Isometry3::translation(-0.1, 0.0, 0.0);
+    CalibrationFile {
+        rigcal_calibration: SCHEMA_VERSION,
+        cameras: vec![CameraEntry::new("left", &cam, Some(&std), None), CameraEntry::new("right", &right, None, Some(&rig))],
+        provenance: Provenance {
+            rigcal_version: "0.1.0".into(),
+            date: "2026-12-12T07:40:00Z".into(),
+            board: Some(ProvenanceBoard { cols: 9, rows: 6, square: 0.03 }),
+            views_used: 13,
+            views_total: 13,
+            rms_px: 0.391,
+        },
+    }
+}
+
+#[test]
+fn golden_file_is_written_byte_for_byte() {
+    let text = golden().to_yaml().unwrap();
+    let path = fixture("golden_v1.yaml");
+    if std::env::var_os("RIGCAL_BLESS").is_some() {
+        std::fs::write(&path, &text).unwrap();
+    }
+    let expected = std::fs::read_to_string(&path).expect("fixtures/calib/golden_v1.yaml (RIGCAL_BLESS=1 writes it)");
+    assert_eq!(text, expected);
+}
+
+#[test]
+fn golden_file_loads_back() {
+    let file = load(&fixture("golden_v1.yaml")).unwrap();
+    assert_eq!(file, golden());
+    let cam = file.camera("left").unwrap();
+    assert_eq!(cam.param("k3"), Some(0.2522));
+    assert!(file.cameras[0].std.as_ref().unwrap().get("k3").is_none());
+    assert_eq!(file.camera("right").unwrap().model, ModelKind::PinholeK1k2Skew);
+    assert!(file.camera("middle").is_err());
+}
+
+#[test]
+fn save_then_load_round_trips_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("camera.yaml");
+    let mut file = golden();
+    file.cameras[0].params.0[0].1 = 536.0712345678901;
+    save(&path, &file).unwrap();
+    assert_eq!(load(&path).unwrap(), file);
+}
+
+#[test]
+fn bad_files_are_refused_with_the_file_named() {
+    for (name, needle) in [
+        ("bad_version.yaml", "schema version 2"),
+        ("bad_missing_param.yaml", "parameter k3"),
+        ("bad_unknown_model.yaml", "unknown camera model"),
+        ("bad_extra_param.yaml", "no parameter 'k9'"),
+        ("bad_syntax.yaml", "not a rigcal calibration file"),
+    ] {
+        let path = fixture(name);
+        let err = load(&path).unwrap_err();
+        let msg = err.to_string();
+        assert!(matches!(err, Error::Parse { .. }), "{name}: {msg}");
+        assert!(msg.contains(name) && msg.contains(needle), "{name}: {msg}");
+    }
+}
+
+#[test]
+fn an_unwritable_path_leaves_no_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("missing_dir/camera.yaml");
+    assert!(save(&path, &golden()).is_err());
+    assert!(!path.exists());
+    assert!(std::fs::read_dir(dir.path()).unwrap().all(|e| e.unwrap().file_name() == "missing_dir"));
+}

@@ -1,0 +1,40 @@
+//! Detect and calibrate the bundled rendered set `calib_sets/default` and compare with its ground truth (the
+//! README's main command, issue 3 item 3 in small).
+
+use std::path::Path;
+
+use rigcal::board::Board;
+use rigcal::calib::{calibrate, truth, CalibOptions, CalibView};
+use rigcal::detect::{detect_files, DetectOptions};
+use rigcal::synth::load_truth;
+
+#[test]
+fn default_set_calibrates_close_to_its_truth() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("calib_sets/default");
+    let gt = load_truth(&dir.join("ground_truth.json")).unwrap();
+    let true_cam = gt.cameras[0].camera().unwrap();
+    let board: Board = gt.board();
+    let report = detect_files(&[dir.clone()], board.size(), &DetectOptions::default(), &|_| {}).unwrap();
+    let views: Vec<CalibView> = report
+        .images
+        .iter()
+        .filter(|i| i.found)
+        .map(|i| CalibView {
+            name: i.file.clone(),
+            object: board.corners(),
+            image: i.corners.iter().map(|c| nalgebra::Vector2::new(c[0], c[1])).collect(),
+        })
+        .collect();
+    assert_eq!(views.len(), gt.views.len());
+    let cal = calibrate(&views, &CalibOptions::new(true_cam.model, true_cam.width, true_cam.height)).unwrap();
+    let c = truth::compare(&cal, &true_cam);
+    eprintln!("default set: RMS {:.4} px, mean projection error {:.4} px, {:?}", cal.rms_px, c.mean_px, c.params);
+    assert!(cal.rms_px < 0.05, "RMS {}", cal.rms_px);
+    assert!(c.mean_px < 0.2, "mean projection error {} px", c.mean_px);
+    // The reported standard deviations describe the errors (a detector bias would show as large ratios).
+    for (name, _, z) in &c.params {
+        if let Some(z) = z {
+            assert!(z.abs() < 4.0, "{name}: error of {z:.1} standard deviations");
+        }
+    }
+}
