@@ -24,7 +24,7 @@ fn calibrate_set(set: &str, prefix: &str, board: &str, square: f64) -> Option<Ca
     files.sort();
     let size: BoardSize = board.parse().unwrap();
     let b = Board::new(size, square).unwrap();
-    let report = detect_files(&files, size, &DetectOptions::default(), &|_| {}).expect("detect");
+    let report = detect_files(&files, size, &DetectOptions::precise(), &|_| {}).expect("detect");
     let (w, h) = (report.images[0].width as u32, report.images[0].height as u32);
     let views: Vec<CalibView> = report
         .images
@@ -81,9 +81,9 @@ fn kuka_handeye() {
     let Some(cal) = calibrate_set("kuka-handeye/kuka_2", "", "24x17", 0.015) else { return };
     assert_eq!(cal.views_used(), 28);
     assert!(rel(cal.camera.params[0], 1056.4) < 0.003, "fx {}", cal.camera.params[0]);
-    // The target is OpenCV SB's 0.082 px; rigcal's detector reaches OpenCV classic's 0.145 here (the
-    // solver on OpenCV SB's corners gives 0.074: docs/calibrate.md). Hold the measured figure.
-    assert!(cal.rms_px <= 0.150, "RMS {}", cal.rms_px);
+    // The target is OpenCV SB's 0.082 px, not met: rigcal's precise detector gives 0.103 (OpenCV classic
+    // 0.145; the solver on OpenCV SB's corners gives 0.074: docs/calibrate.md). Hold the measured figure.
+    assert!(cal.rms_px <= 0.105, "RMS {}", cal.rms_px);
 }
 
 #[test]
@@ -91,8 +91,7 @@ fn underwater_dome_air_and_water() {
     if let Some(cal) = calibrate_set("underwater-dome-8x6/air", "", "8x6", 0.03) {
         assert_eq!(cal.views_used(), 37);
         assert!(rel(cal.camera.params[0], 2417.9) < 0.003, "fx {}", cal.camera.params[0]);
-        // Target 0.243 (OpenCV); rigcal's corners give 0.266 (the solver on OpenCV's corners: 0.2426).
-        assert!(cal.rms_px <= 0.27, "air RMS {}", cal.rms_px);
+        assert!(cal.rms_px <= 0.243, "air RMS {} (OpenCV 0.243)", cal.rms_px);
     }
     if let Some(cal) = calibrate_set("underwater-dome-8x6/underwater", "", "8x6", 0.03) {
         assert_eq!(cal.views_used(), 37);

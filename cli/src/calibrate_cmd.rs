@@ -22,7 +22,7 @@ pub struct Args {
     /// Image files or folders of images (not recursive).
     inputs: Vec<PathBuf>,
     /// Board size in inner corners, COLSxROWS (OpenCV's 9x6 board has 10x7 squares).
-    #[arg(long, value_parser = parse_board)]
+    #[arg(long, value_parser = crate::args::parse_board)]
     board: Option<BoardSize>,
     /// Square side in metres (poses and the file's provenance use it; intrinsics do not depend on it).
     #[arg(long)]
@@ -74,6 +74,9 @@ pub struct Args {
     /// Name of the camera in the file.
     #[arg(long, default_value = "cam0")]
     name: String,
+    /// Largest radius of the detector's sub-pixel refinement window, pixels (default 12; `rigcal detect` uses 6).
+    #[arg(long)]
+    refine_radius: Option<f64>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -90,19 +93,7 @@ macro_rules! out {
     }};
 }
 
-fn parse_board(s: &str) -> Result<BoardSize, String> {
-    s.parse::<BoardSize>().map_err(|e| e.to_string())
-}
 
-fn parse_size(s: &str) -> Result<(u32, u32)> {
-    let bad = || format!("invalid --size '{s}': expected WIDTHxHEIGHT, for example 640x480");
-    let (w, h) = s.split_once(['x', 'X']).with_context(bad)?;
-    let (w, h): (u32, u32) = (w.trim().parse().with_context(bad)?, h.trim().parse().with_context(bad)?);
-    if w == 0 || h == 0 {
-        bail!(bad());
-    }
-    Ok((w, h))
-}
 
 fn parse_loss(s: &str) -> Result<Loss> {
     let bad = || format!("invalid --loss '{s}': expected huber:SCALE_PX or cauchy:SCALE_PX, for example huber:1.0");
@@ -245,7 +236,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
             bail!("give either images or --corners, not both");
         }
         let Some(mp) = &args.model_points else { bail!("--corners needs --model-points") };
-        let (w, h) = parse_size(args.size.as_deref().context("--corners needs --size WIDTHxHEIGHT")?)?;
+        let (w, h) = crate::args::parse_size(args.size.as_deref().context("--corners needs --size WIDTHxHEIGHT")?, 1)?;
         let views = rigcal::calib::corner_files::load_corner_views(&args.corners, mp)?;
         (views, Vec::new(), (w, h), None)
     } else {
@@ -270,12 +261,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 if args.inputs.is_empty() {
                     bail!("give image files or folders (or --corners, or --detections)");
                 }
-                detect_files(&args.inputs, size, &DetectOptions::default(), &|_| {})?
+                detect_files(&args.inputs, size, &crate::args::refine_options(DetectOptions::precise(), args.refine_radius)?, &|_| {})?
             }
         };
         let (views, missing, wh) = views_from_detections(&report, &board)?;
         let wh = match &args.size {
-            Some(s) => parse_size(s)?,
+            Some(s) => crate::args::parse_size(s, 1)?,
             None => wh,
         };
         (views, missing, wh, Some(board))

@@ -19,7 +19,7 @@ pub struct Args {
     #[arg(required = true)]
     inputs: Vec<PathBuf>,
     /// Board size in inner corners, COLSxROWS (OpenCV's 9x6 board has 10x7 squares).
-    #[arg(long, value_parser = parse_board)]
+    #[arg(long, value_parser = crate::args::parse_board)]
     board: BoardSize,
     /// Write the detections as JSON to this file (written atomically).
     #[arg(long)]
@@ -27,6 +27,10 @@ pub struct Args {
     /// Ground truth of a rendered set (`ground_truth.json` of `rigcal synth`): report the corner errors.
     #[arg(long)]
     truth: Option<PathBuf>,
+    /// Largest radius of the sub-pixel refinement window, pixels (default 6; `rigcal calibrate` uses 12, which
+    /// is more accurate on real images and about twice as slow).
+    #[arg(long)]
+    refine_radius: Option<f64>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -35,9 +39,6 @@ pub struct Args {
     quiet: bool,
 }
 
-fn parse_board(s: &str) -> Result<BoardSize, String> {
-    s.parse::<BoardSize>().map_err(|e| e.to_string())
-}
 
 pub fn run(args: Args) -> Result<ExitCode> {
     if let Some(t) = args.threads {
@@ -58,7 +59,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
         b
     };
     let on_done = |_: &rigcal::detect::ImageDetection| bar.inc(1);
-    let report = detect_files(&files, args.board, &DetectOptions::default(), &on_done)?;
+    let opts = crate::args::refine_options(DetectOptions::default(), args.refine_radius)?;
+    let report = detect_files(&files, args.board, &opts, &on_done)?;
     bar.finish_and_clear();
     print_summary(&report);
     if let Some(truth) = &args.truth {

@@ -1,6 +1,7 @@
 //! `rigcal`: camera calibration from folders of checkerboard images. Thin: parse, build a checked plan, call the
 //! library, print.
 
+mod args;
 mod calibrate_cmd;
 mod detect_cmd;
 mod synth_cmd;

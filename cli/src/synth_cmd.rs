@@ -29,7 +29,7 @@ pub struct Args {
     #[arg(long, default_value = "640x480")]
     size: String,
     /// Board size in inner corners, COLSxROWS.
-    #[arg(long, default_value = "9x6", value_parser = parse_board)]
+    #[arg(long, default_value = "9x6", value_parser = crate::args::parse_board)]
     board: BoardSize,
     /// Square side in metres.
     #[arg(long, default_value_t = 0.03)]
@@ -90,19 +90,7 @@ pub struct Args {
     quiet: bool,
 }
 
-fn parse_board(s: &str) -> Result<BoardSize, String> {
-    s.parse::<BoardSize>().map_err(|e| e.to_string())
-}
 
-fn parse_size(s: &str) -> Result<(u32, u32)> {
-    let bad = || format!("invalid image size '{s}': expected WIDTHxHEIGHT, for example 640x480");
-    let (w, h) = s.split_once(['x', 'X']).with_context(bad)?;
-    let (w, h): (u32, u32) = (w.trim().parse().with_context(bad)?, h.trim().parse().with_context(bad)?);
-    if w < 16 || h < 16 {
-        bail!("invalid image size '{s}': at least 16x16");
-    }
-    Ok((w, h))
-}
 
 /// How far a file's R may be from a rotation (|R^T R - I|): rounded numbers are fine, and are re-orthonormalised.
 const ROTATION_TOL: f64 = 1e-3;
@@ -130,7 +118,7 @@ fn read_transforms(path: &Path) -> Result<Vec<nalgebra::Isometry3<f64>>> {
 /// Builds the checked plan from the flags.
 fn plan(args: &Args) -> Result<SynthPlan> {
     let mut plan = SynthPlan::default_mono();
-    let (w, h) = parse_size(&args.size)?;
+    let (w, h) = crate::args::parse_size(&args.size, 16)?;
     let model = ModelKind::from_name(&args.model)?;
     let params = match &args.params {
         Some(p) => p

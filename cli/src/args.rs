@@ -1,0 +1,37 @@
+//! Flag parsers and checks shared by the commands.
+
+use anyhow::{bail, Context, Result};
+use rigcal::board::BoardSize;
+use rigcal::detect::DetectOptions;
+
+/// `--board COLSxROWS` (inner corners).
+pub fn parse_board(s: &str) -> Result<BoardSize, String> {
+    s.parse::<BoardSize>().map_err(|e| e.to_string())
+}
+
+/// `--size WIDTHxHEIGHT`, each side at least `min`.
+pub fn parse_size(s: &str, min: u32) -> Result<(u32, u32)> {
+    let bad = || format!("invalid --size '{s}': expected WIDTHxHEIGHT, for example 640x480");
+    let (w, h) = s.split_once(['x', 'X']).with_context(bad)?;
+    let (w, h): (u32, u32) = (w.trim().parse().with_context(bad)?, h.trim().parse().with_context(bad)?);
+    if w < min.max(1) || h < min.max(1) {
+        bail!("invalid --size '{s}': each side must be at least {}", min.max(1));
+    }
+    Ok((w, h))
+}
+
+/// Smallest and largest `--refine-radius`, pixels.
+const REFINE_RADIUS_RANGE: std::ops::RangeInclusive<f64> = 2.5..=30.0;
+
+/// Detector settings with the refinement radius a user asked for, checked.
+pub fn refine_options(base: DetectOptions, radius: Option<f64>) -> Result<DetectOptions> {
+    match radius {
+        None => Ok(base),
+        Some(r) if r.is_finite() && REFINE_RADIUS_RANGE.contains(&r) => Ok(DetectOptions { refine_radius: r, ..base }),
+        Some(r) => bail!(
+            "--refine-radius {r}: must be between {} and {} pixels",
+            REFINE_RADIUS_RANGE.start(),
+            REFINE_RADIUS_RANGE.end()
+        ),
+    }
+}
