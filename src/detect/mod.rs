@@ -72,6 +72,8 @@ const CANDIDATES_PER_CORNER: usize = 5;
 const CANDIDATES_EXTRA: usize = 200;
 /// Responses below this multiple of the typical (median absolute) response are texture or noise.
 const NOISE_MULTIPLE: f32 = 10.0;
+/// X-junctions a half-resolution search must see, without a grid, for the full-resolution search to follow.
+const MIN_JUNCTIONS_FOR_FULL_RESOLUTION: usize = 4;
 /// Fraction of the strongest response below which pixels are not considered for maxima at all.
 const PREFILTER_FRACTION: f32 = 0.005;
 /// Corners looked for again at a predicted place may be this much weaker than the candidate threshold.
@@ -103,14 +105,17 @@ impl BoardDetection {
 pub fn detect_board(img: &GreyImage, size: BoardSize, opts: &DetectOptions) -> BoardDetection {
     let first_level = if img.width.min(img.height) >= opts.half_resolution_from { 1 } else { 0 };
     let mut best_partial = (0usize, 0usize);
+    let mut junctions = 0;
     let levels: &[u32] = if first_level == 1 { &[1, 0] } else { &[0, 1] };
     for (attempt, &level) in levels.iter().enumerate() {
-        // After a half-resolution search, the full-resolution one always follows (boards with small squares are
-        // invisible at half resolution), unless a grid larger than the board was found. After a full-resolution
-        // search, the half-resolution one only follows when part of a board was seen (heavy blur).
+        // After a half-resolution search, the full-resolution one follows when the first saw part of a board or
+        // at least a few X-junctions (boards with small squares show little at half resolution), and never after
+        // a grid larger than the board. After a full-resolution search, the half-resolution one only follows when
+        // part of a board was seen (heavy blur). So an image without a board costs little more than one scale.
         let larger = !fits(best_partial, size);
         let saw_part = best_partial.0 * best_partial.1 >= 9;
-        if attempt > 0 && (larger || (level == 1 && !saw_part)) {
+        let promising = saw_part || junctions >= MIN_JUNCTIONS_FOR_FULL_RESOLUTION;
+        if attempt > 0 && (larger || (level == 1 && !saw_part) || (level == 0 && !promising)) {
             break;
         }
         if level == 1 && img.width.min(img.height) < 200 {
@@ -124,7 +129,9 @@ pub fn detect_board(img: &GreyImage, size: BoardSize, opts: &DetectOptions) -> B
                     return BoardDetection { corners: c, note: None, unrefined };
                 }
             }
-            Err(partial) => {
+            Err(miss) => {
+                junctions = junctions.max(miss.junctions);
+                let partial = miss.partial;
                 if !fits(partial, size) || partial.0 * partial.1 > best_partial.0 * best_partial.1 {
                     best_partial = partial;
                 }
@@ -150,14 +157,21 @@ fn fits(g: (usize, usize), size: BoardSize) -> bool {
     (g.0 <= c && g.1 <= r) || (g.0 <= r && g.1 <= c)
 }
 
-/// Finds the grid at one scale; returns the grid (full-resolution coarse positions, `[row][col]`) or the size of
-/// the largest partial grid.
+/// What a search at one scale saw when it did not find the board.
+struct LevelMiss {
+    /// The largest partial grid, or the grid larger than the board that ended the search.
+    partial: (usize, usize),
+    /// X-junction candidates (ring test passed).
+    junctions: usize,
+}
+
+/// Finds the grid at one scale; returns the grid (full-resolution coarse positions, `[row][col]`) or what it saw.
 fn detect_at_level(
     img: &GreyImage,
     size: BoardSize,
     opts: &DetectOptions,
     level: u32,
-) -> Result<Vec<Vec<Vector2<f64>>>, (usize, usize)> {
+) -> Result<Vec<Vec<Vector2<f64>>>, LevelMiss> {
     let smooth = if level == 1 {
         filter::gaussian_blur(&filter::downsample2(img), opts.sigma)
     } else {
@@ -170,7 +184,7 @@ fn detect_at_level(
     let noise = map.typical_response();
     let maxima = map.local_maxima((PREFILTER_FRACTION * peak).max(NOISE_MULTIPLE * noise).max(RESPONSE_FLOOR));
     if maxima.is_empty() {
-        return Err((0, 0));
+        return Err(LevelMiss { partial: (0, 0), junctions: 0 });
     }
     // Reference level: a response typical of the board's corners if there is a board.
     let k = (size.count() / 3).clamp(1, maxima.len()) - 1;
@@ -206,13 +220,13 @@ fn detect_at_level(
         }
         if !fits((w, h), size) {
             // Every seed on this grid would grow the same grid: stop here.
-            return Err((w, h));
+            return Err(LevelMiss { partial: (w, h), junctions: n0 });
         }
         if w * h > best.0 * best.1 {
             best = (w, h);
         }
     }
-    Err(best)
+    Err(LevelMiss { partial: best, junctions: n0 })
 }
 
 /// Refines every corner of a grid on the raw image. Returns the refined grid and how many kept their coarse place.
