@@ -95,13 +95,21 @@ fn distort(d: &[f64; 8], x: f64, y: f64) -> Distorted {
 
 /// Whether a normalised point is inside the domain where the distortion is one-to-one: along the ray through
 /// the point, the distorted radius must grow with the undistorted one at every radius up to this one.
-fn in_domain(d: &[f64; 8], x: f64, y: f64) -> bool {
-    let dist = distort(d, x, y);
+fn in_domain(d: &[f64; 8], dist: &Distorted) -> bool {
     if dist.den <= 0.0 || dist.j.determinant() <= 0.0 {
         return false;
     }
-    // The radial factor times r must be increasing in r on [0, r]: check d(r*radial)/dr > 0 at a few radii.
+    // The radial factor times r must be increasing in r on [0, r]. Without a denominator its slope is
+    // 1 + 3 k1 r2 + 5 k2 r2^2 + 7 k3 r2^3, which stays positive on [0, r2] when even the worst case of every term
+    // does (a decreasing lower bound): the common case, decided without the scan below.
     let r2 = dist.r2;
+    if d[K4] == 0.0 && d[K5] == 0.0 && d[K6] == 0.0 {
+        let bound = 1.0 - r2 * (3.0 * d[K1].abs() + r2 * (5.0 * d[K2].abs() + r2 * 7.0 * d[K3].abs()));
+        if bound > 0.0 {
+            return true;
+        }
+    }
+    // Otherwise check d(r*radial)/dr > 0 at a few radii.
     const STEPS: usize = 8;
     for s in 1..=STEPS {
         let q2 = r2 * (s as f64 / STEPS as f64).powi(2);
@@ -128,10 +136,10 @@ impl CameraModel for PinholeRadtan {
         let d = self.coeffs(params);
         let iz = 1.0 / p.z;
         let (x, y) = (p.x * iz, p.y * iz);
-        if !in_domain(&d, x, y) {
+        let dist = distort(&d, x, y);
+        if !in_domain(&d, &dist) {
             return None;
         }
-        let dist = distort(&d, x, y);
         let px = Vector2::new(fx * dist.pd.x + cx, fy * dist.pd.y + cy);
         if let Some(jac) = jac {
             // d pixel / d (x, y) then chain through x = X/Z, y = Y/Z.
@@ -199,7 +207,7 @@ impl CameraModel for PinholeRadtan {
                 return None;
             }
         }
-        if !in_domain(&d, q.x, q.y) {
+        if !in_domain(&d, &distort(&d, q.x, q.y)) {
             return None;
         }
         Some(Vector3::new(q.x, q.y, 1.0).normalize())
