@@ -101,6 +101,25 @@ pub enum Error {
         /// The model's parameter names.
         known: String,
     },
+    /// A camera of a rig that cannot be calibrated on its own (no views, too few, degenerate...).
+    #[error("camera {camera}: {source}")]
+    RigCamera {
+        /// The camera's name.
+        camera: String,
+        /// Why its calibration failed.
+        #[source]
+        source: Box<Error>,
+    },
+    /// Rig cameras that share no frame, directly or through other cameras, with camera 0.
+    #[error("the rig's co-observation graph is not connected: camera(s) {disconnected} share no board view \
+             (directly or through other cameras) with camera(s) {connected}; check that frames are matched \
+             across cameras (file names) and that the boards are seen by overlapping cameras")]
+    RigDisconnected {
+        /// Names of the cameras not reached from camera 0.
+        disconnected: String,
+        /// Names of the cameras reached from camera 0 (camera 0 first).
+        connected: String,
+    },
 }
 
 impl Error {

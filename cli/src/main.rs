@@ -4,6 +4,7 @@
 mod args;
 mod calibrate_cmd;
 mod detect_cmd;
+mod rig_cmd;
 mod synth_cmd;
 
 use std::process::ExitCode;
@@ -24,6 +25,10 @@ enum Command {
     Calibrate(calibrate_cmd::Args),
     /// Find checkerboard corners in images (files or folders).
     Detect(detect_cmd::Args),
+    /// Calibrate a rig of cameras (NAME=FOLDER each, camera 0 first): intrinsics and every cam_from_rig.
+    Rig(rig_cmd::RigArgs),
+    /// Calibrate a stereo pair (LEFT RIGHT folders or quoted patterns): the two-camera form of `rig`.
+    Stereo(rig_cmd::StereoArgs),
     /// Render synthetic checkerboard views with exact ground truth.
     Synth(synth_cmd::Args),
     /// List the camera models and their parameters.
@@ -36,6 +41,8 @@ fn main() -> ExitCode {
         Command::Calibrate(a) => calibrate_cmd::run(a),
         Command::Detect(a) => detect_cmd::run(a),
         Command::Synth(a) => synth_cmd::run(a),
+        Command::Rig(a) => rig_cmd::run_rig(a),
+        Command::Stereo(a) => rig_cmd::run_stereo(a),
         Command::Models => {
             for m in rigcal::camera::MODELS {
                 println!("{:<20} {:<55} {}", m.name, m.params.join(" "), m.description);

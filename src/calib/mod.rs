@@ -27,6 +27,7 @@ pub mod loss;
 pub mod outliers;
 pub mod params;
 pub mod report;
+pub mod rig;
 pub mod truth;
 pub mod zhang;
 

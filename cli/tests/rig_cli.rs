@@ -1,0 +1,68 @@
+//! `rigcal rig` and `rigcal stereo` as a user runs them: a rendered rig, the file and report, and bad input.
+
+use std::process::{Command, Output};
+
+fn rigcal(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rigcal")).args(args).output().expect("run rigcal")
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+#[test]
+fn rendered_rig_calibrates_and_writes_file_and_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("set");
+    let s = set.to_str().unwrap();
+    let o = rigcal(&["synth", "-o", s, "--cameras", "2", "--views", "5", "--seed", "3", "--subsamples", "2", "--quiet"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = dir.path().join("rig.yaml");
+    let report = dir.path().join("report.json");
+    let (c0, c1) = (format!("{s}/cam0"), format!("{s}/cam1"));
+    let o = rigcal(&[
+        "stereo", &c0, &c1, "--board", "9x6", "--square", "0.03", "-o", out.to_str().unwrap(), "--report",
+        report.to_str().unwrap(), "--threads", "1",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("pair left-right"), "{}", text(&o));
+    let file = rigcal::calibfile::load(&out).unwrap();
+    assert_eq!(file.cameras.len(), 2);
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(set.join("ground_truth.json")).unwrap()).unwrap();
+    let t = &r["cameras"][1]["cam_from_rig"]["t"];
+    let tt = &truth["cameras"][1]["cam_from_rig"]["t"];
+    assert_eq!(r["cameras"][1]["cam_from_rig"]["R"].as_array().unwrap().len(), 3);
+    for k in 0..3 {
+        let (a, b) = (t[k].as_f64().unwrap(), tt[k].as_f64().unwrap());
+        assert!((a - b).abs() < 1e-3, "t[{k}] = {a}, truth {b}");
+    }
+    assert!(r["pairs"][0]["baseline_m"].as_f64().unwrap() > 0.09);
+    // The rig form with the same folders; cameras named as given.
+    let o = rigcal(&["rig", &format!("a={c0}"), &format!("b={c1}"), "--board", "9x6", "--square", "0.03", "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("pair a-b"), "{}", text(&o));
+}
+
+#[test]
+fn bad_rig_input_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("set");
+    let s = set.to_str().unwrap();
+    let o = rigcal(&["synth", "-o", s, "--cameras", "2", "--views", "4", "--seed", "5", "--subsamples", "1", "--quiet"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = dir.path().join("rig.yaml");
+    let o = rigcal(&["rig", &format!("{s}/cam0"), &format!("b={s}/cam1"), "--board", "9x6", "--square", "0.03", "-o", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("expected NAME=FOLDER"), "{}", text(&o));
+    // Frames matched by number: the rendered files view_000.png ... still match; an empty folder does not.
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let o = rigcal(&[
+        "rig", &format!("a={s}/cam0"), &format!("b={}", empty.display()), "--board", "9x6", "--square", "0.03", "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("no image files"), "{}", text(&o));
+    assert!(!out.exists());
+}

@@ -1,0 +1,830 @@
+//! Rig calibration: several cameras seeing the same board poses ("frames"), matched by a frame id.
+//!
+//! [`calibrate_rig`] takes one [`RigCameraInput`] per camera (camera 0 first: it defines the rig frame) and:
+//! 1. calibrates each camera alone with [`calibrate`] (a camera that cannot be calibrated stops the rig with
+//!    [`Error::RigCamera`] naming it);
+//! 2. for every pair of cameras that saw the same frames, estimates `cam_j_from_cam_i` from each common frame
+//!    (`cam_j_from_board * inverse(cam_i_from_board)`) and averages them robustly: the rotation by the chordal
+//!    mean (the mean rotation matrix projected on SO(3)) of the estimates within [`ROTATION_OUTLIER_FACTOR`]
+//!    times the median angular distance of the first mean, the translation by the per-axis median of those;
+//! 3. builds the co-observation graph (an edge where two cameras share at least one frame); it must be
+//!    connected (else [`Error::RigDisconnected`] names the cameras not reached from camera 0); relative poses
+//!    are chained over a spanning tree grown from camera 0, best-connected edges (most common frames) first;
+//! 4. refines everything jointly by Levenberg-Marquardt: every camera's free intrinsics, every `cam_from_rig`
+//!    (camera 0 held at the identity) and every frame's `rig_from_board`. The 6x6 frame blocks are eliminated
+//!    by the Schur complement (as in the mono solver), the rest (intrinsics and extrinsics) is solved densely.
+//!    A frame seen by only one camera still constrains that camera's intrinsics.
+//!
+//! Residual of corner `k` of frame `f` in camera `c`: `project(params_c, E_c (F_f X_k)) - x` with
+//! `E_c = cam_from_rig`, `F_f = rig_from_board`. Updates are local: `R <- exp([dw]x) R`, `t <- t + dt` for both
+//! kinds of pose. With `a = R_f X`, `q = R_c (a + t_f)` and `D = d pixel / d point_in_cam`, row `j` of the
+//! Jacobian is `q x D_j` (extrinsic rotation), `D_j` (extrinsic translation), `a x (R_c^T D_j)` (frame
+//! rotation), `R_c^T D_j` (frame translation).
+//!
+//! The joint solve uses the plain least-squares loss and the corners and views that each camera's mono
+//! calibration used (its outlier views and dropped corners stay out).
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix2x3, Matrix2xX, Matrix3, Matrix6, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3, Vector6};
+
+use super::params::ParamLayout;
+use super::{calibrate, CalibOptions, CalibView, Calibration};
+use crate::camera::{Camera, ProjectJacobians};
+use crate::error::{Error, Result};
+
+/// Per-frame relative-rotation estimates farther from the first mean than this many times their median
+/// distance (and [`MIN_ROTATION_OUTLIER_RAD`]) are left out of the average.
+pub const ROTATION_OUTLIER_FACTOR: f64 = 3.0;
+/// The outlier threshold on relative rotations is never below this, radians.
+pub const MIN_ROTATION_OUTLIER_RAD: f64 = 1e-3;
+/// Default iteration limit of the joint solve.
+pub const DEFAULT_RIG_ITERATIONS: usize = 100;
+/// Starting damping of the joint solve.
+const INITIAL_LAMBDA: f64 = 1e-4;
+/// Above this damping no step lowers the cost: the joint solve stops.
+const MAX_LAMBDA: f64 = 1e14;
+/// Floor of a diagonal entry used for damping and scaling.
+const MIN_DIAGONAL: f64 = 1e-12;
+/// Converged when no unknown moves by more than this relative to `|value| + 1`.
+const STEP_TOLERANCE: f64 = 1e-12;
+/// Converged when an accepted step lowers the cost by less than this fraction.
+const FUNCTION_TOLERANCE: f64 = 1e-10;
+/// Converged when the mean squared residual is below this (pixels squared): exact data.
+const ZERO_COST_PX2: f64 = 1e-24;
+/// Eigenvalues of the scaled reduced system below this fraction of the largest are treated as undetermined.
+const NULL_EIGENVALUE_FRACTION: f64 = 1e-12;
+
+/// How the views of different cameras are matched into frames ([`frame_id`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FrameMatch {
+    /// The file name without its folder and extension (`cam0/0007.png` and `cam1/0007.png`): the default.
+    Name,
+    /// The last run of digits in the file name, as a number (`left07.jpg` and `right7.png` are frame `7`).
+    Number,
+}
+
+/// The frame id of an image file under a matching rule.
+pub fn frame_id(file: &str, how: FrameMatch) -> Result<String> {
+    let stem = std::path::Path::new(file).file_stem().and_then(|s| s.to_str()).unwrap_or(file);
+    match how {
+        FrameMatch::Name => Ok(stem.to_string()),
+        FrameMatch::Number => {
+            let no_number = || {
+                Error::InvalidArgument(format!("{file}: frames are matched by number, but the file name has none"))
+            };
+            let end = stem.rfind(|c: char| c.is_ascii_digit()).ok_or_else(no_number)?;
+            let start = stem[..=end].rfind(|c: char| !c.is_ascii_digit()).map_or(0, |i| i + 1);
+            let digits = stem[start..=end].trim_start_matches('0');
+            Ok(if digits.is_empty() { "0".to_string() } else { digits.to_string() })
+        }
+    }
+}
+
+/// One view of a camera of the rig: the frame it belongs to and its corners.
+#[derive(Clone, Debug)]
+pub struct RigView {
+    /// The frame id: views of different cameras with the same id saw the same board pose.
+    pub frame: String,
+    /// Board points and measured pixels (as for a mono calibration).
+    pub view: CalibView,
+}
+
+/// One camera of the rig.
+#[derive(Clone, Debug)]
+pub struct RigCameraInput {
+    /// The camera's name (in errors, reports and the file).
+    pub name: String,
+    /// Model, image size, fixed parameters... of its own calibration.
+    pub options: CalibOptions,
+    /// Its views (boards found), each with its frame id; frame ids are unique per camera.
+    pub views: Vec<RigView>,
+}
+
+/// Options of the rig calibration.
+#[derive(Clone, Debug)]
+pub struct RigOptions {
+    /// Iteration limit of the joint solve.
+    pub max_iterations: usize,
+}
+
+impl Default for RigOptions {
+    fn default() -> Self {
+        RigOptions { max_iterations: DEFAULT_RIG_ITERATIONS }
+    }
+}
+
+/// The outcome for one camera.
+#[derive(Clone, Debug)]
+pub struct RigCameraResult {
+    /// Its name.
+    pub name: String,
+    /// The jointly refined camera.
+    pub camera: Camera,
+    /// Standard deviations of its parameters (model order; 0 for held ones).
+    pub std: Vec<f64>,
+    /// Takes rig points into this camera (the identity for camera 0).
+    pub cam_from_rig: Isometry3<f64>,
+    /// Standard deviations of `cam_from_rig`: rotation about the camera's axes (radians), then translation
+    /// (metres); zeros for camera 0.
+    pub cam_from_rig_std: [f64; 6],
+    /// RMS reprojection error of its corners in the joint solve, pixels.
+    pub rms_px: f64,
+    /// Frames (views) of this camera in the joint solve.
+    pub frames_used: usize,
+    /// Corners of this camera in the joint solve.
+    pub corners_used: usize,
+    /// Its own calibration (step 1).
+    pub mono: Calibration,
+}
+
+/// Figures of a pair of cameras that share frames.
+#[derive(Clone, Debug)]
+pub struct RigPair {
+    /// Index of the first camera.
+    pub a: usize,
+    /// Index of the second camera.
+    pub b: usize,
+    /// Frames seen by both.
+    pub common_frames: usize,
+    /// RMS of both cameras' corners in those frames after the joint solve, pixels.
+    pub rms_px: f64,
+    /// `cam_b_from_cam_a` after the joint solve.
+    pub b_from_a: Isometry3<f64>,
+    /// Per-frame estimates left out of the initial robust average.
+    pub rejected_estimates: usize,
+}
+
+/// One frame (board pose) of the rig.
+#[derive(Clone, Debug)]
+pub struct RigFrame {
+    /// Its id.
+    pub id: String,
+    /// The board pose in the rig frame.
+    pub rig_from_board: Isometry3<f64>,
+    /// The cameras that saw it (indices).
+    pub cameras: Vec<usize>,
+}
+
+/// A rig calibration.
+#[derive(Clone, Debug)]
+pub struct RigCalibration {
+    /// The cameras, in input order.
+    pub cameras: Vec<RigCameraResult>,
+    /// Every pair of cameras with common frames.
+    pub pairs: Vec<RigPair>,
+    /// The frames in the joint solve.
+    pub frames: Vec<RigFrame>,
+    /// The spanning tree's edges `(parent, child)` used to chain the starting poses.
+    pub tree: Vec<(usize, usize)>,
+    /// RMS over all corners of the joint solve, pixels.
+    pub rms_px: f64,
+    /// RMS of the same corners at the start of the joint solve, pixels.
+    pub initial_rms_px: f64,
+    /// Estimated standard deviation of a corner coordinate, pixels.
+    pub sigma_px: f64,
+    /// Iterations of the joint solve.
+    pub iterations: usize,
+    /// Whether it met a convergence test.
+    pub converged: bool,
+    /// The test that stopped it.
+    pub reason: String,
+    /// Total time, milliseconds.
+    pub ms: f64,
+    /// Things worth knowing that did not stop the calibration.
+    pub warnings: Vec<String>,
+}
+
+/// A rigid pose as a rotation matrix and translation.
+#[derive(Clone, Copy, Debug)]
+struct Rt {
+    rot: Matrix3<f64>,
+    t: Vector3<f64>,
+}
+
+impl Rt {
+    fn identity() -> Self {
+        Rt { rot: Matrix3::identity(), t: Vector3::zeros() }
+    }
+    fn from_iso(iso: &Isometry3<f64>) -> Self {
+        Rt { rot: iso.rotation.to_rotation_matrix().into_inner(), t: iso.translation.vector }
+    }
+    fn to_iso(self) -> Isometry3<f64> {
+        let rot = Rotation3::from_matrix_eps(&self.rot, 1e-15, 20, Rotation3::identity());
+        Isometry3::from_parts(Translation3::from(self.t), UnitQuaternion::from_rotation_matrix(&rot))
+    }
+    fn moved(&self, d: &[f64]) -> Rt {
+        let dw = Vector3::new(d[0], d[1], d[2]);
+        Rt { rot: Rotation3::new(dw).into_inner() * self.rot, t: self.t + Vector3::new(d[3], d[4], d[5]) }
+    }
+}
+
+/// The rotation nearest (Frobenius) to a matrix.
+fn project_to_so3(m: &Matrix3<f64>) -> Matrix3<f64> {
+    let svd = m.svd(true, true);
+    let (Some(u), Some(vt)) = (svd.u, svd.v_t) else { return Matrix3::identity() };
+    let mut d = Matrix3::identity();
+    if (u * vt).determinant() < 0.0 {
+        d[(2, 2)] = -1.0;
+    }
+    u * d * vt
+}
+
+/// The angle of the rotation `a^T b`, radians.
+fn rotation_distance(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
+    let c = ((a.transpose() * b).trace() - 1.0) / 2.0;
+    c.clamp(-1.0, 1.0).acos()
+}
+
+fn median(values: &mut [f64]) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        0.5 * (values[n / 2 - 1] + values[n / 2])
+    }
+}
+
+/// Robust average of rigid transforms: chordal mean of the rotations after rejecting outliers, per-axis median
+/// of the translations of the kept ones. Returns the average and how many were rejected.
+fn robust_average(estimates: &[Rt]) -> (Rt, usize) {
+    let mean = |set: &[&Rt]| project_to_so3(&set.iter().fold(Matrix3::zeros(), |acc, e| acc + e.rot));
+    let all: Vec<&Rt> = estimates.iter().collect();
+    let first = mean(&all);
+    let dist: Vec<f64> = estimates.iter().map(|e| rotation_distance(&first, &e.rot)).collect();
+    let limit = (ROTATION_OUTLIER_FACTOR * median(&mut dist.clone())).max(MIN_ROTATION_OUTLIER_RAD);
+    let kept: Vec<&Rt> = estimates.iter().zip(&dist).filter(|(_, &d)| d <= limit).map(|(e, _)| e).collect();
+    let kept = if kept.is_empty() { all } else { kept };
+    let rot = mean(&kept);
+    let t = Vector3::from_fn(|i, _| median(&mut kept.iter().map(|e| e.t[i]).collect::<Vec<_>>()));
+    (Rt { rot, t }, estimates.len() - kept.len())
+}
+
+/// One camera's observation of one frame in the joint solve.
+struct RigObs<'a> {
+    camera: usize,
+    frame: usize,
+    object: &'a [Vector3<f64>],
+    image: &'a [Vector2<f64>],
+    active: Vec<bool>,
+}
+
+/// The joint problem's fixed structure.
+struct Joint<'a> {
+    cams: Vec<(&'static dyn crate::camera::CameraModel, ParamLayout)>,
+    /// Offset of each camera's free intrinsics in the reduced vector.
+    intr_off: Vec<usize>,
+    /// Offset of each camera's extrinsic block (None for camera 0).
+    extr_off: Vec<Option<usize>>,
+    /// Size of the reduced vector.
+    m: usize,
+    obs: Vec<RigObs<'a>>,
+    frames: usize,
+}
+
+/// The state of the joint solve.
+#[derive(Clone)]
+struct State {
+    params: Vec<Vec<f64>>,
+    extr: Vec<Rt>,
+    frames: Vec<Rt>,
+}
+
+/// The normal equations at a state.
+struct Lin {
+    h: DMatrix<f64>,
+    g: DVector<f64>,
+    hf: Vec<Matrix6<f64>>,
+    gf: Vec<Vector6<f64>>,
+    /// Per frame, the coupling (m x 6).
+    w: Vec<DMatrix<f64>>,
+    cost: f64,
+}
+
+impl Joint<'_> {
+    /// Residuals of an observation (`None` where a corner does not project).
+    fn residuals(&self, s: &State, o: &RigObs) -> Vec<Option<Vector2<f64>>> {
+        let (model, _) = &self.cams[o.camera];
+        let e = &s.extr[o.camera];
+        let f = &s.frames[o.frame];
+        o.object
+            .iter()
+            .zip(o.image)
+            .map(|(x, m)| {
+                let p = e.rot * (f.rot * x + f.t) + e.t;
+                model.project(&s.params[o.camera], &p, None).map(|px| px - m)
+            })
+            .collect()
+    }
+
+    fn linearise(&self, s: &State) -> Option<Lin> {
+        let m = self.m;
+        let mut h = DMatrix::zeros(m, m);
+        let mut g = DVector::zeros(m);
+        let mut hf = vec![Matrix6::zeros(); self.frames];
+        let mut gf = vec![Vector6::zeros(); self.frames];
+        let mut w = vec![DMatrix::zeros(m, 6); self.frames];
+        let mut cost = 0.0;
+        let mut idx: Vec<usize> = Vec::new();
+        let mut row0: Vec<f64> = Vec::new();
+        let mut row1: Vec<f64> = Vec::new();
+        for o in &self.obs {
+            let c = o.camera;
+            let (model, layout) = &self.cams[c];
+            let n = s.params[c].len();
+            let nf = layout.num_free();
+            let mut jac = ProjectJacobians { d_point: Matrix2x3::zeros(), d_params: Matrix2xX::zeros(n) };
+            let e = &s.extr[c];
+            let f = &s.frames[o.frame];
+            idx.clear();
+            idx.extend(self.intr_off[c]..self.intr_off[c] + nf);
+            if let Some(off) = self.extr_off[c] {
+                idx.extend(off..off + 6);
+            }
+            for ((x, meas), &on) in o.object.iter().zip(o.image).zip(&o.active) {
+                if !on {
+                    continue;
+                }
+                let a = f.rot * x;
+                let q = e.rot * (a + f.t);
+                let px = model.project(&s.params[c], &(q + e.t), Some(&mut jac))?;
+                let r = px - meas;
+                cost += 0.5 * r.norm_squared();
+                let dfree = &jac.d_params * &layout.map; // 2 x nf
+                let mut jf = [[0.0; 6]; 2];
+                for (row, out) in [&mut row0, &mut row1].into_iter().enumerate() {
+                    out.clear();
+                    out.extend((0..nf).map(|k| dfree[(row, k)]));
+                    let dj = Vector3::new(jac.d_point[(row, 0)], jac.d_point[(row, 1)], jac.d_point[(row, 2)]);
+                    if self.extr_off[c].is_some() {
+                        let rot = q.cross(&dj);
+                        out.extend_from_slice(rot.as_slice());
+                        out.extend_from_slice(dj.as_slice());
+                    }
+                    let rd = e.rot.transpose() * dj;
+                    let fr = a.cross(&rd);
+                    jf[row] = [fr.x, fr.y, fr.z, rd.x, rd.y, rd.z];
+                }
+                let rr = [r.x, r.y];
+                for (row, jr) in [&row0, &row1].into_iter().enumerate() {
+                    for (p, &ip) in idx.iter().enumerate() {
+                        g[ip] += jr[p] * rr[row];
+                        for (q2, &iq) in idx.iter().enumerate() {
+                            h[(ip, iq)] += jr[p] * jr[q2];
+                        }
+                        for k in 0..6 {
+                            w[o.frame][(ip, k)] += jr[p] * jf[row][k];
+                        }
+                    }
+                    for a2 in 0..6 {
+                        gf[o.frame][a2] += jf[row][a2] * rr[row];
+                        for b2 in 0..6 {
+                            hf[o.frame][(a2, b2)] += jf[row][a2] * jf[row][b2];
+                        }
+                    }
+                }
+            }
+        }
+        Some(Lin { h, g, hf, gf, w, cost })
+    }
+
+    fn corners(&self) -> usize {
+        self.obs.iter().map(|o| o.active.iter().filter(|&&a| a).count()).sum()
+    }
+
+    fn apply(&self, s: &State, dg: &DVector<f64>, dfr: &[Vector6<f64>]) -> State {
+        let mut out = s.clone();
+        for (c, (_, layout)) in self.cams.iter().enumerate() {
+            let nf = layout.num_free();
+            let d = DVector::from_iterator(nf, (0..nf).map(|k| dg[self.intr_off[c] + k]));
+            let dp = &layout.map * d;
+            for (p, v) in out.params[c].iter_mut().zip(dp.iter()) {
+                *p += v;
+            }
+            if let Some(off) = self.extr_off[c] {
+                out.extr[c] = s.extr[c].moved(&dg.as_slice()[off..off + 6]);
+            }
+        }
+        for (f, d) in out.frames.iter_mut().zip(dfr) {
+            *f = f.moved(d.as_slice());
+        }
+        out
+    }
+}
+
+/// Inverse of a symmetric positive definite matrix through its Jacobi-scaled Cholesky factor.
+fn scaled_inverse(s: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let n = s.nrows();
+    let d: Vec<f64> = (0..n).map(|i| 1.0 / s[(i, i)].max(MIN_DIAGONAL).sqrt()).collect();
+    let scaled = DMatrix::from_fn(n, n, |i, j| s[(i, j)] * d[i] * d[j]);
+    let inv = scaled.cholesky()?.inverse();
+    Some(DMatrix::from_fn(n, n, |i, j| inv[(i, j)] * d[i] * d[j]))
+}
+
+/// Pseudo-inverse of a symmetric positive semi-definite matrix (Jacobi-scaled eigen-decomposition).
+fn scaled_pseudo_inverse(s: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = s.nrows();
+    let d: Vec<f64> = (0..n).map(|i| 1.0 / s[(i, i)].max(MIN_DIAGONAL).sqrt()).collect();
+    let scaled = DMatrix::from_fn(n, n, |i, j| s[(i, j)] * d[i] * d[j]);
+    let eig = nalgebra::SymmetricEigen::new(scaled);
+    let top = eig.eigenvalues.iter().copied().fold(0.0, f64::max);
+    let mut inv = DMatrix::zeros(n, n);
+    for (k, &e) in eig.eigenvalues.iter().enumerate() {
+        if e > NULL_EIGENVALUE_FRACTION * top {
+            let v = eig.eigenvectors.column(k);
+            inv += v * v.transpose() / e;
+        }
+    }
+    DMatrix::from_fn(n, n, |i, j| inv[(i, j)] * d[i] * d[j])
+}
+
+/// The reduced (Schur) system with damping `lambda`: returns the step and the predicted decrease.
+fn damped_step(lin: &Lin, lambda: f64) -> Option<(DVector<f64>, Vec<Vector6<f64>>, f64)> {
+    let m = lin.h.nrows();
+    let dg: Vec<f64> = (0..m).map(|i| lin.h[(i, i)].max(MIN_DIAGONAL)).collect();
+    let mut s = lin.h.clone();
+    for (i, d) in dg.iter().enumerate() {
+        s[(i, i)] += lambda * d;
+    }
+    let mut rhs = -&lin.g;
+    let mut vis = Vec::with_capacity(lin.hf.len());
+    for ((v, w), gp) in lin.hf.iter().zip(&lin.w).zip(&lin.gf) {
+        let mut vd = *v;
+        let diag = Vector6::from_fn(|i, _| v[(i, i)].max(MIN_DIAGONAL));
+        for i in 0..6 {
+            vd[(i, i)] += lambda * diag[i];
+        }
+        let vi = vd.cholesky()?.inverse();
+        let y = w * vi;
+        s -= &y * w.transpose();
+        rhs += &y * gp;
+        vis.push((vi, diag));
+    }
+    let dx = if m > 0 { scaled_inverse(&s)? * &rhs } else { DVector::zeros(0) };
+    let mut predicted = 0.5 * (0..m).map(|i| dx[i] * (lambda * dg[i] * dx[i] - lin.g[i])).sum::<f64>();
+    let mut dfr = Vec::with_capacity(lin.hf.len());
+    for ((w, gp), (vi, diag)) in lin.w.iter().zip(&lin.gf).zip(&vis) {
+        let d = vi * (-gp - w.transpose() * &dx);
+        predicted += 0.5 * (0..6).map(|i| d[i] * (lambda * diag[i] * d[i] - gp[i])).sum::<f64>();
+        dfr.push(d);
+    }
+    if !dx.iter().chain(dfr.iter().flat_map(|d| d.iter())).all(|v| v.is_finite()) {
+        return None;
+    }
+    Some((dx, dfr, predicted))
+}
+
+/// Calibrates a rig of cameras (see the module documentation).
+pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result<RigCalibration> {
+    let t0 = Instant::now();
+    if cameras.len() < 2 {
+        return Err(Error::InvalidArgument(format!("a rig needs at least 2 cameras, got {}", cameras.len())));
+    }
+    for (i, c) in cameras.iter().enumerate() {
+        if let Some(d) = cameras[..i].iter().find(|d| d.name == c.name) {
+            return Err(Error::InvalidArgument(format!("two cameras are named '{}'", d.name)));
+        }
+        let mut ids: Vec<&str> = c.views.iter().map(|v| v.frame.as_str()).collect();
+        ids.sort_unstable();
+        if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
+            return Err(Error::InvalidArgument(format!("camera {}: two views have the frame id '{}'", c.name, w[0])));
+        }
+        if c.views.is_empty() {
+            return Err(Error::RigCamera {
+                camera: c.name.clone(),
+                source: Box::new(Error::InvalidArgument("no views (no board was found in any of its images)".into())),
+            });
+        }
+    }
+
+    // 1. Mono calibrations.
+    let mut monos = Vec::with_capacity(cameras.len());
+    for c in cameras {
+        let views: Vec<CalibView> = c.views.iter().map(|v| v.view.clone()).collect();
+        let cal = calibrate(&views, &c.options)
+            .map_err(|e| Error::RigCamera { camera: c.name.clone(), source: Box::new(e) })?;
+        monos.push(cal);
+    }
+
+    // Frames: every id with at least one used view.
+    let mut frame_index: BTreeMap<String, usize> = BTreeMap::new();
+    let mut frame_ids: Vec<String> = Vec::new();
+    // Per camera: frame index -> (view index, cam_from_board).
+    let mut seen: Vec<BTreeMap<usize, (usize, Rt)>> = vec![BTreeMap::new(); cameras.len()];
+    for (ci, (c, cal)) in cameras.iter().zip(&monos).enumerate() {
+        for (vi, (v, r)) in c.views.iter().zip(&cal.views).enumerate() {
+            let (true, Some(pose)) = (r.used, r.cam_from_board.as_ref()) else { continue };
+            let next = frame_ids.len();
+            let f = *frame_index.entry(v.frame.clone()).or_insert(next);
+            if f == next {
+                frame_ids.push(v.frame.clone());
+            }
+            seen[ci].insert(f, (vi, Rt::from_iso(pose)));
+        }
+    }
+
+    // 2. Pairwise relative poses.
+    let n = cameras.len();
+    let mut edges: BTreeMap<(usize, usize), (usize, Rt, usize)> = BTreeMap::new();
+    for i in 0..n {
+        for j in i + 1..n {
+            let est: Vec<Rt> = seen[i]
+                .iter()
+                .filter_map(|(f, (_, pi))| {
+                    let (_, pj) = seen[j].get(f)?;
+                    // cam_j_from_cam_i = cam_j_from_board * board_from_cam_i
+                    let rot = pj.rot * pi.rot.transpose();
+                    Some(Rt { rot, t: pj.t - rot * pi.t })
+                })
+                .collect();
+            if !est.is_empty() {
+                let (avg, rejected) = robust_average(&est);
+                edges.insert((i, j), (est.len(), avg, rejected));
+            }
+        }
+    }
+
+    // 3. Spanning tree from camera 0, best-connected edges first.
+    let mut cam_from_rig: Vec<Option<Rt>> = vec![None; n];
+    cam_from_rig[0] = Some(Rt::identity());
+    let mut tree = Vec::new();
+    loop {
+        let mut best: Option<(usize, usize, usize, Rt)> = None;
+        for (&(i, j), &(count, rel, _)) in &edges {
+            // rel = cam_j_from_cam_i
+            let cand = match (cam_from_rig[i], cam_from_rig[j]) {
+                (Some(ei), None) => Some((i, j, Rt { rot: rel.rot * ei.rot, t: rel.rot * ei.t + rel.t })),
+                (None, Some(ej)) => {
+                    let inv_rot = rel.rot.transpose();
+                    let inv_t = -(inv_rot * rel.t);
+                    Some((j, i, Rt { rot: inv_rot * ej.rot, t: inv_rot * ej.t + inv_t }))
+                }
+                _ => None,
+            };
+            if let Some((p, c, e)) = cand {
+                if best.as_ref().is_none_or(|b| count > b.2) {
+                    best = Some((p, c, count, e));
+                }
+            }
+        }
+        let Some((p, c, _, e)) = best else { break };
+        cam_from_rig[c] = Some(e);
+        tree.push((p, c));
+    }
+    if cam_from_rig.iter().any(|e| e.is_none()) {
+        let missing: Vec<&str> =
+            (0..n).filter(|&i| cam_from_rig[i].is_none()).map(|i| cameras[i].name.as_str()).collect();
+        let reached: Vec<&str> =
+            (0..n).filter(|&i| cam_from_rig[i].is_some()).map(|i| cameras[i].name.as_str()).collect();
+        return Err(Error::RigDisconnected { disconnected: missing.join(", "), connected: reached.join(", ") });
+    }
+    let extr: Vec<Rt> = cam_from_rig.into_iter().map(|e| e.unwrap_or_else(Rt::identity)).collect();
+
+    // Frame starts: from the first camera that saw it.
+    let mut frames0 = Vec::with_capacity(frame_ids.len());
+    let mut frame_cams: Vec<Vec<usize>> = vec![Vec::new(); frame_ids.len()];
+    for (ci, s) in seen.iter().enumerate() {
+        for &f in s.keys() {
+            frame_cams[f].push(ci);
+        }
+    }
+    for (f, cams) in frame_cams.iter().enumerate() {
+        let c = cams[0];
+        let (_, p) = seen[c][&f];
+        let e = &extr[c];
+        // rig_from_board = rig_from_cam * cam_from_board
+        let rot = e.rot.transpose() * p.rot;
+        frames0.push(Rt { rot, t: e.rot.transpose() * (p.t - e.t) });
+    }
+
+    // 4. Joint solve.
+    let mut cams = Vec::with_capacity(n);
+    let mut intr_off = Vec::with_capacity(n);
+    let mut m = 0;
+    for c in cameras {
+        let layout = ParamLayout::new(c.options.model, &c.options.fixed, c.options.aspect)?;
+        intr_off.push(m);
+        m += layout.num_free();
+        cams.push((c.options.model.model(), layout));
+    }
+    let mut extr_off = vec![None; n];
+    for e in extr_off.iter_mut().skip(1) {
+        *e = Some(m);
+        m += 6;
+    }
+    let mut obs = Vec::new();
+    for (ci, s) in seen.iter().enumerate() {
+        for (&f, &(vi, _)) in s {
+            let v = &cameras[ci].views[vi].view;
+            let r = &monos[ci].views[vi];
+            let mut active = vec![true; v.image.len()];
+            for &k in &r.dropped_corners {
+                if let Some(a) = active.get_mut(k) {
+                    *a = false;
+                }
+            }
+            obs.push(RigObs { camera: ci, frame: f, object: &v.object, image: &v.image, active });
+        }
+    }
+    let joint = Joint { cams, intr_off, extr_off, m, obs, frames: frame_ids.len() };
+    let mut state = State { params: monos.iter().map(|c| c.camera.params.clone()).collect(), extr, frames: frames0 };
+    let corners = joint.corners().max(1) as f64;
+    let mut current = joint.linearise(&state).ok_or_else(|| {
+        Error::Degenerate("a corner does not project at the start of the rig solve (inconsistent cameras?)".into())
+    })?;
+    let initial_cost = current.cost;
+    let mut lambda = INITIAL_LAMBDA;
+    let mut nu = 2.0;
+    let mut iterations = 0;
+    let mut converged = false;
+    let mut reason = format!("stopped after {} iterations without meeting a convergence test", options.max_iterations);
+    'outer: while iterations < options.max_iterations {
+        if 2.0 * current.cost / corners < ZERO_COST_PX2 {
+            converged = true;
+            reason = "residuals at rounding level (exact data)".into();
+            break;
+        }
+        iterations += 1;
+        loop {
+            let Some((dx, dfr, predicted)) = damped_step(&current, lambda) else {
+                lambda *= nu;
+                nu *= 2.0;
+                if lambda > MAX_LAMBDA {
+                    reason = "the normal equations are singular".into();
+                    break 'outer;
+                }
+                continue;
+            };
+            let trial = joint.apply(&state, &dx, &dfr);
+            let lin = joint.linearise(&trial);
+            let new_cost = lin.as_ref().map_or(f64::INFINITY, |l| l.cost);
+            let rho = (current.cost - new_cost) / predicted.max(f64::MIN_POSITIVE);
+            if let (Some(lin), true) = (lin, new_cost <= current.cost && rho > 0.0) {
+                let small = {
+                    let all_g = state.params.iter().flatten().map(|p| p.abs()).fold(0.0, f64::max);
+                    dx.iter().all(|d| d.abs() <= STEP_TOLERANCE * (1.0 + all_g))
+                        && dfr.iter().all(|d| d.iter().all(|v| v.abs() <= STEP_TOLERANCE))
+                };
+                let decrease = current.cost - new_cost;
+                state = trial;
+                current = lin;
+                lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
+                nu = 2.0;
+                if small {
+                    converged = true;
+                    reason = "step below tolerance".into();
+                    break 'outer;
+                }
+                if decrease <= FUNCTION_TOLERANCE * current.cost {
+                    converged = true;
+                    reason = "cost decrease below tolerance".into();
+                    break 'outer;
+                }
+                break;
+            }
+            lambda *= nu;
+            nu *= 2.0;
+            if lambda > MAX_LAMBDA {
+                converged = true;
+                reason = "no step lowers the cost further".into();
+                break 'outer;
+            }
+        }
+    }
+
+    // Covariance of the reduced unknowns: pseudo-inverse of the undamped Schur complement.
+    let mut s = current.h.clone();
+    for (v, w) in current.hf.iter().zip(&current.w) {
+        if let Some(ch) = v.cholesky() {
+            let y = w * ch.inverse();
+            s -= &y * w.transpose();
+        }
+    }
+    let cov = scaled_pseudo_inverse(&s);
+    let n_unknowns = joint.m + 6 * joint.frames;
+    let dof = (2 * joint.corners()).saturating_sub(n_unknowns);
+    let sigma2 = if dof > 0 { 2.0 * current.cost / dof as f64 } else { 0.0 };
+
+    // Residual figures.
+    let res: Vec<Vec<Option<Vector2<f64>>>> = joint.obs.iter().map(|o| joint.residuals(&state, o)).collect();
+    let mut per_cam = vec![(0.0, 0usize, 0usize); n];
+    let mut per_frame_cam: BTreeMap<(usize, usize), (f64, usize)> = BTreeMap::new();
+    for (o, r) in joint.obs.iter().zip(&res) {
+        let mut s2 = 0.0;
+        let mut k = 0;
+        for (r, &on) in r.iter().zip(&o.active) {
+            if let (Some(r), true) = (r, on) {
+                s2 += r.norm_squared();
+                k += 1;
+            }
+        }
+        per_cam[o.camera].0 += s2;
+        per_cam[o.camera].1 += k;
+        per_cam[o.camera].2 += 1;
+        per_frame_cam.insert((o.frame, o.camera), (s2, k));
+    }
+    let total: (f64, usize) = per_cam.iter().fold((0.0, 0), |a, c| (a.0 + c.0, a.1 + c.1));
+    let rms = |s: f64, k: usize| if k > 0 { (s / k as f64).sqrt() } else { f64::NAN };
+
+    let mut results = Vec::with_capacity(n);
+    for (ci, (c, mono)) in cameras.iter().zip(monos).enumerate() {
+        let (_, layout) = &joint.cams[ci];
+        let nf = layout.num_free();
+        let off = joint.intr_off[ci];
+        let block = DMatrix::from_fn(nf, nf, |i, j| cov[(off + i, off + j)]);
+        let full = &layout.map * block * layout.map.transpose() * sigma2;
+        let std: Vec<f64> = (0..full.nrows()).map(|i| full[(i, i)].max(0.0).sqrt()).collect();
+        let cam_from_rig_std = match joint.extr_off[ci] {
+            Some(o) => std::array::from_fn(|d| (cov[(o + d, o + d)] * sigma2).max(0.0).sqrt()),
+            None => [0.0; 6],
+        };
+        let camera = Camera::new(c.options.model, state.params[ci].clone(), c.options.width, c.options.height)?;
+        results.push(RigCameraResult {
+            name: c.name.clone(),
+            camera,
+            std,
+            cam_from_rig: state.extr[ci].to_iso(),
+            cam_from_rig_std,
+            rms_px: rms(per_cam[ci].0, per_cam[ci].1),
+            frames_used: per_cam[ci].2,
+            corners_used: per_cam[ci].1,
+            mono,
+        });
+    }
+    let mut pairs = Vec::new();
+    for (&(a, b), &(count, _, rejected)) in &edges {
+        let (mut s2, mut k) = (0.0, 0);
+        for (f, cams) in frame_cams.iter().enumerate() {
+            if cams.contains(&a) && cams.contains(&b) {
+                for c in [a, b] {
+                    if let Some(&(s, kk)) = per_frame_cam.get(&(f, c)) {
+                        s2 += s;
+                        k += kk;
+                    }
+                }
+            }
+        }
+        let b_from_a = results[b].cam_from_rig * results[a].cam_from_rig.inverse();
+        pairs.push(RigPair { a, b, common_frames: count, rms_px: rms(s2, k), b_from_a, rejected_estimates: rejected });
+    }
+    let frames = frame_ids
+        .into_iter()
+        .zip(&state.frames)
+        .zip(frame_cams)
+        .map(|((id, f), cams)| RigFrame { id, rig_from_board: f.to_iso(), cameras: cams })
+        .collect();
+    let mut warnings = Vec::new();
+    if !converged {
+        warnings.push(format!("the rig solver did not converge: {reason}"));
+    }
+    Ok(RigCalibration {
+        cameras: results,
+        pairs,
+        frames,
+        tree,
+        rms_px: rms(total.0, total.1),
+        initial_rms_px: (2.0 * initial_cost / corners).sqrt(),
+        sigma_px: sigma2.sqrt(),
+        iterations,
+        converged,
+        reason,
+        ms: t0.elapsed().as_secs_f64() * 1e3,
+        warnings,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn robust_average_rejects_an_outlier() {
+        let truth = Rotation3::from_euler_angles(0.1, -0.2, 0.3).into_inner();
+        let t = Vector3::new(-0.1, 0.002, 0.01);
+        let mut est: Vec<Rt> = (0..9)
+            .map(|i| {
+                let s = 1e-4 * (i as f64 - 4.0);
+                Rt { rot: Rotation3::new(Vector3::new(s, -s, 0.5 * s)).into_inner() * truth, t: t + Vector3::repeat(s) }
+            })
+            .collect();
+        est.push(Rt { rot: Rotation3::new(Vector3::new(0.3, 0.0, 0.0)).into_inner() * truth, t: t * 3.0 });
+        let (avg, rejected) = robust_average(&est);
+        assert_eq!(rejected, 1);
+        assert!(rotation_distance(&avg.rot, &truth) < 1e-6);
+        assert!((avg.t - t).norm() < 1e-9);
+    }
+
+    #[test]
+    fn frame_ids() {
+        assert_eq!(frame_id("images/left07.jpg", FrameMatch::Number).unwrap(), "7");
+        assert_eq!(frame_id("right7.png", FrameMatch::Number).unwrap(), "7");
+        assert_eq!(frame_id("cam3_000.png", FrameMatch::Number).unwrap(), "0");
+        assert_eq!(frame_id("cam0/0007.png", FrameMatch::Name).unwrap(), "0007");
+        assert!(frame_id("left.png", FrameMatch::Number).is_err());
+    }
+}

@@ -1,0 +1,240 @@
+//! Rig calibration on the renderer's ground truth: 3- and 4-camera rigs, exact and noisy corners, and bad inputs.
+
+use nalgebra::{Isometry3, Vector2, Vector3};
+use rigcal::board::Board;
+use rigcal::calib::rig::{calibrate_rig, RigCameraInput, RigOptions, RigView};
+use rigcal::calib::{CalibOptions, CalibView};
+use rigcal::camera::{Camera, ModelKind};
+use rigcal::error::Error;
+use rigcal::synth::rng::Rng;
+use rigcal::synth::{project_corners, simple_rig, RigCamera, SynthPlan, ViewSpec};
+
+/// Baseline of the test rigs, metres.
+const BASELINE: f64 = 0.08;
+/// Toe-in of each camera relative to the previous one, degrees.
+const TOE_IN_DEG: f64 = 4.0;
+/// Largest error allowed, in reported standard deviations (norm over the three axes).
+const STD_FACTOR: f64 = 4.0;
+/// Frames drawn.
+const FRAMES: usize = 14;
+
+/// A rig plan of `count` cameras with slightly different intrinsics.
+fn plan(count: usize, seed: u64) -> SynthPlan {
+    let mut plan = SynthPlan::default_mono();
+    let rig = simple_rig(count, BASELINE, TOE_IN_DEG).unwrap();
+    plan.cameras = rig
+        .into_iter()
+        .enumerate()
+        .map(|(i, cam_from_rig)| {
+            let d = i as f64;
+            let camera = Camera::new(
+                ModelKind::PinholeRadtan5,
+                vec![520.0 + 3.0 * d, 519.0 + 3.0 * d, 318.6 + d, 241.3 - d, -0.28, 0.09, 0.0008, -0.0005, 0.0],
+                640,
+                480,
+            )
+            .unwrap();
+            RigCamera { camera, cam_from_rig }
+        })
+        .collect();
+    if let ViewSpec::Generated { count, .. } = &mut plan.views {
+        *count = FRAMES;
+    }
+    plan.seed = seed;
+    plan
+}
+
+/// The cameras' inputs from the true corners: a view where every corner lands in the image; `noise_px`
+/// Gaussian noise (seeded); `skip(camera, frame)` leaves views out.
+fn inputs(plan: &SynthPlan, noise_px: f64, skip: &dyn Fn(usize, usize) -> bool) -> Vec<RigCameraInput> {
+    let board: Board = plan.board;
+    let frames = plan.rig_from_board().unwrap();
+    let mut rng = Rng::new(plan.seed ^ 0x5eed);
+    plan.cameras
+        .iter()
+        .enumerate()
+        .map(|(ci, rc)| {
+            let mut views = Vec::new();
+            for (f, rig_from_board) in frames.iter().enumerate() {
+                let corners = project_corners(&rc.camera, &board, &(rc.cam_from_rig * rig_from_board));
+                if skip(ci, f) || !corners.iter().all(|c| c.is_some_and(|p| rc.camera.contains(&p))) {
+                    continue;
+                }
+                let image: Vec<Vector2<f64>> = corners
+                    .into_iter()
+                    .flatten()
+                    .map(|p| p + Vector2::new(noise_px * rng.normal(), noise_px * rng.normal()))
+                    .collect();
+                views.push(RigView {
+                    frame: format!("frame{f:03}"),
+                    view: CalibView { name: format!("cam{ci}/frame{f:03}.png"), object: board.corners(), image },
+                });
+            }
+            RigCameraInput {
+                name: format!("cam{ci}"),
+                options: CalibOptions::new(rc.camera.model, rc.camera.width, rc.camera.height),
+                views,
+            }
+        })
+        .collect()
+}
+
+/// Rotation (radians) and translation (metres) errors of an estimated `cam_from_rig`.
+fn pose_error(est: &Isometry3<f64>, truth: &Isometry3<f64>) -> (f64, f64) {
+    let d = est.inverse() * truth;
+    (d.rotation.angle(), (est.translation.vector - truth.translation.vector).norm())
+}
+
+/// Per camera: rotation and translation errors, and the norms of their reported standard deviations.
+type PoseErrors = Vec<(f64, f64, f64, f64)>;
+
+fn run(count: usize, noise: f64, seed: u64, skip: &dyn Fn(usize, usize) -> bool) -> (PoseErrors, f64) {
+    let plan = plan(count, seed);
+    let inp = inputs(&plan, noise, skip);
+    for c in &inp {
+        eprintln!("{}: {} views", c.name, c.views.len());
+    }
+    let cal = calibrate_rig(&inp, &RigOptions::default()).unwrap();
+    let mut errors = Vec::new();
+    for (c, rc) in cal.cameras.iter().zip(&plan.cameras) {
+        let (er, et) = pose_error(&c.cam_from_rig, &rc.cam_from_rig);
+        let fx_err = (c.camera.params[0] - rc.camera.params[0]).abs();
+        eprintln!(
+            "{count} cameras, noise {noise}: {} rms {:.4} px, rotation error {er:.3e} rad, translation error \
+             {et:.3e} m (std {:.2e} rad, {:.2e} m), fx error {fx_err:.3e} (mono {:.3e})",
+            c.name,
+            c.rms_px,
+            c.cam_from_rig_std[1],
+            c.cam_from_rig_std[3],
+            (c.mono.camera.params[0] - rc.camera.params[0]).abs()
+        );
+        let s = &c.cam_from_rig_std;
+        let (sr, st) = (Vector3::new(s[0], s[1], s[2]).norm(), Vector3::new(s[3], s[4], s[5]).norm());
+        errors.push((er, et, sr, st));
+    }
+    for p in &cal.pairs {
+        eprintln!("  pair {}-{}: {} common frames, rms {:.4} px", p.a, p.b, p.common_frames, p.rms_px);
+    }
+    eprintln!(
+        "  joint solve: {} iterations, {} ({:.1} ms), initial rms {:.4}, final {:.4}",
+        cal.iterations, cal.reason, cal.ms, cal.initial_rms_px, cal.rms_px
+    );
+    (errors, cal.rms_px)
+}
+
+#[test]
+fn exact_corners_recover_three_and_four_camera_rigs() {
+    for count in [3, 4] {
+        let (errors, rms) = run(count, 0.0, 3, &|_, _| false);
+        assert!(rms < 1e-6, "rms {rms}");
+        for (i, (er, et, _, _)) in errors.iter().enumerate() {
+            assert!(*er < 1e-6 && *et < 1e-6, "{count} cameras, camera {i}: errors {er:e} rad, {et:e} m");
+        }
+    }
+}
+
+#[test]
+fn noisy_corners_give_small_errors() {
+    // Some frames are seen by one camera only (they still serve its intrinsics).
+    let skip = |c: usize, f: usize| c > 0 && (f + c).is_multiple_of(5);
+    for (count, seed) in [(3, 5), (4, 7)] {
+        let (errors, rms) = run(count, 0.1, seed, &skip);
+        assert!(rms > 0.05 && rms < 0.15, "rms {rms}");
+        for (i, (er, et, sr, st)) in errors.iter().enumerate() {
+            assert!(*er < 3e-3 && *et < 1e-3, "{count} cameras, camera {i}: errors {er:e} rad, {et:e} m");
+            // The standard deviations describe the errors (camera 0 is the reference: no error, no std).
+            if i > 0 {
+                assert!(*er < STD_FACTOR * sr && *et < STD_FACTOR * st, "camera {i}: {er:e} vs {sr:e}, {et:e} vs {st:e}");
+            }
+        }
+    }
+}
+
+#[test]
+fn disconnected_rig_names_the_cameras() {
+    let plan = plan(3, 3);
+    let mut inp = inputs(&plan, 0.0, &|_, _| false);
+    for v in &mut inp[2].views {
+        v.frame = format!("other_{}", v.frame);
+    }
+    let err = calibrate_rig(&inp, &RigOptions::default()).unwrap_err();
+    let msg = err.to_string();
+    eprintln!("{msg}");
+    match &err {
+        Error::RigDisconnected { disconnected, .. } => assert_eq!(disconnected, "cam2"),
+        e => panic!("unexpected error {e}"),
+    }
+    assert!(msg.contains("cam2") && msg.contains("not connected"));
+}
+
+#[test]
+fn camera_without_detections_is_named() {
+    let plan = plan(3, 3);
+    let mut inp = inputs(&plan, 0.0, &|_, _| false);
+    inp[1].views.clear();
+    let err = calibrate_rig(&inp, &RigOptions::default()).unwrap_err();
+    let msg = err.to_string();
+    eprintln!("{msg}");
+    assert!(matches!(&err, Error::RigCamera { camera, .. } if camera == "cam1"), "{msg}");
+    // Too few views is named too.
+    let mut inp = inputs(&plan, 0.0, &|_, _| false);
+    inp[2].views.truncate(2);
+    let msg = calibrate_rig(&inp, &RigOptions::default()).unwrap_err().to_string();
+    assert!(msg.starts_with("camera cam2:") && msg.contains("usable view"), "{msg}");
+}
+
+mod common;
+
+/// Bouguet's baseline of the OpenCV stereo sample (his 14 pairs), millimetres.
+const BOUGUET_BASELINE_MM: f64 = 99.80;
+/// Allowed distance from it, millimetres (issue 4).
+const BASELINE_TOLERANCE_MM: f64 = 0.5;
+/// OpenCV stereoCalibrate's RMS on these pairs with free intrinsics, pixels.
+const OPENCV_STEREO_RMS_PX: f64 = 0.444;
+
+#[test]
+fn opencv_stereo_sample_baseline() {
+    use rigcal::calib::rig::{frame_id, FrameMatch};
+    use rigcal::detect::{detect_files, DetectOptions};
+    let Some(dir) = common::data_dir("opencv-stereo-9x6") else { return };
+    let board = Board::new("9x6".parse().unwrap(), 0.03).unwrap();
+    let mut inputs = Vec::new();
+    for side in ["left", "right"] {
+        let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(dir.join("images"))
+            .unwrap()
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with(side)))
+            .collect();
+        files.sort();
+        let report = detect_files(&files, board.size(), &DetectOptions::precise(), &|_| {}).unwrap();
+        let views: Vec<RigView> = report
+            .images
+            .iter()
+            .filter(|i| i.found)
+            .map(|i| RigView {
+                frame: frame_id(&i.file, FrameMatch::Number).unwrap(),
+                view: CalibView {
+                    name: i.file.clone(),
+                    object: board.corners(),
+                    image: i.corners.iter().map(|c| Vector2::new(c[0], c[1])).collect(),
+                },
+            })
+            .collect();
+        assert_eq!(views.len(), 13, "{side}");
+        inputs.push(RigCameraInput {
+            name: side.into(),
+            options: CalibOptions::new(ModelKind::PinholeRadtan5, 640, 480),
+            views,
+        });
+    }
+    let cal = calibrate_rig(&inputs, &RigOptions::default()).unwrap();
+    let baseline_mm = 1e3 * cal.cameras[1].cam_from_rig.translation.vector.norm();
+    eprintln!(
+        "opencv-stereo-9x6: baseline {baseline_mm:.3} mm (Bouguet {BOUGUET_BASELINE_MM}), stereo RMS {:.4} px, \
+         {} common frames",
+        cal.rms_px, cal.pairs[0].common_frames
+    );
+    assert_eq!(cal.pairs[0].common_frames, 13);
+    assert!((baseline_mm - BOUGUET_BASELINE_MM).abs() < BASELINE_TOLERANCE_MM, "baseline {baseline_mm} mm");
+    assert!(cal.rms_px <= OPENCV_STEREO_RMS_PX, "RMS {}", cal.rms_px);
+}
