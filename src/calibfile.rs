@@ -31,6 +31,7 @@ use crate::board::Board;
 use crate::camera::{Camera, ModelKind};
 use crate::error::{Error, Result};
 use crate::fsutil::write_atomic;
+use crate::rectify::{Layout, PixelRect, StereoRectification};
 use crate::synth::truth::ParamMap;
 use crate::transform::RigidFile;
 
@@ -49,6 +50,107 @@ pub struct CalibrationFile {
     pub cameras: Vec<CameraEntry>,
     /// Where the calibration comes from.
     pub provenance: Provenance,
+    /// Stereo rectifications of camera pairs (optional; absent in mono files and older rig files).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rectification: Vec<RectificationEntry>,
+}
+
+/// The rectification of one pair of cameras (`docs/file-format.md`; the matrices of [`crate::rectify`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RectificationEntry {
+    /// Name of the pair's first camera (camera 0 of the pair: R1, P1).
+    pub cam0: String,
+    /// Name of the pair's second camera (R2, P2).
+    pub cam1: String,
+    /// The field-of-view control used, in `[0, 1]`.
+    pub alpha: f64,
+    /// Rectified image size `[width, height]`, pixels.
+    pub image_size: [u32; 2],
+    /// `rect_from_cam0` rotation, rows.
+    #[serde(rename = "R1")]
+    pub r1: [[f64; 3]; 3],
+    /// `rect_from_cam1` rotation, rows.
+    #[serde(rename = "R2")]
+    pub r2: [[f64; 3]; 3],
+    /// Rectified projection of camera 0, 3x4 rows.
+    #[serde(rename = "P1")]
+    pub p1: [[f64; 4]; 3],
+    /// Rectified projection of camera 1, 3x4 rows.
+    #[serde(rename = "P2")]
+    pub p2: [[f64; 4]; 3],
+    /// Disparity-to-depth matrix, 4x4 rows.
+    #[serde(rename = "Q")]
+    pub q: [[f64; 4]; 4],
+    /// Valid region of camera 0's rectified image `[x, y, width, height]`, pixels.
+    pub valid1: [u32; 4],
+    /// Valid region of camera 1's rectified image.
+    pub valid2: [u32; 4],
+}
+
+fn rows<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> [[f64; C]; R] {
+    std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)] + 0.0))
+}
+
+fn matrix<const R: usize, const C: usize>(a: &[[f64; C]; R]) -> nalgebra::SMatrix<f64, R, C> {
+    nalgebra::SMatrix::from_fn(|i, j| a[i][j])
+}
+
+impl RectificationEntry {
+    /// The entry of a rectification of cameras named `cam0` and `cam1`.
+    pub fn new(cam0: &str, cam1: &str, r: &StereoRectification) -> Self {
+        let rect = |p: &PixelRect| [p.x, p.y, p.width, p.height];
+        RectificationEntry {
+            cam0: cam0.to_string(),
+            cam1: cam1.to_string(),
+            alpha: r.alpha,
+            image_size: [r.width, r.height],
+            r1: rows(&r.r1),
+            r2: rows(&r.r2),
+            p1: rows(&r.p1),
+            p2: rows(&r.p2),
+            q: rows(&r.q),
+            valid1: rect(&r.valid1),
+            valid2: rect(&r.valid2),
+        }
+    }
+
+    /// The rectification (the layout is read from P2: a column shift is horizontal).
+    pub fn rectification(&self) -> StereoRectification {
+        let rect = |a: &[u32; 4]| PixelRect { x: a[0], y: a[1], width: a[2], height: a[3] };
+        let layout = if self.p2[0][3].abs() >= self.p2[1][3].abs() { Layout::Horizontal } else { Layout::Vertical };
+        StereoRectification {
+            r1: matrix(&self.r1),
+            r2: matrix(&self.r2),
+            p1: matrix(&self.p1),
+            p2: matrix(&self.p2),
+            q: matrix(&self.q),
+            valid1: rect(&self.valid1),
+            valid2: rect(&self.valid2),
+            width: self.image_size[0],
+            height: self.image_size[1],
+            alpha: self.alpha,
+            layout,
+        }
+    }
+
+    fn validate(&self, cameras: &[CameraEntry]) -> Result<()> {
+        let pair = format!("rectification {}-{}", self.cam0, self.cam1);
+        for n in [&self.cam0, &self.cam1] {
+            if !cameras.iter().any(|c| &c.name == n) {
+                return Err(Error::InvalidArgument(format!("{pair}: no camera is named '{n}'")));
+            }
+        }
+        let values = self.r1.iter().flatten().chain(self.r2.iter().flatten()).chain(self.p1.iter().flatten());
+        let values = values.chain(self.p2.iter().flatten()).chain(self.q.iter().flatten());
+        if !values.chain(std::iter::once(&self.alpha)).all(|v| v.is_finite()) {
+            return Err(Error::InvalidArgument(format!("{pair}: a matrix entry is not finite")));
+        }
+        if self.image_size[0] == 0 || self.image_size[1] == 0 {
+            return Err(Error::InvalidArgument(format!("{pair}: image size has no pixels")));
+        }
+        Ok(())
+    }
 }
 
 /// One camera.
@@ -159,6 +261,7 @@ impl CalibrationFile {
                 views_total: cal.views.len(),
                 rms_px: cal.rms_px,
             },
+            rectification: Vec::new(),
         }
     }
 
@@ -183,6 +286,9 @@ impl CalibrationFile {
                     return Err(Error::InvalidArgument(format!("camera {}: cam_from_rig is not finite", c.name)));
                 }
             }
+        }
+        for r in &self.rectification {
+            r.validate(&self.cameras)?;
         }
         Ok(())
     }

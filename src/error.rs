@@ -120,6 +120,9 @@ pub enum Error {
         /// Names of the cameras reached from camera 0 (camera 0 first).
         connected: String,
     },
+    /// A stereo pair that cannot be rectified (baseline too short, no common field of view, ...).
+    #[error("stereo rectification: {0}")]
+    Rectification(String),
 }
 
 impl Error {

@@ -206,3 +206,17 @@ pub fn has_image_extension(p: &Path) -> bool {
         .map(|e| IMAGE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
         .unwrap_or(false)
 }
+
+/// Writes a grey image as an 8-bit PNG, atomically (values rounded and clamped to 0..255).
+pub fn save_grey_png(path: &Path, img: &GreyImage) -> Result<()> {
+    let err = |reason: String| Error::Image { path: path.to_path_buf(), reason };
+    let (w, h) = (u32::try_from(img.width), u32::try_from(img.height));
+    let (Ok(w), Ok(h)) = (w, h) else { return Err(err("image too large to write".into())) };
+    let bytes: Vec<u8> = img.data.iter().map(|v| v.round().clamp(0.0, 255.0) as u8).collect();
+    let buf = image::GrayImage::from_raw(w, h, bytes).ok_or_else(|| err("pixel count does not match the size".into()))?;
+    let mut png = Vec::new();
+    DynamicImage::ImageLuma8(buf)
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .map_err(|e| err(format!("cannot encode PNG: {e}")))?;
+    crate::fsutil::write_atomic(path, &png)
+}

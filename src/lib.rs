@@ -7,6 +7,8 @@
 //! - [`board`]: checkerboard geometry ([`board::Board`]).
 //! - [`detect`]: the checkerboard corner detector ([`detect::detect_board`], [`detect::detect_files`]).
 //! - [`synth`]: the renderer of synthetic views with exact ground truth ([`synth::render_set`]).
+//! - [`rectify`]: stereo rectification ([`rectify::stereo_rectify`]), undistortion maps ([`rectify::UndistortMap`])
+//!   and bilinear [`rectify::remap`], for any camera model.
 //! - [`imageio`]: image loading with checks (any bit depth and format to grey `f32`).
 //!
 //! ## Conventions
@@ -23,6 +25,7 @@ pub mod error;
 pub mod fsutil;
 pub mod imageio;
 pub mod imgproc;
+pub mod rectify;
 pub mod synth;
 pub mod transform;
 

@@ -34,6 +34,7 @@ fn golden() -> CalibrationFile {
             views_total: 13,
             rms_px: 0.391,
         },
+        rectification: Vec::new(),
     }
 }
 

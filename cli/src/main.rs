@@ -4,6 +4,7 @@
 mod args;
 mod calibrate_cmd;
 mod detect_cmd;
+mod rectify_cmd;
 mod rig_cmd;
 mod synth_cmd;
 
@@ -29,6 +30,8 @@ enum Command {
     Rig(rig_cmd::RigArgs),
     /// Calibrate a stereo pair (LEFT RIGHT folders or quoted patterns): the two-camera form of `rig`.
     Stereo(rig_cmd::StereoArgs),
+    /// Write stereo-rectified images of a pair of a rig file's cameras (cam0=PATH cam1=PATH).
+    Rectify(rectify_cmd::Args),
     /// Render synthetic checkerboard views with exact ground truth.
     Synth(synth_cmd::Args),
     /// List the camera models and their parameters.
@@ -41,6 +44,7 @@ fn main() -> ExitCode {
         Command::Calibrate(a) => calibrate_cmd::run(a),
         Command::Detect(a) => detect_cmd::run(a),
         Command::Synth(a) => synth_cmd::run(a),
+        Command::Rectify(a) => rectify_cmd::run(a),
         Command::Rig(a) => rig_cmd::run_rig(a),
         Command::Stereo(a) => rig_cmd::run_stereo(a),
         Command::Models => {

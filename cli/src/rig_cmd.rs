@@ -11,7 +11,8 @@ use nalgebra::Isometry3;
 use rigcal::board::{Board, BoardSize};
 use rigcal::calib::rig::{self, calibrate_rig, RigCalibration, RigCameraInput, RigOptions, RigView};
 use rigcal::calib::{CalibOptions, CalibView};
-use rigcal::calibfile::{self, CalibrationFile, CameraEntry, Provenance, ProvenanceBoard};
+use rigcal::calibfile::{self, CalibrationFile, CameraEntry, Provenance, ProvenanceBoard, RectificationEntry};
+use rigcal::rectify::{median_p95, rig_pair_epipolar, StereoRectification};
 use rigcal::camera::ModelKind;
 use rigcal::detect::{detect_files, DetectOptions};
 use rigcal::synth::truth::ParamMap;
@@ -57,6 +58,10 @@ pub struct Common {
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Field of view of the pairs' stereo rectification written into the file, in [0, 1]: 0 keeps only valid
+    /// pixels, 1 keeps every source pixel (docs/rectify.md).
+    #[arg(long, default_value_t = 0.0)]
+    alpha: f64,
 }
 
 /// Calibrate a rig: `rigcal rig cam0=FOLDER cam1=FOLDER ... --board 9x6 --square 0.03 -o rig.yaml`.
@@ -253,6 +258,12 @@ struct ReportPair {
     baseline_m: f64,
     b_from_a: ReportPose,
     rejected_estimates: usize,
+    /// Median of the rectified row differences of corresponding corners, pixels (null when not rectified).
+    epipolar_median_px: Option<f64>,
+    /// 95th percentile of the same.
+    epipolar_p95_px: Option<f64>,
+    /// Corners in those figures.
+    epipolar_corners: usize,
 }
 
 #[derive(serde::Serialize)]
@@ -282,7 +293,38 @@ fn param_map(names: &[&str], values: &[f64]) -> ParamMap {
     ParamMap(names.iter().zip(values).map(|(n, v)| (n.to_string(), *v)).collect())
 }
 
-fn build_report(cal: &RigCalibration, inputs: &[RigCameraInput], counts: &[(usize, Vec<String>)]) -> RigReport {
+/// The rectification of every pair with common frames and its epipolar errors (`None` when it cannot be
+/// rectified; the reason goes to the warnings).
+struct PairRectification {
+    rect: Option<StereoRectification>,
+    epipolar: Option<(f64, f64)>,
+    corners: usize,
+}
+
+fn rectify_pairs(cal: &mut RigCalibration, inputs: &[RigCameraInput], alpha: f64) -> Vec<PairRectification> {
+    let mut out = Vec::new();
+    let mut warnings = Vec::new();
+    for p in &cal.pairs {
+        match rig_pair_epipolar(cal, inputs, p.a, p.b, alpha) {
+            Ok((rect, errors)) => {
+                out.push(PairRectification { rect: Some(rect), epipolar: median_p95(&errors), corners: errors.len() })
+            }
+            Err(e) => {
+                warnings.push(format!("pair {}-{}: {e}", cal.cameras[p.a].name, cal.cameras[p.b].name));
+                out.push(PairRectification { rect: None, epipolar: None, corners: 0 });
+            }
+        }
+    }
+    cal.warnings.extend(warnings);
+    out
+}
+
+fn build_report(
+    cal: &RigCalibration,
+    inputs: &[RigCameraInput],
+    counts: &[(usize, Vec<String>)],
+    rects: &[PairRectification],
+) -> RigReport {
     let names: Vec<String> = cal.cameras.iter().map(|c| c.name.clone()).collect();
     RigReport {
         rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -329,7 +371,8 @@ fn build_report(cal: &RigCalibration, inputs: &[RigCameraInput], counts: &[(usiz
         pairs: cal
             .pairs
             .iter()
-            .map(|p| ReportPair {
+            .zip(rects)
+            .map(|(p, r)| ReportPair {
                 a: names[p.a].clone(),
                 b: names[p.b].clone(),
                 common_frames: p.common_frames,
@@ -337,6 +380,9 @@ fn build_report(cal: &RigCalibration, inputs: &[RigCameraInput], counts: &[(usiz
                 baseline_m: p.b_from_a.translation.vector.norm(),
                 b_from_a: (&p.b_from_a).into(),
                 rejected_estimates: p.rejected_estimates,
+                epipolar_median_px: r.epipolar.map(|e| e.0),
+                epipolar_p95_px: r.epipolar.map(|e| e.1),
+                epipolar_corners: r.corners,
             })
             .collect(),
         tree: cal.tree.iter().map(|&(a, b)| [names[a].clone(), names[b].clone()]).collect(),
@@ -397,7 +443,11 @@ fn run_cameras(cameras: &[(String, String)], common: &Common) -> Result<ExitCode
             inputs[0].name
         );
     }
-    let cal = calibrate_rig(&inputs, &RigOptions::default())?;
+    if !(0.0..=1.0).contains(&common.alpha) {
+        bail!("--alpha {} is not in [0, 1]", common.alpha);
+    }
+    let mut cal = calibrate_rig(&inputs, &RigOptions::default())?;
+    let rects = rectify_pairs(&mut cal, &inputs, common.alpha);
     let file = CalibrationFile {
         rigcal_calibration: calibfile::SCHEMA_VERSION,
         cameras: cal
@@ -413,14 +463,24 @@ fn run_cameras(cameras: &[(String, String)], common: &Common) -> Result<ExitCode
             views_total: counts.iter().map(|c| c.0).sum(),
             rms_px: cal.rms_px,
         },
+        rectification: cal
+            .pairs
+            .iter()
+            .zip(&rects)
+            .filter_map(|(p, r)| {
+                r.rect.as_ref().map(|rect| {
+                    RectificationEntry::new(&cal.cameras[p.a].name, &cal.cameras[p.b].name, rect)
+                })
+            })
+            .collect(),
     };
     if let Some(path) = &common.report {
-        let report = build_report(&cal, &inputs, &counts);
+        let report = build_report(&cal, &inputs, &counts, &rects);
         let text = serde_json::to_string_pretty(&report)?;
         rigcal::fsutil::write_atomic(path, text.as_bytes())?;
     }
     calibfile::save(&common.out, &file)?;
-    print_summary(&cal, &counts);
+    print_summary(&cal, &counts, &rects);
     match &common.report {
         Some(r) => out!("wrote {} and {}", common.out.display(), r.display()),
         None => out!("wrote {}", common.out.display()),
@@ -428,7 +488,7 @@ fn run_cameras(cameras: &[(String, String)], common: &Common) -> Result<ExitCode
     Ok(ExitCode::SUCCESS)
 }
 
-fn print_summary(cal: &RigCalibration, counts: &[(usize, Vec<String>)]) {
+fn print_summary(cal: &RigCalibration, counts: &[(usize, Vec<String>)], rects: &[PairRectification]) {
     out!(
         "calibrated a rig of {} cameras from {} frames in {:.1} ms: RMS {:.4} px ({} iterations, {})",
         cal.cameras.len(),
@@ -471,9 +531,13 @@ fn print_summary(cal: &RigCalibration, counts: &[(usize, Vec<String>)]) {
             out!("    board not found in {}", missing.join(", "));
         }
     }
-    for p in &cal.pairs {
+    for (p, r) in cal.pairs.iter().zip(rects) {
+        let epi = match r.epipolar {
+            Some((m, p95)) => format!(", rectified epipolar error median {m:.4} px, p95 {p95:.4} px"),
+            None => String::new(),
+        };
         out!(
-            "  pair {}-{}: {} common frames, RMS {:.4} px, baseline {:.3} mm",
+            "  pair {}-{}: {} common frames, RMS {:.4} px, baseline {:.3} mm{epi}",
             cal.cameras[p.a].name,
             cal.cameras[p.b].name,
             p.common_frames,

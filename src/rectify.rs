@@ -1,0 +1,564 @@
+//! Stereo rectification (Bouguet-style), undistortion / rectification maps and bilinear remap, for cameras of
+//! any model of the registry.
+//!
+//! Conventions (`docs/conventions.md`): pixel centres at integers, the top-left pixel's centre at (0, 0);
+//! transforms named `a_from_b`. The rectified frame of a pair is named `rect`: [`StereoRectification::r1`] is the
+//! rotation `rect_from_cam0`, [`StereoRectification::r2`] the rotation `rect_from_cam1` (OpenCV's R1, R2).
+//!
+//! ## The rectification
+//! Given `cam1_from_cam0 = (R, t)` with `R = exp([w]x)`:
+//! 1. both cameras are turned by half of the relative rotation into a common middle frame:
+//!    `mid_from_cam0 = exp([w/2]x)`, `mid_from_cam1 = exp([-w/2]x)`;
+//! 2. the baseline `b` (camera 1's centre seen from camera 0, in the middle frame) is turned onto the nearest of
+//!    `+-x` (horizontal pair) or `+-y` (vertical pair) by the smallest rotation `W`;
+//! 3. `R1 = W mid_from_cam0`, `R2 = W mid_from_cam1`. Then the two rectified cameras differ by a translation
+//!    along one axis only and corresponding points have equal rows (horizontal pair) or columns (vertical pair).
+//!
+//! Both rectified cameras share one pinhole `K = [[f, 0, cx], [0, f, cy], [0, 0, 1]]` (square pixels, equal
+//! principal points, as OpenCV's `CALIB_ZERO_DISPARITY`): `P1 = K [I | 0]`, `P2 = K [I | -|b| e]` with `e` the
+//! baseline axis, and `Q` maps `(u, v, d, 1)` to homogeneous coordinates of the point in camera 0's rectified
+//! frame, `d = u0 - u1` (horizontal) or `v0 - v1` (vertical).
+//!
+//! ## The `alpha` control (exact definition)
+//! Each camera's image border (pixel centres `0..W-1`, `0..H-1`, [`BORDER_SAMPLES`] points per side) is
+//! unprojected, rotated into `rect` and put on the plane `z = 1`. Its *outer* rectangle is the bounding box of
+//! those points; its *inner* rectangle is bounded by the innermost point of each side (largest `x` of the left
+//! side, smallest `x` of the right side, likewise for top and bottom). Over the two cameras, `I` is the
+//! intersection of the inner rectangles and `O` the union of the outer ones. With an output of `Wo x Ho` pixels:
+//! - `alpha = 0`: `f0 = max(Wo / width(I), Ho / height(I))`, centred on `I`'s centre: every output pixel of
+//!   both images sees a source pixel (only valid pixels);
+//! - `alpha = 1`: `f1 = min(Wo / width(O), Ho / height(O))`, centred on `O`'s centre: every source pixel of both
+//!   images is in the output (all source pixels);
+//! - in between, `f = (1 - alpha) f0 + alpha f1` and the centre `m = (1 - alpha) centre(I) + alpha centre(O)`;
+//!   then `cx = (Wo - 1) / 2 - f m.x`, `cy = (Ho - 1) / 2 - f m.y`.
+//!
+//! The valid-region rectangles are each camera's inner rectangle in output pixels, clipped to the image.
+
+use nalgebra::{Isometry3, Matrix3, Matrix3x4, Matrix4, Rotation3, UnitQuaternion, Vector2, Vector3, Vector4};
+use rayon::prelude::*;
+
+use crate::camera::Camera;
+use crate::error::{Error, Result};
+use crate::imageio::GreyImage;
+
+/// Points sampled along each side of a source image to find its outer and inner rectangles.
+pub const BORDER_SAMPLES: usize = 64;
+/// Smallest `z` of a unit ray in the rectified frame that still counts as in front (about 84 degrees off axis).
+pub const MIN_RAY_Z: f64 = 0.1;
+/// Shortest baseline accepted, metres.
+pub const MIN_BASELINE_M: f64 = 1e-9;
+
+/// A rectangle of output pixels: columns `x .. x + width - 1`, rows `y .. y + height - 1`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct PixelRect {
+    /// First column.
+    pub x: u32,
+    /// First row.
+    pub y: u32,
+    /// Number of columns (0 when empty).
+    pub width: u32,
+    /// Number of rows (0 when empty).
+    pub height: u32,
+}
+
+/// Whether the baseline of a rectified pair is along the image rows or columns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Layout {
+    /// Cameras side by side: corresponding points share a row.
+    Horizontal,
+    /// Cameras one above the other: corresponding points share a column.
+    Vertical,
+}
+
+/// The rectification of a pair of cameras.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StereoRectification {
+    /// `rect_from_cam0` rotation.
+    pub r1: Matrix3<f64>,
+    /// `rect_from_cam1` rotation.
+    pub r2: Matrix3<f64>,
+    /// Projection of camera 0's rectified camera: `K [I | 0]`.
+    pub p1: Matrix3x4<f64>,
+    /// Projection of camera 1's rectified camera: `K [I | -baseline e]` (in camera 0's rectified frame).
+    pub p2: Matrix3x4<f64>,
+    /// Disparity-to-depth matrix: `Q (u, v, d, 1)` is the homogeneous point in camera 0's rectified frame.
+    pub q: Matrix4<f64>,
+    /// Pixels of camera 0's rectified image that see a source pixel (approximately; see the module docs).
+    pub valid1: PixelRect,
+    /// Same for camera 1.
+    pub valid2: PixelRect,
+    /// Output image size, pixels.
+    pub width: u32,
+    /// Output image size, pixels.
+    pub height: u32,
+    /// The alpha used.
+    pub alpha: f64,
+    /// Horizontal or vertical pair.
+    pub layout: Layout,
+}
+
+/// An axis-aligned rectangle on the plane `z = 1` of the rectified frame.
+#[derive(Clone, Copy, Debug)]
+struct PlaneRect {
+    x0: f64,
+    y0: f64,
+    x1: f64,
+    y1: f64,
+}
+
+impl PlaneRect {
+    fn width(&self) -> f64 {
+        self.x1 - self.x0
+    }
+    fn height(&self) -> f64 {
+        self.y1 - self.y0
+    }
+    fn centre(&self) -> Vector2<f64> {
+        Vector2::new(0.5 * (self.x0 + self.x1), 0.5 * (self.y0 + self.y1))
+    }
+}
+
+/// A point on the plane `z = 1` of a frame rotated by `rect_from_cam`, from a source pixel.
+fn plane_point(camera: &Camera, rect_from_cam: &Matrix3<f64>, u: f64, v: f64) -> Option<Vector2<f64>> {
+    let ray = rect_from_cam * camera.unproject(&Vector2::new(u, v))?;
+    (ray.z >= MIN_RAY_Z * ray.norm()).then(|| Vector2::new(ray.x / ray.z, ray.y / ray.z))
+}
+
+/// The outer and inner rectangles of a camera's image border rotated by `rect_from_cam`.
+fn border_rects(camera: &Camera, rect_from_cam: &Matrix3<f64>, name: &str) -> Result<(PlaneRect, PlaneRect)> {
+    let (w, h) = (camera.width as f64 - 1.0, camera.height as f64 - 1.0);
+    let mut outer = PlaneRect { x0: f64::INFINITY, y0: f64::INFINITY, x1: f64::NEG_INFINITY, y1: f64::NEG_INFINITY };
+    let mut inner = PlaneRect { x0: f64::NEG_INFINITY, y0: f64::NEG_INFINITY, x1: f64::INFINITY, y1: f64::INFINITY };
+    let n = BORDER_SAMPLES;
+    for i in 0..=n {
+        let s = i as f64 / n as f64;
+        let sides = [(0.0, s * h, 0), (w, s * h, 1), (s * w, 0.0, 2), (s * w, h, 3)];
+        for (u, v, side) in sides {
+            let Some(p) = plane_point(camera, rect_from_cam, u, v) else { continue };
+            outer.x0 = outer.x0.min(p.x);
+            outer.x1 = outer.x1.max(p.x);
+            outer.y0 = outer.y0.min(p.y);
+            outer.y1 = outer.y1.max(p.y);
+            match side {
+                0 => inner.x0 = inner.x0.max(p.x),
+                1 => inner.x1 = inner.x1.min(p.x),
+                2 => inner.y0 = inner.y0.max(p.y),
+                _ => inner.y1 = inner.y1.min(p.y),
+            }
+        }
+    }
+    let ok = |r: &PlaneRect| [r.x0, r.x1, r.y0, r.y1].iter().all(|v| v.is_finite()) && r.width() > 0.0 && r.height() > 0.0;
+    if !ok(&outer) || !ok(&inner) {
+        return Err(Error::Rectification(format!(
+            "camera {name}: its image border does not unproject in front of the rectified cameras (is the relative \
+             rotation too large?)"
+        )));
+    }
+    Ok((outer, inner))
+}
+
+/// Rectifies a pair of cameras (any models) given `cam1_from_cam0`; `alpha` in `[0, 1]` chooses the field of
+/// view (module docs), `size` the output image size (default: camera 0's).
+pub fn stereo_rectify(
+    cam0: &Camera,
+    cam1: &Camera,
+    cam1_from_cam0: &Isometry3<f64>,
+    alpha: f64,
+    size: Option<(u32, u32)>,
+) -> Result<StereoRectification> {
+    if !(0.0..=1.0).contains(&alpha) {
+        return Err(Error::InvalidArgument(format!("alpha {alpha} is not in [0, 1]")));
+    }
+    let (width, height) = size.unwrap_or((cam0.width, cam0.height));
+    if width == 0 || height == 0 {
+        return Err(Error::InvalidArgument(format!("output size {width}x{height} has no pixels")));
+    }
+    let t = cam1_from_cam0.translation.vector;
+    if !t.iter().all(|v| v.is_finite()) || t.norm() < MIN_BASELINE_M {
+        return Err(Error::Rectification(format!("the baseline {:.3e} m is too short (or not finite)", t.norm())));
+    }
+    let w = cam1_from_cam0.rotation.scaled_axis();
+    let half = UnitQuaternion::from_scaled_axis(w * 0.5).to_rotation_matrix().into_inner();
+    // Camera 1's centre seen from camera 0, in the middle frame: half * (-R^T t) = -half^T t.
+    let b = -(half.transpose() * t);
+    let (layout, axis) = if b.x.abs() >= b.y.abs() {
+        (Layout::Horizontal, Vector3::new(b.x.signum(), 0.0, 0.0))
+    } else {
+        (Layout::Vertical, Vector3::new(0.0, b.y.signum(), 0.0))
+    };
+    let turn = Rotation3::rotation_between(&b, &axis).map(|r| r.into_inner()).unwrap_or_else(Matrix3::identity);
+    let r1 = turn * half;
+    let r2 = turn * half.transpose();
+    let baseline = b.norm();
+
+    let (outer0, inner0) = border_rects(cam0, &r1, "0")?;
+    let (outer1, inner1) = border_rects(cam1, &r2, "1")?;
+    let inner = PlaneRect {
+        x0: inner0.x0.max(inner1.x0),
+        y0: inner0.y0.max(inner1.y0),
+        x1: inner0.x1.min(inner1.x1),
+        y1: inner0.y1.min(inner1.y1),
+    };
+    if inner.width() <= 0.0 || inner.height() <= 0.0 {
+        return Err(Error::Rectification("the two rectified images have no common valid region".into()));
+    }
+    let outer = PlaneRect {
+        x0: outer0.x0.min(outer1.x0),
+        y0: outer0.y0.min(outer1.y0),
+        x1: outer0.x1.max(outer1.x1),
+        y1: outer0.y1.max(outer1.y1),
+    };
+    let (wf, hf) = (width as f64, height as f64);
+    let f0 = (wf / inner.width()).max(hf / inner.height());
+    let f1 = (wf / outer.width()).min(hf / outer.height());
+    let f = (1.0 - alpha) * f0 + alpha * f1;
+    let m = inner.centre() * (1.0 - alpha) + outer.centre() * alpha;
+    let cx = 0.5 * (wf - 1.0) - f * m.x;
+    let cy = 0.5 * (hf - 1.0) - f * m.y;
+    let k = Matrix3::new(f, 0.0, cx, 0.0, f, cy, 0.0, 0.0, 1.0);
+    let mut p1 = Matrix3x4::zeros();
+    p1.fixed_view_mut::<3, 3>(0, 0).copy_from(&k);
+    let mut p2 = p1;
+    let shift = k * (-baseline * axis);
+    p2.set_column(3, &shift);
+    // Q: X = (u - cx) / W', Y = (v - cy) / W', Z = f / W' with W' = d / (baseline * sign).
+    let s = axis.x + axis.y; // +-1
+    let mut q = Matrix4::zeros();
+    q[(0, 0)] = 1.0;
+    q[(0, 3)] = -cx;
+    q[(1, 1)] = 1.0;
+    q[(1, 3)] = -cy;
+    q[(2, 3)] = f;
+    q[(3, 2)] = -1.0 / (-baseline * s);
+    let to_pixels = |r: &PlaneRect| {
+        let u0 = (f * r.x0 + cx).ceil().max(0.0);
+        let v0 = (f * r.y0 + cy).ceil().max(0.0);
+        let u1 = (f * r.x1 + cx).floor().min(wf - 1.0);
+        let v1 = (f * r.y1 + cy).floor().min(hf - 1.0);
+        if u1 < u0 || v1 < v0 {
+            PixelRect { x: 0, y: 0, width: 0, height: 0 }
+        } else {
+            PixelRect { x: u0 as u32, y: v0 as u32, width: (u1 - u0) as u32 + 1, height: (v1 - v0) as u32 + 1 }
+        }
+    };
+    Ok(StereoRectification {
+        r1,
+        r2,
+        p1,
+        p2,
+        q,
+        valid1: to_pixels(&inner0),
+        valid2: to_pixels(&inner1),
+        width,
+        height,
+        alpha,
+        layout,
+    })
+}
+
+impl StereoRectification {
+    /// The common rectified pinhole matrix `K` (the left 3x3 block of `P1`).
+    pub fn k(&self) -> Matrix3<f64> {
+        self.p1.fixed_view::<3, 3>(0, 0).into_owned()
+    }
+    /// A source pixel of camera `index` (0 or 1) in its rectified image; `None` where the model does not
+    /// unproject or the ray points behind the rectified camera.
+    pub fn rectify_point(&self, camera: &Camera, index: usize, pixel: &Vector2<f64>) -> Option<Vector2<f64>> {
+        let r = if index == 0 { &self.r1 } else { &self.r2 };
+        let ray = r * camera.unproject(pixel)?;
+        if ray.z <= 0.0 {
+            return None;
+        }
+        let p = self.k() * (ray / ray.z);
+        Some(Vector2::new(p.x, p.y))
+    }
+    /// The epipolar error of corresponding pixels: `|v0 - v1|` of their rectified positions (`|u0 - u1|` for a
+    /// vertical pair). `None` when either does not rectify.
+    pub fn epipolar_error(&self, cam0: &Camera, cam1: &Camera, px0: &Vector2<f64>, px1: &Vector2<f64>) -> Option<f64> {
+        let a = self.rectify_point(cam0, 0, px0)?;
+        let b = self.rectify_point(cam1, 1, px1)?;
+        Some(match self.layout {
+            Layout::Horizontal => (a.y - b.y).abs(),
+            Layout::Vertical => (a.x - b.x).abs(),
+        })
+    }
+    /// The point in camera 0's rectified frame of rectified pixel `(u, v)` with disparity `d`, through `Q`.
+    pub fn reproject(&self, u: f64, v: f64, d: f64) -> Option<Vector3<f64>> {
+        let h = self.q * Vector4::new(u, v, d, 1.0);
+        (h.w.abs() > 0.0).then(|| Vector3::new(h.x / h.w, h.y / h.w, h.z / h.w))
+    }
+    /// The maps of camera `index` (0 or 1).
+    pub fn map(&self, camera: &Camera, index: usize) -> Result<UndistortMap> {
+        let r = if index == 0 { &self.r1 } else { &self.r2 };
+        UndistortMap::new(camera, &self.k(), r, self.width, self.height)
+    }
+}
+
+/// For every output pixel, the source pixel to sample (row-major); NaN where the output ray does not project
+/// into the source model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UndistortMap {
+    /// Output width, pixels.
+    pub width: usize,
+    /// Output height, pixels.
+    pub height: usize,
+    /// Source column of each output pixel.
+    pub map_x: Vec<f32>,
+    /// Source row of each output pixel.
+    pub map_y: Vec<f32>,
+}
+
+impl UndistortMap {
+    /// The map of a source camera seen through a new pinhole `new_k` (3x3, no skew needed but allowed) rotated by
+    /// `new_from_cam`: output pixel `p` samples `project(new_from_cam^T K^-1 (p, 1))`. Built in parallel over rows.
+    pub fn new(
+        source: &Camera,
+        new_k: &Matrix3<f64>,
+        new_from_cam: &Matrix3<f64>,
+        width: u32,
+        height: u32,
+    ) -> Result<Self> {
+        let k_inv = new_k
+            .try_inverse()
+            .filter(|m| m.iter().all(|v| v.is_finite()))
+            .ok_or_else(|| Error::InvalidArgument("the new camera matrix is not invertible".into()))?;
+        if width == 0 || height == 0 {
+            return Err(Error::InvalidArgument(format!("map size {width}x{height} has no pixels")));
+        }
+        let (w, h) = (width as usize, height as usize);
+        // Output pixel -> ray in the source camera: one matrix.
+        let m = new_from_cam.transpose() * k_inv;
+        let fast = FastRadtan::of(source);
+        let mut map_x = vec![0f32; w * h];
+        let mut map_y = vec![0f32; w * h];
+        map_x.par_chunks_mut(w).zip(map_y.par_chunks_mut(w)).enumerate().for_each(|(row, (mx, my))| {
+            let v = row as f64;
+            let base = m * Vector3::new(0.0, v, 1.0);
+            let step = m.column(0).into_owned();
+            for (col, (x, y)) in mx.iter_mut().zip(my.iter_mut()).enumerate() {
+                let ray = base + step * col as f64;
+                let projected = match &fast {
+                    Some(f) => f.project(&ray).unwrap_or_else(|| source.project(&ray)),
+                    None => source.project(&ray),
+                };
+                match projected {
+                    Some(p) => {
+                        *x = p.x as f32;
+                        *y = p.y as f32;
+                    }
+                    None => {
+                        *x = f32::NAN;
+                        *y = f32::NAN;
+                    }
+                }
+            }
+        });
+        Ok(Self { width: w, height: h, map_x, map_y })
+    }
+}
+
+/// The pinhole models with polynomial radial and tangential distortion (no rational denominator), projected
+/// without Jacobians for the map build. Gives the same pixel as [`Camera::project`] where it decides, and defers
+/// to it (returns `None`) near the edge of the model's one-to-one domain.
+struct FastRadtan {
+    f: [f64; 4],
+    /// k1 k2 k3 p1 p2.
+    k: [f64; 5],
+}
+
+impl FastRadtan {
+    fn of(camera: &Camera) -> Option<Self> {
+        use crate::camera::ModelKind as M;
+        let p = &camera.params;
+        let f = [p[0], p[1], p[2], p[3]];
+        let k = match camera.model {
+            M::PinholeK1k2 => [p[4], p[5], 0.0, 0.0, 0.0],
+            M::PinholeRadtan4 => [p[4], p[5], 0.0, p[6], p[7]],
+            M::PinholeRadtan5 => [p[4], p[5], p[8], p[6], p[7]],
+            M::PinholeRational8 if p[9] == 0.0 && p[10] == 0.0 && p[11] == 0.0 => [p[4], p[5], p[8], p[6], p[7]],
+            _ => return None,
+        };
+        Some(Self { f, k })
+    }
+
+    /// `Some(result)` when decided here, `None` to ask the model.
+    #[inline]
+    fn project(&self, ray: &Vector3<f64>) -> Option<Option<Vector2<f64>>> {
+        if ray.z <= 0.0 {
+            return Some(None);
+        }
+        let [k1, k2, k3, p1, p2] = self.k;
+        let iz = 1.0 / ray.z;
+        let (x, y) = (ray.x * iz, ray.y * iz);
+        let r2 = x * x + y * y;
+        // Inside the radius where the radial slope's lower bound stays positive (the model's own fast test).
+        let bound = 1.0 - r2 * (3.0 * k1.abs() + r2 * (5.0 * k2.abs() + r2 * 7.0 * k3.abs()));
+        if bound <= 0.0 {
+            return None;
+        }
+        let r4 = r2 * r2;
+        let rad = 1.0 + k1 * r2 + k2 * r4 + k3 * r4 * r2;
+        let drad = k1 + 2.0 * k2 * r2 + 3.0 * k3 * r4;
+        let cross = 2.0 * x * y * drad + 2.0 * p1 * x + 2.0 * p2 * y;
+        let jxx = rad + 2.0 * x * x * drad + 2.0 * p1 * y + 6.0 * p2 * x;
+        let jyy = rad + 2.0 * y * y * drad + 6.0 * p1 * y + 2.0 * p2 * x;
+        if jxx * jyy - cross * cross <= 0.0 {
+            return None;
+        }
+        let xd = x * rad + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+        let yd = y * rad + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+        let [fx, fy, cx, cy] = self.f;
+        Some(Some(Vector2::new(fx * xd + cx, fy * yd + cy)))
+    }
+}
+
+/// Samples `src` at every map position with bilinear interpolation; positions outside the source image's area
+/// (`[-0.5, W - 0.5] x [-0.5, H - 0.5]`, the edge pixels extended by half a pixel) or NaN give `border`.
+/// Parallel over rows. A map whose arrays do not hold `width * height` values gives an all-border image.
+pub fn remap(src: &GreyImage, map: &UndistortMap, border: f32) -> GreyImage {
+    let mut out = GreyImage::new(map.width, map.height, border);
+    let n = map.width * map.height;
+    if n == 0 || map.map_x.len() != n || map.map_y.len() != n {
+        // A map whose arrays do not match its size (built by hand): nothing to sample.
+        return out;
+    }
+    if src.width < 2 || src.height < 2 {
+        // Too small to interpolate: nearest pixel.
+        if src.width > 0 && src.height > 0 {
+            for ((o, &x), &y) in out.data.iter_mut().zip(&map.map_x).zip(&map.map_y) {
+                if x >= -0.5 && x <= src.width as f32 - 0.5 && y >= -0.5 && y <= src.height as f32 - 0.5 {
+                    *o = src.at((x.round().max(0.0) as usize).min(src.width - 1), (y.round().max(0.0) as usize).min(src.height - 1));
+                }
+            }
+        }
+        return out;
+    }
+    let (sw, sh) = (src.width, src.height);
+    let (xmax, ymax) = ((sw - 1) as f32, (sh - 1) as f32);
+    let (xlim, ylim) = (sw as f32 - 0.5, sh as f32 - 0.5);
+    let data = &src.data[..];
+    out.data
+        .par_chunks_mut(map.width)
+        .zip(map.map_x.par_chunks(map.width).zip(map.map_y.par_chunks(map.width)))
+        .for_each(|(line, (mx, my))| {
+            for ((o, &x), &y) in line.iter_mut().zip(mx).zip(my) {
+                // NaN fails every comparison and keeps the border.
+                if !(x >= -0.5 && x <= xlim && y >= -0.5 && y <= ylim) {
+                    continue;
+                }
+                let x = x.clamp(0.0, xmax);
+                let y = y.clamp(0.0, ymax);
+                // Top-left neighbour, kept one short of the last column / row so that its right and lower
+                // neighbours exist (the weight of the missing one is then 1 or 0 exactly).
+                let x0 = (x as usize).min(sw - 2);
+                let y0 = (y as usize).min(sh - 2);
+                let fx = x - x0 as f32;
+                let fy = y - y0 as f32;
+                let i = y0 * sw + x0;
+                let (a, b, c, d) = (data[i], data[i + 1], data[i + sw], data[i + sw + 1]);
+                let top = a + (b - a) * fx;
+                let bottom = c + (d - c) * fx;
+                *o = top + (bottom - top) * fy;
+            }
+        });
+    out
+}
+
+/// The median and 95th percentile (nearest rank) of a list of values; `None` when empty.
+pub fn median_p95(values: &[f64]) -> Option<(f64, f64)> {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    let median = if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) };
+    let rank = ((P95 * n as f64).ceil() as usize).clamp(1, n);
+    Some((median, v[rank - 1]))
+}
+
+/// The percentile reported beside the median.
+const P95: f64 = 0.95;
+
+/// The rectification of cameras `a` and `b` of a calibrated rig and the epipolar errors (pixels, one per corner)
+/// of every frame both cameras saw (all the corners of their views, matched by frame id; `inputs` are the rig's
+/// inputs, in the calibration's camera order).
+pub fn rig_pair_epipolar(
+    cal: &crate::calib::rig::RigCalibration,
+    inputs: &[crate::calib::rig::RigCameraInput],
+    a: usize,
+    b: usize,
+    alpha: f64,
+) -> Result<(StereoRectification, Vec<f64>)> {
+    let (Some(ca), Some(cb), Some(ia), Some(ib)) = (cal.cameras.get(a), cal.cameras.get(b), inputs.get(a), inputs.get(b))
+    else {
+        return Err(Error::InvalidArgument(format!("rig has no cameras {a} and {b}")));
+    };
+    let b_from_a = cb.cam_from_rig * ca.cam_from_rig.inverse();
+    let rect = stereo_rectify(&ca.camera, &cb.camera, &b_from_a, alpha, None)?;
+    let mut errors = Vec::new();
+    for va in &ia.views {
+        let Some(vb) = ib.views.iter().find(|v| v.frame == va.frame) else { continue };
+        for (pa, pb) in va.view.image.iter().zip(&vb.view.image) {
+            if let Some(e) = rect.epipolar_error(&ca.camera, &cb.camera, pa, pb) {
+                errors.push(e);
+            }
+        }
+    }
+    Ok((rect, errors))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::ModelKind;
+
+    /// Rays on a grid wide enough to leave the models' one-to-one domain.
+    const GRID: i32 = 60;
+    /// Tangent of the widest ray's angle.
+    const WIDEST: f64 = 2.0;
+
+    #[test]
+    fn fast_projection_matches_the_model() {
+        let cams = [
+            Camera::new(ModelKind::PinholeK1k2, vec![500.0, 501.0, 320.0, 240.0, -0.3, 0.1], 640, 480),
+            Camera::new(ModelKind::PinholeRadtan4, vec![500.0, 501.0, 320.0, 240.0, -0.3, 0.1, 0.001, -0.002], 640, 480),
+            Camera::new(
+                ModelKind::PinholeRadtan5,
+                vec![500.0, 501.0, 320.0, 240.0, 0.2, -0.4, 0.001, -0.002, 0.05],
+                640,
+                480,
+            ),
+            Camera::new(
+                ModelKind::PinholeRational8,
+                vec![500.0, 501.0, 320.0, 240.0, -0.3, 0.1, 0.001, -0.002, 0.01, 0.0, 0.0, 0.0],
+                640,
+                480,
+            ),
+        ];
+        for cam in cams {
+            let cam = cam.unwrap();
+            let fast = FastRadtan::of(&cam).unwrap();
+            let (mut decided, mut deferred) = (0, 0);
+            for i in -GRID..=GRID {
+                for j in -GRID..=GRID {
+                    let ray = Vector3::new(WIDEST * i as f64 / GRID as f64, WIDEST * j as f64 / GRID as f64, 1.0);
+                    match fast.project(&ray) {
+                        Some(p) => {
+                            decided += 1;
+                            let q = cam.project(&ray);
+                            match (p, q) {
+                                (Some(p), Some(q)) => assert!((p - q).norm() < 1e-9, "{p} {q}"),
+                                (None, None) => {}
+                                _ => panic!("{}: {ray:?}: {p:?} vs {q:?}", cam.model.name()),
+                            }
+                        }
+                        None => deferred += 1,
+                    }
+                }
+            }
+            assert!(decided > 0 && deferred > 0, "{decided} {deferred}");
+            assert!(fast.project(&Vector3::new(0.0, 0.0, -1.0)) == Some(None));
+        }
+    }
+}
