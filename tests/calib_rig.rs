@@ -194,39 +194,7 @@ const OPENCV_STEREO_RMS_PX: f64 = 0.444;
 
 #[test]
 fn opencv_stereo_sample_baseline() {
-    use rigcal::calib::rig::{frame_id, FrameMatch};
-    use rigcal::detect::{detect_files, DetectOptions};
-    let Some(dir) = common::data_dir("opencv-stereo-9x6") else { return };
-    let board = Board::new("9x6".parse().unwrap(), 0.03).unwrap();
-    let mut inputs = Vec::new();
-    for side in ["left", "right"] {
-        let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(dir.join("images"))
-            .unwrap()
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with(side)))
-            .collect();
-        files.sort();
-        let report = detect_files(&files, board.size(), &DetectOptions::precise(), &|_| {}).unwrap();
-        let views: Vec<RigView> = report
-            .images
-            .iter()
-            .filter(|i| i.found)
-            .map(|i| RigView {
-                frame: frame_id(&i.file, FrameMatch::Number).unwrap(),
-                view: CalibView {
-                    name: i.file.clone(),
-                    object: board.corners(),
-                    image: i.corners.iter().map(|c| Vector2::new(c[0], c[1])).collect(),
-                },
-            })
-            .collect();
-        assert_eq!(views.len(), 13, "{side}");
-        inputs.push(RigCameraInput {
-            name: side.into(),
-            options: CalibOptions::new(ModelKind::PinholeRadtan5, 640, 480),
-            views,
-        });
-    }
+    let Some(inputs) = common::opencv_stereo_rig_inputs() else { return };
     let cal = calibrate_rig(&inputs, &RigOptions::default()).unwrap();
     let baseline_mm = 1e3 * cal.cameras[1].cam_from_rig.translation.vector.norm();
     eprintln!(

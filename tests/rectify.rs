@@ -2,9 +2,7 @@
 //! error.
 
 use nalgebra::{Isometry3, Matrix3, Point3, Vector2};
-use rigcal::board::Board;
-use rigcal::calib::rig::{calibrate_rig, RigCameraInput, RigOptions, RigView};
-use rigcal::calib::{CalibOptions, CalibView};
+use rigcal::calib::rig::{calibrate_rig, RigOptions};
 use rigcal::camera::{Camera, ModelKind};
 use rigcal::imageio::GreyImage;
 use rigcal::rectify::{median_p95, remap, rig_pair_epipolar, stereo_rectify, Layout, UndistortMap};
@@ -207,38 +205,7 @@ const OPENCV_EPIPOLAR_P95_PX: f64 = 0.32;
 
 #[test]
 fn opencv_stereo_sample_epipolar_error() {
-    use rigcal::calib::rig::{frame_id, FrameMatch};
-    use rigcal::detect::{detect_files, DetectOptions};
-    let Some(dir) = common::data_dir("opencv-stereo-9x6") else { return };
-    let board = Board::new("9x6".parse().unwrap(), 0.03).unwrap();
-    let mut inputs = Vec::new();
-    for side in ["left", "right"] {
-        let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(dir.join("images"))
-            .unwrap()
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with(side)))
-            .collect();
-        files.sort();
-        let report = detect_files(&files, board.size(), &DetectOptions::precise(), &|_| {}).unwrap();
-        let views: Vec<RigView> = report
-            .images
-            .iter()
-            .filter(|i| i.found)
-            .map(|i| RigView {
-                frame: frame_id(&i.file, FrameMatch::Number).unwrap(),
-                view: CalibView {
-                    name: i.file.clone(),
-                    object: board.corners(),
-                    image: i.corners.iter().map(|c| Vector2::new(c[0], c[1])).collect(),
-                },
-            })
-            .collect();
-        inputs.push(RigCameraInput {
-            name: side.into(),
-            options: CalibOptions::new(ModelKind::PinholeRadtan5, 640, 480),
-            views,
-        });
-    }
+    let Some(inputs) = common::opencv_stereo_rig_inputs() else { return };
     let cal = calibrate_rig(&inputs, &RigOptions::default()).unwrap();
     let (rect, errors) = rig_pair_epipolar(&cal, &inputs, 0, 1, 0.0).unwrap();
     let (median, p95) = median_p95(&errors).unwrap();

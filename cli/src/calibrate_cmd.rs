@@ -172,10 +172,10 @@ impl DetectionsFile {
 }
 
 /// Views, the files without a board (with the reason) and the image size.
-type DetectedViews = (Vec<CalibView>, Vec<(String, String)>, (u32, u32));
+pub(crate) type DetectedViews = (Vec<CalibView>, Vec<(String, String)>, (u32, u32));
 
 /// Views from a detection report: found boards only; the others are returned as (file, note).
-fn views_from_detections(report: &DetectionReport, board: &Board) -> Result<DetectedViews> {
+pub(crate) fn views_from_detections(report: &DetectionReport, board: &Board) -> Result<DetectedViews> {
     let mut views = Vec::new();
     let mut missing = Vec::new();
     let mut size = None;

@@ -10,7 +10,7 @@ use clap::{Parser, ValueEnum};
 use nalgebra::Isometry3;
 use rigcal::board::{Board, BoardSize};
 use rigcal::calib::rig::{self, calibrate_rig, RigCalibration, RigCameraInput, RigOptions, RigView};
-use rigcal::calib::{CalibOptions, CalibView};
+use rigcal::calib::CalibOptions;
 use rigcal::calibfile::{self, CalibrationFile, CameraEntry, Provenance, ProvenanceBoard, RectificationEntry};
 use rigcal::rectify::{median_p95, rig_pair_epipolar, StereoRectification};
 use rigcal::camera::ModelKind;
@@ -157,44 +157,18 @@ fn camera_input(
     let files = input_files(input)?;
     let det = crate::args::refine_options(DetectOptions::precise(), common.refine_radius)?;
     let report = detect_files(&files, board.size(), &det, &|_| {}).with_context(|| format!("camera {name}"))?;
-    let mut views = Vec::new();
-    let mut missing = Vec::new();
-    let mut size = None;
+    let (calib_views, missing, (w, h)) = crate::calibrate_cmd::views_from_detections(&report, board)
+        .with_context(|| format!("camera {name} ({input})"))?;
+    let missing = missing.into_iter().map(|(file, _)| file).collect();
     let mut ids: BTreeMap<String, String> = BTreeMap::new();
-    for img in &report.images {
-        if !img.found || img.corners.len() != board.size().count() {
-            missing.push(img.file.clone());
-            continue;
+    let mut views = Vec::with_capacity(calib_views.len());
+    for view in calib_views {
+        let id = frame_id(&view.name, common.frame_match)?;
+        if let Some(other) = ids.insert(id.clone(), view.name.clone()) {
+            bail!("camera {name}: {other} and {} both give the frame id '{id}' (see --match)", view.name);
         }
-        let s = (img.width as u32, img.height as u32);
-        match size {
-            None => size = Some(s),
-            Some(t) if t != s => bail!(
-                "camera {name}: {}: image size {}x{} differs from its first image's {}x{}",
-                img.file,
-                s.0,
-                s.1,
-                t.0,
-                t.1
-            ),
-            _ => {}
-        }
-        let id = frame_id(&img.file, common.frame_match)?;
-        if let Some(other) = ids.insert(id.clone(), img.file.clone()) {
-            bail!("camera {name}: {other} and {} both give the frame id '{id}' (see --match)", img.file);
-        }
-        views.push(RigView {
-            frame: id,
-            view: CalibView {
-                name: img.file.clone(),
-                object: board.corners(),
-                image: img.corners.iter().map(|c| nalgebra::Vector2::new(c[0], c[1])).collect(),
-            },
-        });
+        views.push(RigView { frame: id, view });
     }
-    let Some((w, h)) = size else {
-        bail!("camera {name}: the board {} was found in none of its {} images ({input})", board.size(), report.images.len());
-    };
     let input = RigCameraInput { name: name.to_string(), options: CalibOptions::new(model, w, h), views };
     Ok((input, report.images.len(), missing))
 }

@@ -17,3 +17,43 @@ pub fn data_dir(set: &str) -> Option<PathBuf> {
         None
     }
 }
+
+/// The OpenCV stereo sample (`opencv-stereo-9x6`) as rig inputs: `left*` and `right*` detected with the precise
+/// preset, frames matched by the number in the file name. `None` (with a notice) when the data is absent.
+pub fn opencv_stereo_rig_inputs() -> Option<Vec<rigcal::calib::rig::RigCameraInput>> {
+    use rigcal::calib::rig::{frame_id, FrameMatch, RigCameraInput, RigView};
+    use rigcal::calib::{CalibOptions, CalibView};
+    use rigcal::detect::{detect_files, DetectOptions};
+    let dir = data_dir("opencv-stereo-9x6")?;
+    let board = rigcal::board::Board::new("9x6".parse().unwrap(), 0.03).unwrap();
+    let mut inputs = Vec::new();
+    for side in ["left", "right"] {
+        let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join("images"))
+            .unwrap()
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with(side)))
+            .collect();
+        files.sort();
+        let report = detect_files(&files, board.size(), &DetectOptions::precise(), &|_| {}).unwrap();
+        let views: Vec<RigView> = report
+            .images
+            .iter()
+            .filter(|i| i.found)
+            .map(|i| RigView {
+                frame: frame_id(&i.file, FrameMatch::Number).unwrap(),
+                view: CalibView {
+                    name: i.file.clone(),
+                    object: board.corners(),
+                    image: i.corners.iter().map(|c| nalgebra::Vector2::new(c[0], c[1])).collect(),
+                },
+            })
+            .collect();
+        assert_eq!(views.len(), 13, "{side}");
+        inputs.push(RigCameraInput {
+            name: side.into(),
+            options: CalibOptions::new(rigcal::camera::ModelKind::PinholeRadtan5, 640, 480),
+            views,
+        });
+    }
+    Some(inputs)
+}
