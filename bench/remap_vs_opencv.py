@@ -5,8 +5,10 @@ same run, on the same camera (pinhole-radtan5), rotation and new camera matrix, 
 Usage: python3 bench/remap_vs_opencv.py [REPEATS]   (from the repository root; builds the example in release)
 
 Both tools use every core (rayon's pool for rigcal, OpenCV's own pool). Times are medians over REPEATS runs.
-Also prints the largest difference between the two maps on a grid of samples (both use pixel centres at
-integers, so the maps should agree to float precision).
+remap is timed twice: into a new output image each call, and into a reused output buffer (rigcal `remap_into`,
+OpenCV `dst=`), as a video pipeline would. Also prints the largest difference between the two maps on a grid of
+samples (both use pixel centres at integers; rigcal computes its maps in f32, OpenCV in double, so they agree to a
+few 1e-4 px).
 """
 import json
 import os
@@ -33,8 +35,9 @@ def main():
     out = subprocess.run(
         ["cargo", "run", "--release", "-q", "--example", "remap_bench", "--", str(repeats)],
         check=True, capture_output=True, text=True, env=env).stdout
-    print(f"{'size':>10} {'rigcal map ms':>14} {'OpenCV map ms':>14} {'rigcal remap ms':>16} "
-          f"{'OpenCV remap f32 ms':>20} {'OpenCV remap u8 ms':>19} {'max map diff px':>16}")
+    print("| size | rigcal map ms | OpenCV map ms | rigcal remap ms | OpenCV remap f32 ms | OpenCV remap u8 ms | "
+          "rigcal remap_into ms | OpenCV remap f32 dst= ms | max map diff px |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for line in out.splitlines():
         r = json.loads(line)
         w, h = r["width"], r["height"]
@@ -51,11 +54,14 @@ def main():
         img8 = img.astype(np.uint8)
         remap32 = median_ms(lambda: cv2.remap(img32, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT), repeats)
         remap8 = median_ms(lambda: cv2.remap(img8, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT), repeats)
+        dst32 = np.empty_like(img32)
+        remap32_into = median_ms(lambda: cv2.remap(img32, mx, my, cv2.INTER_LINEAR, dst=dst32,
+                                                   borderMode=cv2.BORDER_CONSTANT), repeats)
         diff = 0.0
         for u, v, x, y in r["samples"]:
             diff = max(diff, abs(mx[int(v), int(u)] - x), abs(my[int(v), int(u)] - y))
-        print(f"{w}x{h:>5} {r['map_ms']:>14.2f} {map_ms:>14.2f} {r['remap_ms']:>16.2f} {remap32:>20.2f} "
-              f"{remap8:>19.2f} {diff:>16.2e}")
+        print(f"| {w}x{h} | {r['map_ms']:.2f} | {map_ms:.2f} | {r['remap_ms']:.2f} | {remap32:.2f} | {remap8:.2f} | "
+              f"{r['remap_into_ms']:.2f} | {remap32_into:.2f} | {diff:.2e} |")
     print(f"(rigcal threads: {r['threads']}, OpenCV threads: {cv2.getNumThreads()}, repeats {repeats})")
 
 

@@ -10,7 +10,7 @@ use std::time::Instant;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use rigcal::camera::{Camera, ModelKind};
 use rigcal::imageio::GreyImage;
-use rigcal::rectify::{remap, UndistortMap};
+use rigcal::rectify::{remap, remap_into, UndistortMap};
 
 /// Image sizes timed.
 const SIZES: [(u32, u32); 2] = [(640, 480), (1920, 1080)];
@@ -57,6 +57,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             rm.push(t.elapsed().as_secs_f64() * 1e3);
             checksum = out.data.iter().map(|&v| v as f64).sum();
         }
+        // Into a reused output buffer (no allocation, no page faults), as a video pipeline would.
+        let mut reused = remap(&img, &map, 0.0);
+        let mut rm_into = Vec::new();
+        for _ in 0..repeats {
+            let t = Instant::now();
+            remap_into(&img, &map, 0.0, &mut reused);
+            rm_into.push(t.elapsed().as_secs_f64() * 1e3);
+        }
         let mut samples = Vec::new();
         for j in 0..SAMPLES.1 {
             for i in 0..SAMPLES.0 {
@@ -71,7 +79,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "R": (0..3).map(|r| (0..3).map(|c| rot[(r, c)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
             "K": (0..3).map(|r| (0..3).map(|c| k[(r, c)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
             "repeats": repeats, "threads": rayon::current_num_threads(),
-            "map_ms": median(build), "remap_ms": median(rm), "remap_checksum": checksum, "samples": samples,
+            "map_ms": median(build), "remap_ms": median(rm), "remap_into_ms": median(rm_into), "remap_checksum": checksum, "samples": samples,
         });
         println!("{json}");
     }

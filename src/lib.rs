@@ -16,6 +16,9 @@
 //! z forward; transforms named `a_from_b`; metres and radians. The full page is `docs/conventions.md`.
 #![deny(missing_docs)]
 
+#[macro_use]
+mod simd;
+
 pub mod board;
 pub mod calib;
 pub mod calibfile;

@@ -35,7 +35,6 @@
 //! The valid-region rectangles are each camera's inner rectangle in output pixels, clipped to the image.
 
 use nalgebra::{Isometry3, Matrix3, Matrix3x4, Matrix4, Rotation3, UnitQuaternion, Vector2, Vector3, Vector4};
-use rayon::prelude::*;
 
 use crate::camera::Camera;
 use crate::error::{Error, Result};
@@ -134,7 +133,9 @@ fn border_rects(camera: &Camera, rect_from_cam: &Matrix3<f64>, name: &str) -> Re
         let s = i as f64 / n as f64;
         let sides = [(0.0, s * h, 0), (w, s * h, 1), (s * w, 0.0, 2), (s * w, h, 3)];
         for (u, v, side) in sides {
-            let Some(p) = plane_point(camera, rect_from_cam, u, v) else { continue };
+            let Some(p) = plane_point(camera, rect_from_cam, u, v) else {
+                continue;
+            };
             outer.x0 = outer.x0.min(p.x);
             outer.x1 = outer.x1.max(p.x);
             outer.y0 = outer.y0.min(p.y);
@@ -147,7 +148,8 @@ fn border_rects(camera: &Camera, rect_from_cam: &Matrix3<f64>, name: &str) -> Re
             }
         }
     }
-    let ok = |r: &PlaneRect| [r.x0, r.x1, r.y0, r.y1].iter().all(|v| v.is_finite()) && r.width() > 0.0 && r.height() > 0.0;
+    let ok =
+        |r: &PlaneRect| [r.x0, r.x1, r.y0, r.y1].iter().all(|v| v.is_finite()) && r.width() > 0.0 && r.height() > 0.0;
     if !ok(&outer) || !ok(&inner) {
         return Err(Error::Rectification(format!(
             "camera {name}: its image border does not unproject in front of the rectified cameras (is the relative \
@@ -328,28 +330,32 @@ impl UndistortMap {
         let (w, h) = (width as usize, height as usize);
         // Output pixel -> ray in the source camera: one matrix.
         let m = new_from_cam.transpose() * k_inv;
+        if w.checked_mul(h).is_none_or(|n| n > isize::MAX as usize / 4) {
+            return Err(Error::InvalidArgument(format!("map size {width}x{height} is too large")));
+        }
         let fast = FastRadtan::of(source);
-        let mut map_x = vec![0f32; w * h];
-        let mut map_y = vec![0f32; w * h];
-        map_x.par_chunks_mut(w).zip(map_y.par_chunks_mut(w)).enumerate().for_each(|(row, (mx, my))| {
-            let v = row as f64;
-            let base = m * Vector3::new(0.0, v, 1.0);
+        let (mut map_x, mut map_y) = (Vec::new(), Vec::new());
+        crate::simd::par_rows([&mut map_x, &mut map_y], w, h, |row, [mx, my]| {
+            let base = m * Vector3::new(0.0, row as f64, 1.0);
             let step = m.column(0).into_owned();
-            for (col, (x, y)) in mx.iter_mut().zip(my.iter_mut()).enumerate() {
-                let ray = base + step * col as f64;
-                let projected = match &fast {
-                    Some(f) => f.project(&ray).unwrap_or_else(|| source.project(&ray)),
-                    None => source.project(&ray),
-                };
-                match projected {
-                    Some(p) => {
-                        *x = p.x as f32;
-                        *y = p.y as f32;
+            // The fast path decides most pixels in one pass the compiler can vectorise; the rest (near the edge
+            // of the model's one-to-one domain, or another model) go through the model.
+            let undecided = match &fast {
+                Some(f) => f.project_row(&base, &step, mx, my),
+                None => true,
+            };
+            if undecided {
+                for (col, (x, y)) in mx.iter_mut().zip(my.iter_mut()).enumerate() {
+                    if fast.is_some() && !x.is_nan() {
+                        continue;
                     }
-                    None => {
-                        *x = f32::NAN;
-                        *y = f32::NAN;
+                    let r = base + step * col as f64;
+                    if fast.is_some() && r.z <= 0.0 {
+                        continue;
                     }
+                    let (px, py) = source.project(&r).map_or((f32::NAN, f32::NAN), |p| (p.x as f32, p.y as f32));
+                    *x = px;
+                    *y = py;
                 }
             }
         });
@@ -381,87 +387,273 @@ impl FastRadtan {
         Some(Self { f, k })
     }
 
-    /// `Some(result)` when decided here, `None` to ask the model.
-    #[inline]
-    fn project(&self, ray: &Vector3<f64>) -> Option<Option<Vector2<f64>>> {
-        if ray.z <= 0.0 {
-            return Some(None);
-        }
-        let [k1, k2, k3, p1, p2] = self.k;
-        let iz = 1.0 / ray.z;
-        let (x, y) = (ray.x * iz, ray.y * iz);
+    /// Projects the rays `base + col * step` of one output row into `mx`, `my`. A pixel whose ray is behind the
+    /// camera gets NaN (no pinhole image); a pixel outside the radius where the radial slope's lower bound stays
+    /// positive (the model's own fast test) or where the distortion's Jacobian is not positive also gets NaN but
+    /// is left to the model: returns whether there is any such pixel. Straight-line code with selects only, so
+    /// that the loop vectorises.
+    fn project_row(&self, base: &Vector3<f64>, step: &Vector3<f64>, mx: &mut [f32], my: &mut [f32]) -> bool {
+        project_row(self, base, step, mx, my)
+    }
+}
+
+simd_dispatch!(
+    /// [`project_row_body`], vectorised where the CPU allows.
+    fn project_row(f: &FastRadtan, base: &Vector3<f64>, step: &Vector3<f64>, mx: &mut [f32], my: &mut [f32]) -> bool = project_row_body
+);
+
+/// [`FastRadtan::project_row`].
+#[inline(always)]
+fn project_row_body(f: &FastRadtan, base: &Vector3<f64>, step: &Vector3<f64>, mx: &mut [f32], my: &mut [f32]) -> bool {
+    let [k1, k2, k3, p1, p2] = f.k.map(|v| v as f32);
+    let [fx, fy, cx, cy] = f.f.map(|v| v as f32);
+    let (ak1, ak2, ak3) = (3.0 * k1.abs(), 5.0 * k2.abs(), 7.0 * k3.abs());
+    let (bx, by, bz) = (base.x as f32, base.y as f32, base.z as f32);
+    let (sx, sy, sz) = (step.x as f32, step.y as f32, step.z as f32);
+    let mut undecided = false;
+    for (col, (ox, oy)) in mx.iter_mut().zip(my.iter_mut()).enumerate() {
+        let c = col as i32 as f32;
+        let (rx, ry, rz) = (bx + sx * c, by + sy * c, bz + sz * c);
+        let iz = 1.0 / rz;
+        let (x, y) = (rx * iz, ry * iz);
         let r2 = x * x + y * y;
-        // Inside the radius where the radial slope's lower bound stays positive (the model's own fast test).
-        let bound = 1.0 - r2 * (3.0 * k1.abs() + r2 * (5.0 * k2.abs() + r2 * 7.0 * k3.abs()));
-        if bound <= 0.0 {
-            return None;
-        }
+        let bound = 1.0 - r2 * (ak1 + r2 * (ak2 + r2 * ak3));
         let r4 = r2 * r2;
         let rad = 1.0 + k1 * r2 + k2 * r4 + k3 * r4 * r2;
         let drad = k1 + 2.0 * k2 * r2 + 3.0 * k3 * r4;
         let cross = 2.0 * x * y * drad + 2.0 * p1 * x + 2.0 * p2 * y;
         let jxx = rad + 2.0 * x * x * drad + 2.0 * p1 * y + 6.0 * p2 * x;
         let jyy = rad + 2.0 * y * y * drad + 6.0 * p1 * y + 2.0 * p2 * x;
-        if jxx * jyy - cross * cross <= 0.0 {
-            return None;
-        }
+        let det = jxx * jyy - cross * cross;
         let xd = x * rad + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
         let yd = y * rad + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-        let [fx, fy, cx, cy] = self.f;
-        Some(Some(Vector2::new(fx * xd + cx, fy * yd + cy)))
+        let front = rz > 0.0;
+        let ok = front & (bound > 1e-4) & (det > 1e-4);
+        undecided |= front & !ok;
+        *ox = if ok { fx * xd + cx } else { f32::NAN };
+        *oy = if ok { fy * yd + cy } else { f32::NAN };
     }
+    undecided
 }
 
 /// Samples `src` at every map position with bilinear interpolation; positions outside the source image's area
 /// (`[-0.5, W - 0.5] x [-0.5, H - 0.5]`, the edge pixels extended by half a pixel) or NaN give `border`.
 /// Parallel over rows. A map whose arrays do not hold `width * height` values gives an all-border image.
 pub fn remap(src: &GreyImage, map: &UndistortMap, border: f32) -> GreyImage {
-    let mut out = GreyImage::new(map.width, map.height, border);
+    let mut out = GreyImage { width: 0, height: 0, data: Vec::new() };
+    remap_into(src, map, border, &mut out);
+    out
+}
+
+/// [`remap`] into `out`, reusing its buffer (resized to the map's size): for rectifying a stream of frames
+/// without allocating each time.
+pub fn remap_into(src: &GreyImage, map: &UndistortMap, border: f32, out: &mut GreyImage) {
     let n = map.width * map.height;
+    out.width = map.width;
+    out.height = map.height;
     if n == 0 || map.map_x.len() != n || map.map_y.len() != n {
         // A map whose arrays do not match its size (built by hand): nothing to sample.
-        return out;
+        out.data.clear();
+        out.data.resize(n, border);
+        return;
     }
     if src.width < 2 || src.height < 2 {
+        out.data.clear();
+        out.data.resize(n, border);
         // Too small to interpolate: nearest pixel.
-        if src.width > 0 && src.height > 0 {
-            for ((o, &x), &y) in out.data.iter_mut().zip(&map.map_x).zip(&map.map_y) {
-                if x >= -0.5 && x <= src.width as f32 - 0.5 && y >= -0.5 && y <= src.height as f32 - 0.5 {
-                    *o = src.at((x.round().max(0.0) as usize).min(src.width - 1), (y.round().max(0.0) as usize).min(src.height - 1));
-                }
+        for ((o, &x), &y) in out.data.iter_mut().zip(&map.map_x).zip(&map.map_y) {
+            *o = border;
+            if src.width > 0 && x >= -0.5 && x <= src.width as f32 - 0.5 && y >= -0.5 && y <= src.height as f32 - 0.5 {
+                *o = src.at(
+                    (x.round().max(0.0) as usize).min(src.width - 1),
+                    (y.round().max(0.0) as usize).min(src.height - 1),
+                );
             }
         }
-        return out;
+        return;
     }
-    let (sw, sh) = (src.width, src.height);
-    let (xmax, ymax) = ((sw - 1) as f32, (sh - 1) as f32);
-    let (xlim, ylim) = (sw as f32 - 0.5, sh as f32 - 0.5);
     let data = &src.data[..];
-    out.data
-        .par_chunks_mut(map.width)
-        .zip(map.map_x.par_chunks(map.width).zip(map.map_y.par_chunks(map.width)))
-        .for_each(|(line, (mx, my))| {
-            for ((o, &x), &y) in line.iter_mut().zip(mx).zip(my) {
-                // NaN fails every comparison and keeps the border.
-                if !(x >= -0.5 && x <= xlim && y >= -0.5 && y <= ylim) {
-                    continue;
-                }
-                let x = x.clamp(0.0, xmax);
-                let y = y.clamp(0.0, ymax);
-                // Top-left neighbour, kept one short of the last column / row so that its right and lower
-                // neighbours exist (the weight of the missing one is then 1 or 0 exactly).
-                let x0 = (x as usize).min(sw - 2);
-                let y0 = (y as usize).min(sh - 2);
-                let fx = x - x0 as f32;
-                let fy = y - y0 as f32;
-                let i = y0 * sw + x0;
-                let (a, b, c, d) = (data[i], data[i + 1], data[i + sw], data[i + sw + 1]);
-                let top = a + (b - a) * fx;
-                let bottom = c + (d - c) * fx;
+    let lim = RemapLimits::new(src.width, src.height);
+    let (mx, my) = (&map.map_x, &map.map_y);
+    let w = map.width;
+    crate::simd::par_rows([&mut out.data], w, map.height, |row, [line]| {
+        let span = row * w..(row + 1) * w;
+        remap_row(data, &lim, &mx[span.clone()], &my[span], line, border);
+    });
+}
+
+/// Where map positions fall in a source image of at least 2x2 pixels, for bilinear sampling.
+#[derive(Clone, Copy)]
+struct RemapLimits {
+    sw: usize,
+    /// Last column / row a top-left neighbour may take (one short of the last, so that its right and lower
+    /// neighbours exist; the weight of the missing one is then 1 or 0 exactly).
+    x0max: f32,
+    y0max: f32,
+    /// The source's area: the edge pixels extended by half a pixel.
+    xlim: f32,
+    ylim: f32,
+    /// Number of source pixels.
+    len: usize,
+}
+
+impl RemapLimits {
+    fn new(sw: usize, sh: usize) -> Self {
+        Self {
+            sw,
+            x0max: (sw - 2) as f32,
+            y0max: (sh - 2) as f32,
+            xlim: sw as f32 - 0.5,
+            ylim: sh as f32 - 0.5,
+            len: sw * sh,
+        }
+    }
+
+    /// Whether pixel indices fit in `i32` (and the limits are exact in `f32`).
+    fn fits_i32(&self) -> bool {
+        self.len < (1 << 31) && self.sw < (1 << 24) && self.len / self.sw < (1 << 24)
+    }
+}
+
+/// One output row of [`remap`]: eight pixels at a time with AVX2 gathers where the CPU has them, the rest (and
+/// every pixel elsewhere) by [`remap_row_body`].
+fn remap_row(data: &[f32], lim: &RemapLimits, mx: &[f32], my: &[f32], line: &mut [f32], border: f32) {
+    let n = line.len().min(mx.len()).min(my.len());
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::has_avx2_fma() && lim.fits_i32() && data.len() >= lim.len {
+        // SAFETY: the CPU has AVX2 and FMA; the index bounds are the function's stated preconditions, checked here.
+        let done = unsafe { remap_row_avx2(data, lim, &mx[..n], &my[..n], &mut line[..n], border) };
+        return remap_row_body(data, lim, &mx[done..n], &my[done..n], &mut line[done..n], border);
+    }
+    remap_row_body(data, lim, &mx[..n], &my[..n], &mut line[..n], border)
+}
+
+/// [`remap_row_body`] for the first multiple of eight pixels of a row, with AVX2 gathers; returns how many pixels
+/// it wrote. The same arithmetic as the scalar body, with fused multiply-adds (results may differ in the last
+/// bit).
+///
+/// # Safety
+/// The CPU must have AVX2 and FMA; `lim.fits_i32()` and `data.len() >= lim.len`; `mx`, `my`, `line` of equal
+/// length.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn remap_row_avx2(
+    data: &[f32],
+    lim: &RemapLimits,
+    mx: &[f32],
+    my: &[f32],
+    line: &mut [f32],
+    border: f32,
+) -> usize {
+    use std::arch::x86_64::*;
+    let n = line.len() / 8 * 8;
+    let zero = _mm256_setzero_ps();
+    let lo = _mm256_set1_ps(-0.5);
+    let (xlim, ylim) = (_mm256_set1_ps(lim.xlim), _mm256_set1_ps(lim.ylim));
+    let (xcmax, ycmax) = (_mm256_set1_ps(lim.x0max + 1.0), _mm256_set1_ps(lim.y0max + 1.0));
+    let (x0max, y0max) = (_mm256_set1_epi32(lim.x0max as i32), _mm256_set1_epi32(lim.y0max as i32));
+    let sw = _mm256_set1_epi32(lim.sw as i32);
+    let one = _mm256_set1_epi32(1);
+    let border = _mm256_set1_ps(border);
+    let base = data.as_ptr();
+    let mut k = 0;
+    while k < n {
+        // SAFETY (loads and stores): k + 8 <= n <= the length of mx, my and line.
+        let x = _mm256_loadu_ps(mx.as_ptr().add(k));
+        let y = _mm256_loadu_ps(my.as_ptr().add(k));
+        // Ordered comparisons: NaN is outside.
+        let inside = _mm256_and_ps(
+            _mm256_and_ps(_mm256_cmp_ps::<_CMP_GE_OQ>(x, lo), _mm256_cmp_ps::<_CMP_LE_OQ>(x, xlim)),
+            _mm256_and_ps(_mm256_cmp_ps::<_CMP_GE_OQ>(y, lo), _mm256_cmp_ps::<_CMP_LE_OQ>(y, ylim)),
+        );
+        // maxps returns its second operand when the first is NaN: the clamped position is in the image.
+        let xc = _mm256_min_ps(_mm256_max_ps(x, zero), xcmax);
+        let yc = _mm256_min_ps(_mm256_max_ps(y, zero), ycmax);
+        let x0 = _mm256_min_epi32(_mm256_cvttps_epi32(xc), x0max);
+        let y0 = _mm256_min_epi32(_mm256_cvttps_epi32(yc), y0max);
+        let fx = _mm256_sub_ps(xc, _mm256_cvtepi32_ps(x0));
+        let fy = _mm256_sub_ps(yc, _mm256_cvtepi32_ps(y0));
+        let i = _mm256_add_epi32(_mm256_mullo_epi32(y0, sw), x0);
+        let i1 = _mm256_add_epi32(i, one);
+        let isw = _mm256_add_epi32(i, sw);
+        let isw1 = _mm256_add_epi32(isw, one);
+        // SAFETY (gathers): 0 <= x0 <= sw - 2 and 0 <= y0 <= sh - 2, so every index is at most sh * sw - 1 <
+        // data.len(), and below 2^31.
+        let a = _mm256_i32gather_ps::<4>(base, i);
+        let b = _mm256_i32gather_ps::<4>(base, i1);
+        let c = _mm256_i32gather_ps::<4>(base, isw);
+        let d = _mm256_i32gather_ps::<4>(base, isw1);
+        let top = _mm256_fmadd_ps(_mm256_sub_ps(b, a), fx, a);
+        let bottom = _mm256_fmadd_ps(_mm256_sub_ps(d, c), fx, c);
+        let v = _mm256_fmadd_ps(_mm256_sub_ps(bottom, top), fy, top);
+        _mm256_storeu_ps(line.as_mut_ptr().add(k), _mm256_blendv_ps(border, v, inside));
+        k += 8;
+    }
+    n
+}
+
+/// Bilinear samples of one output row. Positions outside the source's area, and NaN, give `border`. Written
+/// without branches so that it vectorises (the four neighbours are gathered).
+#[inline(always)]
+fn remap_row_body(data: &[f32], lim: &RemapLimits, mx: &[f32], my: &[f32], line: &mut [f32], border: f32) {
+    if !lim.fits_i32() || data.len() < lim.len {
+        // Beyond 2^31 pixels (far past the image loader's limit): bounds-checked indexing.
+        return remap_row_checked(data, lim, mx, my, line, border);
+    }
+    let sw = lim.sw as i32;
+    let (x0max, y0max) = (lim.x0max as i32, lim.y0max as i32);
+    let n = line.len().min(mx.len()).min(my.len());
+    let (line, mx, my) = (&mut line[..n], &mx[..n], &my[..n]);
+    for k in 0..n {
+        let (x, y) = (mx[k], my[k]);
+        // NaN fails every comparison.
+        let inside = (x >= -0.5) & (x <= lim.xlim) & (y >= -0.5) & (y <= lim.ylim);
+        // `max` drops NaN: the clamped position is always in the image.
+        let xc = x.max(0.0).min(lim.x0max + 1.0);
+        let yc = y.max(0.0).min(lim.y0max + 1.0);
+        // SAFETY: xc and yc are finite and in [0, 2^24) (clamped above; fits_i32), so they convert exactly;
+        // non-negative, so truncation is the floor. (A plain `as` saturates, which does not vectorise.)
+        let (xi, yi): (i32, i32) = unsafe { (xc.to_int_unchecked(), yc.to_int_unchecked()) };
+        let x0 = xi.min(x0max);
+        let y0 = yi.min(y0max);
+        let fx = xc - x0 as f32;
+        let fy = yc - y0 as f32;
+        let i = (y0 * sw + x0) as usize;
+        // SAFETY: 0 <= x0 <= sw - 2 and 0 <= y0 <= sh - 2, so i + sw + 1 <= sh * sw - 1 < len <= data.len(); and
+        // sh * sw < 2^31 (fits_i32), so the index arithmetic does not overflow.
+        let (a, b, c, d) = unsafe {
+            (
+                *data.get_unchecked(i),
+                *data.get_unchecked(i + 1),
+                *data.get_unchecked(i + lim.sw),
+                *data.get_unchecked(i + lim.sw + 1),
+            )
+        };
+        let top = a + (b - a) * fx;
+        let bottom = c + (d - c) * fx;
+        let v = top + (bottom - top) * fy;
+        line[k] = if inside { v } else { border };
+    }
+}
+
+/// [`remap_row_body`] with checked indexing, for any size.
+fn remap_row_checked(data: &[f32], lim: &RemapLimits, mx: &[f32], my: &[f32], line: &mut [f32], border: f32) {
+    let sw = lim.sw;
+    for ((o, &x), &y) in line.iter_mut().zip(mx).zip(my) {
+        *o = border;
+        if x >= -0.5 && x <= lim.xlim && y >= -0.5 && y <= lim.ylim {
+            let xc = x.max(0.0).min(lim.x0max + 1.0);
+            let yc = y.max(0.0).min(lim.y0max + 1.0);
+            let x0 = (xc as usize).min(lim.x0max as usize);
+            let y0 = (yc as usize).min(lim.y0max as usize);
+            let (fx, fy) = (xc - x0 as f32, yc - y0 as f32);
+            if let Some(q) = data.get(y0 * sw + x0..y0 * sw + x0 + sw + 2) {
+                let top = q[0] + (q[1] - q[0]) * fx;
+                let bottom = q[sw] + (q[sw + 1] - q[sw]) * fx;
                 *o = top + (bottom - top) * fy;
             }
-        });
-    out
+        }
+    }
 }
 
 /// The median and 95th percentile (nearest rank) of a list of values; `None` when empty.
@@ -490,7 +682,8 @@ pub fn rig_pair_epipolar(
     b: usize,
     alpha: f64,
 ) -> Result<(StereoRectification, Vec<f64>)> {
-    let (Some(ca), Some(cb), Some(ia), Some(ib)) = (cal.cameras.get(a), cal.cameras.get(b), inputs.get(a), inputs.get(b))
+    let (Some(ca), Some(cb), Some(ia), Some(ib)) =
+        (cal.cameras.get(a), cal.cameras.get(b), inputs.get(a), inputs.get(b))
     else {
         return Err(Error::InvalidArgument(format!("rig has no cameras {a} and {b}")));
     };
@@ -498,7 +691,9 @@ pub fn rig_pair_epipolar(
     let rect = stereo_rectify(&ca.camera, &cb.camera, &b_from_a, alpha, None)?;
     let mut errors = Vec::new();
     for va in &ia.views {
-        let Some(vb) = ib.views.iter().find(|v| v.frame == va.frame) else { continue };
+        let Some(vb) = ib.views.iter().find(|v| v.frame == va.frame) else {
+            continue;
+        };
         for (pa, pb) in va.view.image.iter().zip(&vb.view.image) {
             if let Some(e) = rect.epipolar_error(&ca.camera, &cb.camera, pa, pb) {
                 errors.push(e);
@@ -522,7 +717,12 @@ mod tests {
     fn fast_projection_matches_the_model() {
         let cams = [
             Camera::new(ModelKind::PinholeK1k2, vec![500.0, 501.0, 320.0, 240.0, -0.3, 0.1], 640, 480),
-            Camera::new(ModelKind::PinholeRadtan4, vec![500.0, 501.0, 320.0, 240.0, -0.3, 0.1, 0.001, -0.002], 640, 480),
+            Camera::new(
+                ModelKind::PinholeRadtan4,
+                vec![500.0, 501.0, 320.0, 240.0, -0.3, 0.1, 0.001, -0.002],
+                640,
+                480,
+            ),
             Camera::new(
                 ModelKind::PinholeRadtan5,
                 vec![500.0, 501.0, 320.0, 240.0, 0.2, -0.4, 0.001, -0.002, 0.05],
@@ -540,25 +740,104 @@ mod tests {
             let cam = cam.unwrap();
             let fast = FastRadtan::of(&cam).unwrap();
             let (mut decided, mut deferred) = (0, 0);
-            for i in -GRID..=GRID {
-                for j in -GRID..=GRID {
-                    let ray = Vector3::new(WIDEST * i as f64 / GRID as f64, WIDEST * j as f64 / GRID as f64, 1.0);
-                    match fast.project(&ray) {
-                        Some(p) => {
+            let n = (2 * GRID + 1) as usize;
+            let step = Vector3::new(WIDEST / GRID as f64, 0.0, 0.0);
+            let (mut mx, mut my) = (vec![0f32; n], vec![0f32; n]);
+            for j in -GRID..=GRID {
+                let base = Vector3::new(-WIDEST, WIDEST * j as f64 / GRID as f64, 1.0);
+                let any_deferred = fast.project_row(&base, &step, &mut mx, &mut my);
+                let mut row_deferred = false;
+                for (col, (&x, &y)) in mx.iter().zip(&my).enumerate() {
+                    let ray = base + step * col as f64;
+                    let q = cam.project(&ray);
+                    match q {
+                        Some(q) if !x.is_nan() => {
                             decided += 1;
-                            let q = cam.project(&ray);
-                            match (p, q) {
-                                (Some(p), Some(q)) => assert!((p - q).norm() < 1e-9, "{p} {q}"),
-                                (None, None) => {}
-                                _ => panic!("{}: {ray:?}: {p:?} vs {q:?}", cam.model.name()),
-                            }
+                            let d = ((x as f64 - q.x).powi(2) + (y as f64 - q.y).powi(2)).sqrt();
+                            // Computed in f32: a few ulps of the largest intermediate pixel value.
+                            let scale = q.norm() + cam.params[0] + cam.params[2];
+                            assert!(d < 1e-6 * scale, "{}: {ray:?}: ({x}, {y}) vs {q}", cam.model.name());
                         }
-                        None => deferred += 1,
+                        // Left to the model.
+                        _ if x.is_nan() => {
+                            deferred += 1;
+                            row_deferred = true;
+                        }
+                        None => panic!("{}: {ray:?}: fast path gave ({x}, {y}), the model nothing", cam.model.name()),
+                        Some(_) => unreachable!(),
                     }
                 }
+                assert_eq!(any_deferred, row_deferred);
             }
             assert!(decided > 0 && deferred > 0, "{decided} {deferred}");
-            assert!(fast.project(&Vector3::new(0.0, 0.0, -1.0)) == Some(None));
+            // Behind the camera: NaN, decided (no pixel to defer).
+            let (mut bx, mut by) = ([0f32; 1], [0f32; 1]);
+            assert!(!fast.project_row(&Vector3::new(0.0, 0.0, -1.0), &step, &mut bx, &mut by));
+            assert!(bx[0].is_nan() && by[0].is_nan());
         }
+    }
+
+    #[test]
+    fn remap_kernels_agree() {
+        // Positions inside, on and past every edge, NaN and infinities, on a row whose length is not a multiple of
+        // eight (the vector kernel's tail goes through the scalar one).
+        let (sw, sh) = (37usize, 23usize);
+        let data: Vec<f32> = (0..sw * sh).map(|i| ((i * 7919) % 251) as f32).collect();
+        let lim = RemapLimits::new(sw, sh);
+        let mut rng = crate::synth::rng::Rng::new(7);
+        let specials = [
+            -0.5,
+            -0.50001,
+            0.0,
+            35.0,
+            35.5,
+            36.0,
+            36.5,
+            36.50001,
+            21.5,
+            22.0,
+            22.5,
+            22.6,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -1e9,
+            1e9,
+        ];
+        let n = 203;
+        let mut mx = Vec::with_capacity(n);
+        let mut my = Vec::with_capacity(n);
+        for k in 0..n {
+            let pick = |r: &mut crate::synth::rng::Rng, lim: f64| {
+                if k % 3 == 0 {
+                    specials[(r.uniform(0.0, specials.len() as f64) as usize).min(specials.len() - 1)]
+                } else {
+                    r.uniform(-2.0, lim + 2.0) as f32
+                }
+            };
+            mx.push(pick(&mut rng, sw as f64));
+            my.push(pick(&mut rng, sh as f64));
+        }
+        let (mut fast, mut scalar, mut checked) = (vec![0f32; n], vec![0f32; n], vec![0f32; n]);
+        remap_row(&data, &lim, &mx, &my, &mut fast, -7.0);
+        remap_row_body(&data, &lim, &mx, &my, &mut scalar, -7.0);
+        remap_row_checked(&data, &lim, &mx, &my, &mut checked, -7.0);
+        let mut border = 0;
+        for k in 0..n {
+            // Fused multiply-adds round differently: a few ulps of 250.
+            assert!((fast[k] - scalar[k]).abs() < 1e-4, "{k}: ({}, {}): {} vs {}", mx[k], my[k], fast[k], scalar[k]);
+            assert!(
+                (checked[k] - scalar[k]).abs() < 1e-4,
+                "{k}: ({}, {}): {} vs {}",
+                mx[k],
+                my[k],
+                checked[k],
+                scalar[k]
+            );
+            let inside = mx[k] >= -0.5 && mx[k] <= 36.5 && my[k] >= -0.5 && my[k] <= 22.5;
+            assert_eq!(scalar[k] == -7.0, !inside, "{k}: ({}, {})", mx[k], my[k]);
+            border += usize::from(!inside);
+        }
+        assert!(border > 10 && border < n - 10, "{border}");
     }
 }

@@ -59,7 +59,9 @@ fn rectified_ground_truth_corners_share_rows_and_q_gives_depth() {
                 let px0 = project_corners(&c0.camera, &plan.board, &cam0_from_board);
                 let px1 = project_corners(&c1.camera, &plan.board, &(c1.cam_from_rig * rig_from_board));
                 for ((p0, p1), corner) in px0.iter().zip(&px1).zip(plan.board.corners()) {
-                    let (Some(p0), Some(p1)) = (p0, p1) else { continue };
+                    let (Some(p0), Some(p1)) = (p0, p1) else {
+                        continue;
+                    };
                     let r0 = rect.rectify_point(&c0.camera, 0, p0).unwrap();
                     let r1 = rect.rectify_point(&c1.camera, 1, p1).unwrap();
                     worst_row = worst_row.max((r0.y - r1.y).abs());
@@ -125,14 +127,15 @@ fn identity_map_is_identity_and_constant_remaps_to_constant() {
     }
     eprintln!("identity map: worst difference {worst:.2e} px");
     assert!(worst < 1e-3, "{worst}");
-    // A ramp through the identity map comes back unchanged.
+    // A ramp through the identity map comes back unchanged (maps are computed in f32: a few 1e-5 px off, which
+    // the ramp's slope of 0.36 grey level per pixel turns into about 1e-5 grey levels).
     let mut ramp = GreyImage::new(640, 480, 0.0);
     for (i, v) in ramp.data.iter_mut().enumerate() {
-        *v = ((i % 640) as f32 * 0.3 + (i / 640) as f32 * 0.2) % 255.0;
+        *v = (i % 640) as f32 * 0.3 + (i / 640) as f32 * 0.2;
     }
     let out = remap(&ramp, &map, 0.0);
     let diff = out.data.iter().zip(&ramp.data).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
-    assert!(diff < 1e-2, "ramp difference {diff}");
+    assert!(diff < 1e-3, "ramp difference {diff}");
 
     // A distorted camera seen through a rotated pinhole: a constant image stays constant where the map lands in
     // the source, and takes the border value elsewhere.
@@ -178,9 +181,14 @@ fn rendered_pair_rectifies_through_the_maps() {
         for r in 0..board.rows - 1 {
             for c in 0..board.cols - 1 {
                 let p = Point3::new((c as f64 + 0.5) * board.square, (r as f64 + 0.5) * board.square, 0.0);
-                let Some(src) = cam.camera.project(&(cam_from_board * p).coords) else { continue };
-                let Some(dst) = rect.rectify_point(&cam.camera, i, &src) else { continue };
-                let inside = |q: &Vector2<f64>, w: f64, h: f64| q.x > 2.0 && q.y > 2.0 && q.x < w - 3.0 && q.y < h - 3.0;
+                let Some(src) = cam.camera.project(&(cam_from_board * p).coords) else {
+                    continue;
+                };
+                let Some(dst) = rect.rectify_point(&cam.camera, i, &src) else {
+                    continue;
+                };
+                let inside =
+                    |q: &Vector2<f64>, w: f64, h: f64| q.x > 2.0 && q.y > 2.0 && q.x < w - 3.0 && q.y < h - 3.0;
                 if !inside(&src, 640.0, 480.0) || !inside(&dst, 640.0, 480.0) {
                     continue;
                 }
@@ -205,7 +213,9 @@ const OPENCV_EPIPOLAR_P95_PX: f64 = 0.32;
 
 #[test]
 fn opencv_stereo_sample_epipolar_error() {
-    let Some(inputs) = common::opencv_stereo_rig_inputs() else { return };
+    let Some(inputs) = common::opencv_stereo_rig_inputs() else {
+        return;
+    };
     let cal = calibrate_rig(&inputs, &RigOptions::default()).unwrap();
     let (rect, errors) = rig_pair_epipolar(&cal, &inputs, 0, 1, 0.0).unwrap();
     let (median, p95) = median_p95(&errors).unwrap();
