@@ -11,24 +11,19 @@
 //! ```text
 //! (U - sum W_i V_i^-1 W_i^T) d_cam = -g_cam + sum W_i V_i^-1 g_i,     d_i = V_i^-1 (-g_i - W_i^T d_cam)
 //! ```
-//! so one iteration costs time linear in the number of views. Damping is Marquardt's (`lambda diag(H)`), with
-//! Nielsen's update of `lambda`. The covariance of the free camera parameters is the inverse of the undamped
-//! Schur complement, that of a pose `V_i^-1 + V_i^-1 W_i^T S^-1 W_i V_i^-1` (both still to be multiplied by the
-//! residual variance). Reference: Triggs et al., "Bundle adjustment, a modern synthesis", 2000; Nielsen 1999.
+//! so one iteration costs time linear in the number of views (the step, the control loop and the covariance are
+//! [`super::schur`]'s, shared with the rig solver). The covariance of the free camera parameters is the inverse of
+//! the undamped Schur complement, that of a pose `V_i^-1 + V_i^-1 W_i^T S^-1 W_i V_i^-1` (both still to be
+//! multiplied by the residual variance).
 
 use nalgebra::{DMatrix, DVector, Matrix2x3, Matrix2xX, Matrix3, Matrix6, Rotation3, Vector2, Vector3, Vector6};
 use rayon::prelude::*;
 
 use super::loss::Loss;
 use super::params::ParamLayout;
+use super::schur::{levenberg_marquardt, ArrowProblem, ArrowSystem, LmSettings, Step};
 use crate::camera::{CameraModel, ProjectJacobians};
 
-/// Starting damping.
-const INITIAL_LAMBDA: f64 = 1e-4;
-/// Above this damping no step decreases the cost: the solver stops.
-const MAX_LAMBDA: f64 = 1e14;
-/// Bounds of the diagonal used for damping, relative to nothing (the problem's own units).
-const MIN_DIAGONAL: f64 = 1e-12;
 /// Converged when no parameter moves by more than this relative to `|value| + 1`.
 const STEP_TOLERANCE: f64 = 1e-11;
 /// Converged when an accepted step lowers the cost by less than this fraction.
@@ -221,27 +216,23 @@ fn linearise_view_m<const M: usize>(
 }
 
 /// The blocks reduced to the free camera parameters.
-struct Linearised {
-    u: DMatrix<f64>,
-    g: DVector<f64>,
-    w: Vec<DMatrix<f64>>,
-    v: Vec<Matrix6<f64>>,
-    gp: Vec<Vector6<f64>>,
-    /// `1/2 sum rho` at the linearisation point.
-    cost: f64,
+pub(crate) struct Linearised {
+    sys: ArrowSystem,
     /// Per view, the residuals of every corner.
     residuals: Vec<Vec<Option<Vector2<f64>>>>,
+}
+
+/// The unknowns of the mono solve.
+pub(crate) struct MonoState {
+    params: Vec<f64>,
+    poses: Vec<Pose>,
 }
 
 impl Problem<'_> {
     #[cfg(test)]
     fn cost(&self, params: &[f64], poses: &[Pose]) -> Option<f64> {
-        let costs: Option<Vec<f64>> = self
-            .views
-            .par_iter()
-            .zip(poses)
-            .map(|(o, p)| view_cost(self.model, params, p, o, self.loss))
-            .collect();
+        let costs: Option<Vec<f64>> =
+            self.views.par_iter().zip(poses).map(|(o, p)| view_cost(self.model, params, p, o, self.loss)).collect();
         costs.map(|c| c.iter().sum())
     }
 
@@ -272,7 +263,7 @@ impl Problem<'_> {
             v.push(l.v);
             gp.push(l.g_pose);
         }
-        Some(Linearised { u: &mt * u_full * map, g: &mt * g_full, w, v, gp, cost, residuals })
+        Some(Linearised { sys: ArrowSystem { u: &mt * u_full * map, g: &mt * g_full, w, v, gp, cost }, residuals })
     }
 
     /// `1/2 sum rho` over all views (tests).
@@ -301,90 +292,31 @@ impl Problem<'_> {
 
     /// Runs Levenberg-Marquardt from `params`, `poses`.
     pub fn solve(&self, params: Vec<f64>, poses: Vec<Pose>, max_iterations: usize) -> Solution {
-        let mut params = params;
-        let mut poses = poses;
-        let corners = self.num_corners().max(1) as f64;
-        let mut lambda = INITIAL_LAMBDA;
-        let mut nu = 2.0;
-        // Every trial point is linearised at once (one pass over the corners gives its cost and, when it is
-        // accepted, the next normal equations), so `current` is always the linearisation at `params, poses`.
-        let mut current = self.linearise(&params, &poses);
-        let initial_cost = current.as_ref().map_or(f64::INFINITY, |l| l.cost);
-        let mut cost = initial_cost;
-        let mut converged = false;
-        let mut reason = format!("stopped after {max_iterations} iterations without meeting a convergence test");
-        let mut iterations = 0;
-        if current.is_none() {
-            reason = "a corner does not project at the starting point".into();
-        }
-        'outer: while iterations < max_iterations {
-            let Some(lin) = current.as_ref() else { break };
-            if 2.0 * cost / corners < ZERO_COST_PX2 {
-                converged = true;
-                reason = "residuals at rounding level (exact data)".into();
-                break;
-            }
-            iterations += 1;
-            loop {
-                let Some(step) = damped_step(lin, lambda) else {
-                    lambda *= nu;
-                    nu *= 2.0;
-                    if lambda > MAX_LAMBDA {
-                        reason = "the normal equations are singular".into();
-                        break 'outer;
-                    }
-                    continue;
-                };
-                let dparams = &self.layout.map * &step.cam;
-                let new_params: Vec<f64> = params.iter().zip(dparams.iter()).map(|(p, d)| p + d).collect();
-                let new_poses: Vec<Pose> = poses.iter().zip(&step.poses).map(|(p, d)| p.moved(d)).collect();
-                let trial = self.linearise(&new_params, &new_poses);
-                let new_cost = trial.as_ref().map_or(f64::INFINITY, |l| l.cost);
-                let rho = (cost - new_cost) / step.predicted.max(f64::MIN_POSITIVE);
-                if new_cost.is_finite() && new_cost <= cost && rho > 0.0 {
-                    let small = step_is_small(&params, dparams.as_slice(), &step, &poses);
-                    let decrease = cost - new_cost;
-                    params = new_params;
-                    poses = new_poses;
-                    cost = new_cost;
-                    current = trial;
-                    lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
-                    nu = 2.0;
-                    if small {
-                        converged = true;
-                        reason = "step below tolerance".into();
-                        break 'outer;
-                    }
-                    if decrease <= FUNCTION_TOLERANCE * cost {
-                        converged = true;
-                        reason = "cost decrease below tolerance".into();
-                        break 'outer;
-                    }
-                    break;
-                }
-                lambda *= nu;
-                nu *= 2.0;
-                if lambda > MAX_LAMBDA {
-                    converged = true;
-                    reason = "no step lowers the cost further".into();
-                    break 'outer;
-                }
-            }
-        }
-        let mut lin = current;
+        let n_views = poses.len();
+        let settings = LmSettings {
+            max_iterations,
+            function_tolerance: FUNCTION_TOLERANCE,
+            zero_cost_px2: ZERO_COST_PX2,
+            corners: self.num_corners(),
+        };
+        let run = levenberg_marquardt(self, MonoState { params, poses }, &settings);
+        let mut lin = run.lin;
         let residuals = lin.as_mut().map(|l| std::mem::take(&mut l.residuals)).unwrap_or_default();
         let (cov_free, null_directions, pose_cov) = match lin {
-            Some(lin) => covariance(&lin),
-            None => (None, Vec::new(), vec![None; poses.len()]),
+            Some(lin) => {
+                let c = lin.sys.covariance(NULL_EIGENVALUE_FRACTION);
+                (c.global, c.null_directions, c.local)
+            }
+            None => (None, Vec::new(), vec![None; n_views]),
         };
         Solution {
-            params,
-            poses,
-            iterations,
-            converged,
-            reason,
-            initial_cost,
-            final_cost: cost,
+            params: run.state.params,
+            poses: run.state.poses,
+            iterations: run.iterations,
+            converged: run.converged,
+            reason: run.reason,
+            initial_cost: run.initial_cost,
+            final_cost: run.final_cost,
             cov_free,
             null_directions,
             pose_cov,
@@ -393,129 +325,38 @@ impl Problem<'_> {
     }
 }
 
-/// A damped step.
-struct Step {
-    cam: DVector<f64>,
-    poses: Vec<Vector6<f64>>,
-    predicted: f64,
-}
+impl ArrowProblem for Problem<'_> {
+    type State = MonoState;
+    type Lin = Linearised;
 
-fn damped_step(lin: &Linearised, lambda: f64) -> Option<Step> {
-    let nf = lin.u.nrows();
-    let mut s = lin.u.clone();
-    let dcam: Vec<f64> = (0..nf).map(|i| lin.u[(i, i)].max(MIN_DIAGONAL)).collect();
-    for i in 0..nf {
-        s[(i, i)] += lambda * dcam[i];
+    fn linearise(&self, s: &MonoState) -> Option<Linearised> {
+        Problem::linearise(self, &s.params, &s.poses)
     }
-    let mut rhs = -&lin.g;
-    let mut vinv = Vec::with_capacity(lin.v.len());
-    let mut dposes = Vec::with_capacity(lin.v.len());
-    for ((w, v), gp) in lin.w.iter().zip(&lin.v).zip(&lin.gp) {
-        let mut vd = *v;
-        let diag = Vector6::from_fn(|i, _| v[(i, i)].max(MIN_DIAGONAL));
-        for i in 0..6 {
-            vd[(i, i)] += lambda * diag[i];
+
+    fn system(lin: &Linearised) -> &ArrowSystem {
+        &lin.sys
+    }
+
+    fn apply(&self, s: &MonoState, step: &Step) -> MonoState {
+        let dparams = &self.layout.map * &step.global;
+        MonoState {
+            params: s.params.iter().zip(dparams.iter()).map(|(p, d)| p + d).collect(),
+            poses: s.poses.iter().zip(&step.local).map(|(p, d)| p.moved(d)).collect(),
         }
-        let vi = vd.cholesky()?.inverse();
-        let y = w * vi; // nf x 6
-        s -= &y * w.transpose();
-        rhs += &y * gp;
-        vinv.push(vi);
-        dposes.push(diag);
     }
-    let cam = if nf > 0 { scaled_inverse(&s)? * &rhs } else { DVector::zeros(0) };
-    let mut predicted = 0.5 * (0..nf).map(|i| cam[i] * (lambda * dcam[i] * cam[i] - lin.g[i])).sum::<f64>();
-    let mut poses = Vec::with_capacity(lin.v.len());
-    for (((w, gp), vi), diag) in lin.w.iter().zip(&lin.gp).zip(&vinv).zip(&dposes) {
-        let d = vi * (-gp - w.transpose() * &cam);
-        predicted += 0.5 * (0..6).map(|i| d[i] * (lambda * diag[i] * d[i] - gp[i])).sum::<f64>();
-        poses.push(d);
-    }
-    if !cam.iter().chain(poses.iter().flat_map(|p| p.iter())).all(|v| v.is_finite()) {
-        return None;
-    }
-    Some(Step { cam, poses, predicted })
-}
 
-fn step_is_small(params: &[f64], dparams: &[f64], step: &Step, poses: &[Pose]) -> bool {
-    let cam_ok = params.iter().zip(dparams).all(|(p, d)| d.abs() <= STEP_TOLERANCE * (1.0 + p.abs()));
-    let pose_ok = step.poses.iter().zip(poses).all(|(d, p)| {
-        let rot = Vector3::new(d[0], d[1], d[2]).norm();
-        let tr = Vector3::new(d[3], d[4], d[5]).norm();
-        rot <= STEP_TOLERANCE && tr <= STEP_TOLERANCE * (1.0 + p.t.norm())
-    });
-    cam_ok && pose_ok
-}
-
-/// The inverse of a symmetric positive definite matrix, through the Cholesky factor of its Jacobi-scaled form
-/// `D^-1/2 S D^-1/2` (parameters of very different units, like focal lengths and high-order distortion
-/// coefficients, would otherwise make the factorisation fail on conditioning alone).
-fn scaled_inverse(s: &DMatrix<f64>) -> Option<DMatrix<f64>> {
-    let n = s.nrows();
-    let d: Vec<f64> = (0..n).map(|i| 1.0 / s[(i, i)].max(MIN_DIAGONAL).sqrt()).collect();
-    let scaled = DMatrix::from_fn(n, n, |i, j| s[(i, j)] * d[i] * d[j]);
-    let inv = scaled.cholesky()?.inverse();
-    Some(DMatrix::from_fn(n, n, |i, j| inv[(i, j)] * d[i] * d[j]))
+    fn step_is_small(&self, s: &MonoState, step: &Step) -> bool {
+        let dparams = &self.layout.map * &step.global;
+        let cam_ok = s.params.iter().zip(dparams.iter()).all(|(p, d)| d.abs() <= STEP_TOLERANCE * (1.0 + p.abs()));
+        let pose_ok = step.local.iter().zip(&s.poses).all(|(d, p)| {
+            let rot = Vector3::new(d[0], d[1], d[2]).norm();
+            let tr = Vector3::new(d[3], d[4], d[5]).norm();
+            rot <= STEP_TOLERANCE && tr <= STEP_TOLERANCE * (1.0 + p.t.norm())
+        });
+        cam_ok && pose_ok
+    }
 }
 
 /// Below this fraction of the largest eigenvalue of the Jacobi-scaled Schur complement, a direction of the free
 /// camera parameters is not determined by the data.
 pub const NULL_EIGENVALUE_FRACTION: f64 = 1e-11;
-
-/// The pseudo-inverse of the (scaled) Schur complement without its undetermined directions, and those
-/// directions (unit vectors over the free parameters, in scaled coordinates).
-fn scaled_pseudo_inverse(s: &DMatrix<f64>) -> (DMatrix<f64>, Vec<DVector<f64>>) {
-    let n = s.nrows();
-    let d: Vec<f64> = (0..n).map(|i| 1.0 / s[(i, i)].max(MIN_DIAGONAL).sqrt()).collect();
-    let scaled = DMatrix::from_fn(n, n, |i, j| s[(i, j)] * d[i] * d[j]);
-    let eig = nalgebra::SymmetricEigen::new(scaled);
-    let top = eig.eigenvalues.iter().copied().fold(0.0, f64::max);
-    let mut inv = DMatrix::zeros(n, n);
-    let mut null = Vec::new();
-    for (k, &e) in eig.eigenvalues.iter().enumerate() {
-        let v = eig.eigenvectors.column(k);
-        if e > NULL_EIGENVALUE_FRACTION * top {
-            inv += v * v.transpose() / e;
-        } else {
-            null.push(v.into_owned());
-        }
-    }
-    (DMatrix::from_fn(n, n, |i, j| inv[(i, j)] * d[i] * d[j]), null)
-}
-
-/// The covariance outputs: camera block, undetermined directions, pose blocks.
-type Covariances = (Option<DMatrix<f64>>, Vec<DVector<f64>>, Vec<Option<Matrix6<f64>>>);
-
-/// Unscaled covariances from the undamped blocks.
-fn covariance(lin: &Linearised) -> Covariances {
-    let nf = lin.u.nrows();
-    let mut s = lin.u.clone();
-    let mut ys = Vec::with_capacity(lin.v.len());
-    for (w, v) in lin.w.iter().zip(&lin.v) {
-        let Some(ch) = v.cholesky() else {
-            ys.push(None);
-            continue;
-        };
-        let vi = ch.inverse();
-        let y = w * vi;
-        s -= &y * w.transpose();
-        ys.push(Some((vi, y)));
-    }
-    if ys.iter().any(|y| y.is_none()) {
-        return (None, Vec::new(), vec![None; lin.v.len()]);
-    }
-    let (sinv, null) = if nf == 0 { (DMatrix::zeros(0, 0), Vec::new()) } else { scaled_pseudo_inverse(&s) };
-    let sinv = Some(sinv);
-    let pose_cov = ys
-        .into_iter()
-        .map(|y| {
-            let (vi, y) = y?;
-            let extra = match &sinv {
-                Some(si) => y.transpose() * si * &y,
-                None => return None,
-            };
-            Some(vi + Matrix6::from_iterator(extra.iter().copied()))
-        })
-        .collect();
-    (sinv, null, pose_cov)
-}

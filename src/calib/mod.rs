@@ -28,6 +28,7 @@ pub mod outliers;
 pub mod params;
 pub mod report;
 pub mod rig;
+mod schur;
 pub mod truth;
 pub mod zhang;
 

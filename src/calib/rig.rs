@@ -27,9 +27,13 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use nalgebra::{DMatrix, DVector, Isometry3, Matrix2x3, Matrix2xX, Matrix3, Matrix6, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3, Vector6};
+use nalgebra::{
+    DMatrix, DVector, Isometry3, Matrix2x3, Matrix2xX, Matrix3, Matrix6, Rotation3, Translation3, UnitQuaternion,
+    Vector2, Vector3, Vector6,
+};
 
 use super::params::ParamLayout;
+use super::schur::{levenberg_marquardt, ArrowProblem, ArrowSystem, LmSettings, Step};
 use super::{calibrate, CalibOptions, CalibView, Calibration};
 use crate::camera::{Camera, ProjectJacobians};
 use crate::error::{Error, Result};
@@ -41,12 +45,6 @@ pub const ROTATION_OUTLIER_FACTOR: f64 = 3.0;
 pub const MIN_ROTATION_OUTLIER_RAD: f64 = 1e-3;
 /// Default iteration limit of the joint solve.
 pub const DEFAULT_RIG_ITERATIONS: usize = 100;
-/// Starting damping of the joint solve.
-const INITIAL_LAMBDA: f64 = 1e-4;
-/// Above this damping no step lowers the cost: the joint solve stops.
-const MAX_LAMBDA: f64 = 1e14;
-/// Floor of a diagonal entry used for damping and scaling.
-const MIN_DIAGONAL: f64 = 1e-12;
 /// Converged when no unknown moves by more than this relative to `|value| + 1`.
 const STEP_TOLERANCE: f64 = 1e-12;
 /// Converged when an accepted step lowers the cost by less than this fraction.
@@ -71,9 +69,8 @@ pub fn frame_id(file: &str, how: FrameMatch) -> Result<String> {
     match how {
         FrameMatch::Name => Ok(stem.to_string()),
         FrameMatch::Number => {
-            let no_number = || {
-                Error::InvalidArgument(format!("{file}: frames are matched by number, but the file name has none"))
-            };
+            let no_number =
+                || Error::InvalidArgument(format!("{file}: frames are matched by number, but the file name has none"));
             let end = stem.rfind(|c: char| c.is_ascii_digit()).ok_or_else(no_number)?;
             let start = stem[..=end].rfind(|c: char| !c.is_ascii_digit()).map_or(0, |i| i + 1);
             let digits = stem[start..=end].trim_start_matches('0');
@@ -295,17 +292,6 @@ struct State {
     frames: Vec<Rt>,
 }
 
-/// The normal equations at a state.
-struct Lin {
-    h: DMatrix<f64>,
-    g: DVector<f64>,
-    hf: Vec<Matrix6<f64>>,
-    gf: Vec<Vector6<f64>>,
-    /// Per frame, the coupling (m x 6).
-    w: Vec<DMatrix<f64>>,
-    cost: f64,
-}
-
 impl Joint<'_> {
     /// Residuals of an observation (`None` where a corner does not project).
     fn residuals(&self, s: &State, o: &RigObs) -> Vec<Option<Vector2<f64>>> {
@@ -322,7 +308,7 @@ impl Joint<'_> {
             .collect()
     }
 
-    fn linearise(&self, s: &State) -> Option<Lin> {
+    fn linearise(&self, s: &State) -> Option<ArrowSystem> {
         let m = self.m;
         let mut h = DMatrix::zeros(m, m);
         let mut g = DVector::zeros(m);
@@ -390,7 +376,8 @@ impl Joint<'_> {
                 }
             }
         }
-        Some(Lin { h, g, hf, gf, w, cost })
+        // Global unknowns: every free intrinsic and extrinsic; local blocks: the frames' poses.
+        Some(ArrowSystem { u: h, g, w, v: hf, gp: gf, cost })
     }
 
     fn corners(&self) -> usize {
@@ -417,66 +404,27 @@ impl Joint<'_> {
     }
 }
 
-/// Inverse of a symmetric positive definite matrix through its Jacobi-scaled Cholesky factor.
-fn scaled_inverse(s: &DMatrix<f64>) -> Option<DMatrix<f64>> {
-    let n = s.nrows();
-    let d: Vec<f64> = (0..n).map(|i| 1.0 / s[(i, i)].max(MIN_DIAGONAL).sqrt()).collect();
-    let scaled = DMatrix::from_fn(n, n, |i, j| s[(i, j)] * d[i] * d[j]);
-    let inv = scaled.cholesky()?.inverse();
-    Some(DMatrix::from_fn(n, n, |i, j| inv[(i, j)] * d[i] * d[j]))
-}
+impl ArrowProblem for Joint<'_> {
+    type State = State;
+    type Lin = ArrowSystem;
 
-/// Pseudo-inverse of a symmetric positive semi-definite matrix (Jacobi-scaled eigen-decomposition).
-fn scaled_pseudo_inverse(s: &DMatrix<f64>) -> DMatrix<f64> {
-    let n = s.nrows();
-    let d: Vec<f64> = (0..n).map(|i| 1.0 / s[(i, i)].max(MIN_DIAGONAL).sqrt()).collect();
-    let scaled = DMatrix::from_fn(n, n, |i, j| s[(i, j)] * d[i] * d[j]);
-    let eig = nalgebra::SymmetricEigen::new(scaled);
-    let top = eig.eigenvalues.iter().copied().fold(0.0, f64::max);
-    let mut inv = DMatrix::zeros(n, n);
-    for (k, &e) in eig.eigenvalues.iter().enumerate() {
-        if e > NULL_EIGENVALUE_FRACTION * top {
-            let v = eig.eigenvectors.column(k);
-            inv += v * v.transpose() / e;
-        }
+    fn linearise(&self, s: &State) -> Option<ArrowSystem> {
+        Joint::linearise(self, s)
     }
-    DMatrix::from_fn(n, n, |i, j| inv[(i, j)] * d[i] * d[j])
-}
 
-/// The reduced (Schur) system with damping `lambda`: returns the step and the predicted decrease.
-fn damped_step(lin: &Lin, lambda: f64) -> Option<(DVector<f64>, Vec<Vector6<f64>>, f64)> {
-    let m = lin.h.nrows();
-    let dg: Vec<f64> = (0..m).map(|i| lin.h[(i, i)].max(MIN_DIAGONAL)).collect();
-    let mut s = lin.h.clone();
-    for (i, d) in dg.iter().enumerate() {
-        s[(i, i)] += lambda * d;
+    fn system(lin: &ArrowSystem) -> &ArrowSystem {
+        lin
     }
-    let mut rhs = -&lin.g;
-    let mut vis = Vec::with_capacity(lin.hf.len());
-    for ((v, w), gp) in lin.hf.iter().zip(&lin.w).zip(&lin.gf) {
-        let mut vd = *v;
-        let diag = Vector6::from_fn(|i, _| v[(i, i)].max(MIN_DIAGONAL));
-        for i in 0..6 {
-            vd[(i, i)] += lambda * diag[i];
-        }
-        let vi = vd.cholesky()?.inverse();
-        let y = w * vi;
-        s -= &y * w.transpose();
-        rhs += &y * gp;
-        vis.push((vi, diag));
+
+    fn apply(&self, s: &State, step: &Step) -> State {
+        Joint::apply(self, s, &step.global, &step.local)
     }
-    let dx = if m > 0 { scaled_inverse(&s)? * &rhs } else { DVector::zeros(0) };
-    let mut predicted = 0.5 * (0..m).map(|i| dx[i] * (lambda * dg[i] * dx[i] - lin.g[i])).sum::<f64>();
-    let mut dfr = Vec::with_capacity(lin.hf.len());
-    for ((w, gp), (vi, diag)) in lin.w.iter().zip(&lin.gf).zip(&vis) {
-        let d = vi * (-gp - w.transpose() * &dx);
-        predicted += 0.5 * (0..6).map(|i| d[i] * (lambda * diag[i] * d[i] - gp[i])).sum::<f64>();
-        dfr.push(d);
+
+    fn step_is_small(&self, s: &State, step: &Step) -> bool {
+        let all_g = s.params.iter().flatten().map(|p| p.abs()).fold(0.0, f64::max);
+        step.global.iter().all(|d| d.abs() <= STEP_TOLERANCE * (1.0 + all_g))
+            && step.local.iter().all(|d| d.iter().all(|v| v.abs() <= STEP_TOLERANCE))
     }
-    if !dx.iter().chain(dfr.iter().flat_map(|d| d.iter())).all(|v| v.is_finite()) {
-        return None;
-    }
-    Some((dx, dfr, predicted))
 }
 
 /// Calibrates a rig of cameras (see the module documentation).
@@ -632,80 +580,27 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
         }
     }
     let joint = Joint { cams, intr_off, extr_off, m, obs, frames: frame_ids.len() };
-    let mut state = State { params: monos.iter().map(|c| c.camera.params.clone()).collect(), extr, frames: frames0 };
+    let start = State { params: monos.iter().map(|c| c.camera.params.clone()).collect(), extr, frames: frames0 };
     let corners = joint.corners().max(1) as f64;
-    let mut current = joint.linearise(&state).ok_or_else(|| {
-        Error::Degenerate("a corner does not project at the start of the rig solve (inconsistent cameras?)".into())
-    })?;
-    let initial_cost = current.cost;
-    let mut lambda = INITIAL_LAMBDA;
-    let mut nu = 2.0;
-    let mut iterations = 0;
-    let mut converged = false;
-    let mut reason = format!("stopped after {} iterations without meeting a convergence test", options.max_iterations);
-    'outer: while iterations < options.max_iterations {
-        if 2.0 * current.cost / corners < ZERO_COST_PX2 {
-            converged = true;
-            reason = "residuals at rounding level (exact data)".into();
-            break;
-        }
-        iterations += 1;
-        loop {
-            let Some((dx, dfr, predicted)) = damped_step(&current, lambda) else {
-                lambda *= nu;
-                nu *= 2.0;
-                if lambda > MAX_LAMBDA {
-                    reason = "the normal equations are singular".into();
-                    break 'outer;
-                }
-                continue;
-            };
-            let trial = joint.apply(&state, &dx, &dfr);
-            let lin = joint.linearise(&trial);
-            let new_cost = lin.as_ref().map_or(f64::INFINITY, |l| l.cost);
-            let rho = (current.cost - new_cost) / predicted.max(f64::MIN_POSITIVE);
-            if let (Some(lin), true) = (lin, new_cost <= current.cost && rho > 0.0) {
-                let small = {
-                    let all_g = state.params.iter().flatten().map(|p| p.abs()).fold(0.0, f64::max);
-                    dx.iter().all(|d| d.abs() <= STEP_TOLERANCE * (1.0 + all_g))
-                        && dfr.iter().all(|d| d.iter().all(|v| v.abs() <= STEP_TOLERANCE))
-                };
-                let decrease = current.cost - new_cost;
-                state = trial;
-                current = lin;
-                lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
-                nu = 2.0;
-                if small {
-                    converged = true;
-                    reason = "step below tolerance".into();
-                    break 'outer;
-                }
-                if decrease <= FUNCTION_TOLERANCE * current.cost {
-                    converged = true;
-                    reason = "cost decrease below tolerance".into();
-                    break 'outer;
-                }
-                break;
-            }
-            lambda *= nu;
-            nu *= 2.0;
-            if lambda > MAX_LAMBDA {
-                converged = true;
-                reason = "no step lowers the cost further".into();
-                break 'outer;
-            }
-        }
-    }
+    let settings = LmSettings {
+        max_iterations: options.max_iterations,
+        function_tolerance: FUNCTION_TOLERANCE,
+        zero_cost_px2: ZERO_COST_PX2,
+        corners: joint.corners(),
+    };
+    let run = levenberg_marquardt(&joint, start, &settings);
+    let Some(current) = run.lin else {
+        return Err(Error::Degenerate(
+            "a corner does not project at the start of the rig solve (inconsistent cameras?)".into(),
+        ));
+    };
+    let (state, initial_cost, iterations, converged, reason) =
+        (run.state, run.initial_cost, run.iterations, run.converged, run.reason);
 
     // Covariance of the reduced unknowns: pseudo-inverse of the undamped Schur complement.
-    let mut s = current.h.clone();
-    for (v, w) in current.hf.iter().zip(&current.w) {
-        if let Some(ch) = v.cholesky() {
-            let y = w * ch.inverse();
-            s -= &y * w.transpose();
-        }
-    }
-    let cov = scaled_pseudo_inverse(&s);
+    let cov = current.covariance(NULL_EIGENVALUE_FRACTION).global.ok_or_else(|| {
+        Error::Degenerate("a frame's board pose is not determined by its corners (singular block)".into())
+    })?;
     let n_unknowns = joint.m + 6 * joint.frames;
     let dof = (2 * joint.corners()).saturating_sub(n_unknowns);
     let sigma2 = if dof > 0 { 2.0 * current.cost / dof as f64 } else { 0.0 };
