@@ -150,6 +150,71 @@ fn noisy_corners_give_small_errors() {
     }
 }
 
+/// Moves the board in camera `cam`'s view of frame `frame` by `shift` (metres, board frame), as if the board had
+/// moved between the cameras' exposures.
+fn desynchronise(plan: &SynthPlan, inputs: &mut [RigCameraInput], cam: usize, frame: usize, shift: Vector3<f64>) {
+    let board: Board = plan.board;
+    let frames = plan.rig_from_board().unwrap();
+    let rc = &plan.cameras[cam];
+    let moved = frames[frame] * Isometry3::translation(shift.x, shift.y, shift.z);
+    let corners = project_corners(&rc.camera, &board, &(rc.cam_from_rig * moved));
+    let id = format!("frame{frame:03}");
+    let view = inputs[cam].views.iter_mut().find(|v| v.frame == id).expect("the camera sees the frame");
+    view.view.image = corners.into_iter().map(|p| p.expect("the moved board stays in view")).collect();
+}
+
+#[test]
+fn a_desynchronised_view_is_left_out_and_reported() {
+    // Camera 2's view of frame 6 shows the board 4 mm away from where cameras 0 and 1 saw it: each view alone is
+    // a perfect board view (the mono calibration keeps it), only the rig sees the disagreement.
+    let plan = plan(3, 5);
+    let mut inp = inputs(&plan, 0.1, &|_, _| false);
+    desynchronise(&plan, &mut inp, 2, 6, Vector3::new(0.004, -0.002, 0.0));
+    let cal = calibrate_rig(&inp, &RigOptions::default()).unwrap();
+    for v in &cal.inconsistent_views {
+        eprintln!("left out: camera {} frame {} rms {:.3} px (median {:.3})", v.camera, v.frame, v.rms_px, v.median_px);
+    }
+    assert_eq!(cal.inconsistent_views.len(), 1, "{:?}", cal.inconsistent_views);
+    assert_eq!((cal.inconsistent_views[0].camera, cal.inconsistent_views[0].frame.as_str()), (2, "frame006"));
+    assert!(cal.warnings.iter().any(|w| w.contains("cam2") && w.contains("frame006")), "{:?}", cal.warnings);
+    let f6 = cal.frames.iter().find(|f| f.id == "frame006").unwrap();
+    assert_eq!(f6.cameras, vec![0, 1]);
+    // The result is as good as without the bad view: errors within the reported uncertainty.
+    for (c, rc) in cal.cameras.iter().zip(&plan.cameras).skip(1) {
+        let (er, et) = pose_error(&c.cam_from_rig, &rc.cam_from_rig);
+        let s = &c.cam_from_rig_std;
+        let (sr, st) = (Vector3::new(s[0], s[1], s[2]).norm(), Vector3::new(s[3], s[4], s[5]).norm());
+        eprintln!("{}: errors {er:.2e} rad {et:.2e} m, std {sr:.2e} {st:.2e}", c.name);
+        assert!(er < STD_FACTOR * sr && et < STD_FACTOR * st, "{}: {er:e} vs {sr:e}, {et:e} vs {st:e}", c.name);
+    }
+    // Clean data: nothing is left out.
+    let clean = calibrate_rig(&inputs(&plan, 0.1, &|_, _| false), &RigOptions::default()).unwrap();
+    assert!(clean.inconsistent_views.is_empty(), "{:?}", clean.inconsistent_views);
+}
+
+#[test]
+fn robust_loss_in_the_joint_solve() {
+    use rigcal::calib::Loss;
+    let plan = plan(3, 5);
+    let inp = inputs(&plan, 0.1, &|_, _| false);
+    let plain = calibrate_rig(&inp, &RigOptions::default()).unwrap();
+    // Huber with a scale well above the noise changes almost nothing on clean data.
+    let huber = calibrate_rig(&inp, &RigOptions { loss: Loss::Huber(1.0), ..RigOptions::default() }).unwrap();
+    assert_eq!(huber.loss.name(), "huber(1 px)");
+    for (a, b) in plain.cameras.iter().zip(&huber.cameras).skip(1) {
+        let (er, et) = pose_error(&a.cam_from_rig, &b.cam_from_rig);
+        assert!(er < 1e-6 && et < 1e-7, "{er:e} {et:e}");
+    }
+    // Cauchy with a scale at the noise level down-weights every corner a little: still close.
+    let cauchy = calibrate_rig(&inp, &RigOptions { loss: Loss::Cauchy(0.1), ..RigOptions::default() }).unwrap();
+    for (c, rc) in cauchy.cameras.iter().zip(&plan.cameras).skip(1) {
+        let (er, et) = pose_error(&c.cam_from_rig, &rc.cam_from_rig);
+        assert!(er < 3e-3 && et < 1e-3, "{er:e} {et:e}");
+    }
+    let bad = calibrate_rig(&inp, &RigOptions { loss: Loss::Huber(-1.0), ..RigOptions::default() });
+    assert!(matches!(bad, Err(Error::InvalidArgument(_))), "{bad:?}");
+}
+
 #[test]
 fn disconnected_rig_names_the_cameras() {
     let plan = plan(3, 3);

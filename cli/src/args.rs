@@ -2,6 +2,7 @@
 
 use anyhow::{bail, Context, Result};
 use rigcal::board::BoardSize;
+use rigcal::calib::Loss;
 use rigcal::detect::DetectOptions;
 
 /// `--board COLSxROWS` (inner corners).
@@ -34,4 +35,18 @@ pub fn refine_options(base: DetectOptions, radius: Option<f64>) -> Result<Detect
             REFINE_RADIUS_RANGE.end()
         ),
     }
+}
+
+/// A robust loss, `huber:SCALE_PX` or `cauchy:SCALE_PX` (`--loss` of `calibrate`, `rig` and `stereo`).
+pub fn parse_loss(s: &str) -> Result<Loss> {
+    let bad = || format!("invalid --loss '{s}': expected huber:SCALE_PX or cauchy:SCALE_PX, for example huber:1.0");
+    let (kind, scale) = s.split_once(':').with_context(bad)?;
+    let scale: f64 = scale.trim().parse().with_context(bad)?;
+    let loss = match kind {
+        "huber" => Loss::Huber(scale),
+        "cauchy" => Loss::Cauchy(scale),
+        _ => bail!(bad()),
+    };
+    loss.check()?;
+    Ok(loss)
 }

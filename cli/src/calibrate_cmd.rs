@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use clap::Parser;
 use rigcal::board::{Board, BoardSize};
 use rigcal::calib::report::ReportView;
-use rigcal::calib::{calibrate, CalibOptions, CalibReport, CalibView, Calibration, FixedParam, Loss};
+use rigcal::calib::{calibrate, CalibOptions, CalibReport, CalibView, Calibration, FixedParam};
 use rigcal::calibfile::{self, CalibrationFile};
 use rigcal::camera::ModelKind;
 use rigcal::detect::{detect_files, DetectOptions, DetectionReport};
@@ -95,18 +95,6 @@ macro_rules! out {
 
 
 
-fn parse_loss(s: &str) -> Result<Loss> {
-    let bad = || format!("invalid --loss '{s}': expected huber:SCALE_PX or cauchy:SCALE_PX, for example huber:1.0");
-    let (kind, scale) = s.split_once(':').with_context(bad)?;
-    let scale: f64 = scale.trim().parse().with_context(bad)?;
-    let loss = match kind {
-        "huber" => Loss::Huber(scale),
-        "cauchy" => Loss::Cauchy(scale),
-        _ => bail!(bad()),
-    };
-    loss.check()?;
-    Ok(loss)
-}
 
 fn parse_fixed(items: &[String]) -> Result<Vec<FixedParam>> {
     items
@@ -223,7 +211,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
     }
     let model = ModelKind::from_name(&args.model)?;
-    let loss = args.loss.as_deref().map(parse_loss).transpose()?;
+    let loss = args.loss.as_deref().map(crate::args::parse_loss).transpose()?;
     let mut fixed = parse_fixed(&args.fix)?;
     if args.fix_principal_point {
         fixed.retain(|f| f.name != "cx" && f.name != "cy");

@@ -62,6 +62,10 @@ pub struct Common {
     /// pixels, 1 keeps every source pixel (docs/rectify.md).
     #[arg(long, default_value_t = 0.0)]
     alpha: f64,
+    /// Robust loss of every camera's calibration and of the joint solve: huber:SCALE_PX or cauchy:SCALE_PX
+    /// (default: plain least squares).
+    #[arg(long)]
+    loss: Option<String>,
 }
 
 /// Calibrate a rig: `rigcal rig cam0=FOLDER cam1=FOLDER ... --board 9x6 --square 0.03 -o rig.yaml`.
@@ -169,7 +173,11 @@ fn camera_input(
         }
         views.push(RigView { frame: id, view });
     }
-    let input = RigCameraInput { name: name.to_string(), options: CalibOptions::new(model, w, h), views };
+    let mut options = CalibOptions::new(model, w, h);
+    if let Some(loss) = common.loss.as_deref() {
+        options.loss = crate::args::parse_loss(loss)?;
+    }
+    let input = RigCameraInput { name: name.to_string(), options, views };
     Ok((input, report.images.len(), missing))
 }
 
@@ -241,7 +249,16 @@ struct ReportPair {
 }
 
 #[derive(serde::Serialize)]
+struct ReportInconsistent {
+    frame: String,
+    camera: String,
+    rms_px: f64,
+    median_px: f64,
+}
+
+#[derive(serde::Serialize)]
 struct ReportSolver {
+    loss: String,
     iterations: usize,
     converged: bool,
     reason: String,
@@ -259,6 +276,8 @@ struct RigReport {
     /// Spanning-tree edges used for the start, camera names.
     tree: Vec<[String; 2]>,
     frames: usize,
+    /// Camera views of frames left out of the joint solve (they disagree with the other cameras' views).
+    inconsistent_views: Vec<ReportInconsistent>,
     solver: ReportSolver,
     warnings: Vec<String>,
 }
@@ -309,7 +328,8 @@ fn build_report(
             .iter()
             .zip(inputs)
             .zip(counts)
-            .map(|((c, inp), (images, missing))| {
+            .enumerate()
+            .map(|(ci, ((c, inp), (images, missing)))| {
                 let pn = c.camera.model.param_names();
                 let s = &c.cam_from_rig_std;
                 ReportCamera {
@@ -331,12 +351,22 @@ fn build_report(
                         .views
                         .iter()
                         .zip(&c.mono.views)
-                        .map(|(v, r)| ReportView {
-                            file: v.view.name.clone(),
-                            frame: v.frame.clone(),
-                            used: r.used,
-                            note: r.note.clone(),
-                            mono_rms_px: r.rms_px,
+                        .map(|(v, r)| {
+                            let left_out = cal.inconsistent_views.iter().find(|x| x.camera == ci && x.frame == v.frame);
+                            ReportView {
+                                file: v.view.name.clone(),
+                                frame: v.frame.clone(),
+                                used: r.used && left_out.is_none(),
+                                note: match left_out {
+                                    Some(x) => Some(format!(
+                                        "left out of the joint solve: disagrees with the other cameras' views of \
+                                         frame {} (RMS {:.3} px)",
+                                        x.frame, x.rms_px
+                                    )),
+                                    None => r.note.clone(),
+                                },
+                                mono_rms_px: r.rms_px,
+                            }
                         })
                         .collect(),
                 }
@@ -361,7 +391,18 @@ fn build_report(
             .collect(),
         tree: cal.tree.iter().map(|&(a, b)| [names[a].clone(), names[b].clone()]).collect(),
         frames: cal.frames.len(),
+        inconsistent_views: cal
+            .inconsistent_views
+            .iter()
+            .map(|v| ReportInconsistent {
+                frame: v.frame.clone(),
+                camera: names[v.camera].clone(),
+                rms_px: v.rms_px,
+                median_px: v.median_px,
+            })
+            .collect(),
         solver: ReportSolver {
+            loss: cal.loss.name(),
             iterations: cal.iterations,
             converged: cal.converged,
             reason: cal.reason.clone(),
@@ -420,7 +461,11 @@ fn run_cameras(cameras: &[(String, String)], common: &Common) -> Result<ExitCode
     if !(0.0..=1.0).contains(&common.alpha) {
         bail!("--alpha {} is not in [0, 1]", common.alpha);
     }
-    let mut cal = calibrate_rig(&inputs, &RigOptions::default())?;
+    let mut rig_options = RigOptions::default();
+    if let Some(loss) = common.loss.as_deref() {
+        rig_options.loss = crate::args::parse_loss(loss)?;
+    }
+    let mut cal = calibrate_rig(&inputs, &rig_options)?;
     let rects = rectify_pairs(&mut cal, &inputs, common.alpha);
     let file = CalibrationFile {
         rigcal_calibration: calibfile::SCHEMA_VERSION,

@@ -38,6 +38,21 @@ fn rendered_rig_calibrates_and_writes_file_and_report() {
         assert!((a - b).abs() < 1e-3, "t[{k}] = {a}, truth {b}");
     }
     assert!(r["pairs"][0]["baseline_m"].as_f64().unwrap() > 0.09);
+    assert_eq!(r["solver"]["loss"], "squared");
+    assert_eq!(r["inconsistent_views"].as_array().map(Vec::len), Some(0), "{}", r["inconsistent_views"]);
+    // A robust loss; a bad one is refused before anything is written.
+    let o = rigcal(&[
+        "stereo", &c0, &c1, "--board", "9x6", "--square", "0.03", "-o", out.to_str().unwrap(), "--report",
+        report.to_str().unwrap(), "--threads", "1", "--loss", "huber:1.5",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    assert_eq!(r["solver"]["loss"], "huber(1.5 px)");
+    let fresh = dir.path().join("never.yaml");
+    let o = rigcal(&["stereo", &c0, &c1, "--board", "9x6", "--square", "0.03", "-o", fresh.to_str().unwrap(), "--loss", "huber:-2"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("--loss") || text(&o).contains("scale must be positive"), "{}", text(&o));
+    assert!(!fresh.exists());
     // The rig form with the same folders; cameras named as given.
     let o = rigcal(&["rig", &format!("a={c0}"), &format!("b={c1}"), "--board", "9x6", "--square", "0.03", "-o", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));

@@ -21,8 +21,13 @@
 //! Jacobian is `q x D_j` (extrinsic rotation), `D_j` (extrinsic translation), `a x (R_c^T D_j)` (frame
 //! rotation), `R_c^T D_j` (frame translation).
 //!
-//! The joint solve uses the plain least-squares loss and the corners and views that each camera's mono
-//! calibration used (its outlier views and dropped corners stay out).
+//! The joint solve uses the corners and views that each camera's mono calibration used (its outlier views and
+//! dropped corners stay out) and [`RigOptions::loss`] (plain least squares by default; Huber or Cauchy weights
+//! as in the mono solver). After it, a camera's view of a frame whose RMS is above [`VIEW_OUTLIER_FACTOR`] times
+//! the median over all views and [`VIEW_OUTLIER_MIN_PX`], in a frame that another camera saw too, disagrees with
+//! the other cameras (the board moved between exposures, unsynchronised or mislabelled frames): the worst such
+//! view is left out and the solve rerun, until none is left (at most one view in
+//! [`MAX_INCONSISTENT_FRACTION`]); each is reported in [`RigCalibration::inconsistent_views`] and the warnings.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -32,6 +37,8 @@ use nalgebra::{
     Vector2, Vector3, Vector6,
 };
 
+use super::loss::Loss;
+use super::outliers::{VIEW_OUTLIER_FACTOR, VIEW_OUTLIER_MIN_PX};
 use super::params::ParamLayout;
 use super::schur::{levenberg_marquardt, ArrowProblem, ArrowSystem, LmSettings, Step};
 use super::{calibrate, CalibOptions, CalibView, Calibration};
@@ -43,6 +50,8 @@ use crate::error::{Error, Result};
 pub const ROTATION_OUTLIER_FACTOR: f64 = 3.0;
 /// The outlier threshold on relative rotations is never below this, radians.
 pub const MIN_ROTATION_OUTLIER_RAD: f64 = 1e-3;
+/// At most one in this many observations (camera views of frames) may be left out as inconsistent.
+pub const MAX_INCONSISTENT_FRACTION: usize = 4;
 /// Default iteration limit of the joint solve.
 pub const DEFAULT_RIG_ITERATIONS: usize = 100;
 /// Converged when no unknown moves by more than this relative to `|value| + 1`.
@@ -104,11 +113,13 @@ pub struct RigCameraInput {
 pub struct RigOptions {
     /// Iteration limit of the joint solve.
     pub max_iterations: usize,
+    /// Robust loss of the joint solve (the cameras' own calibrations use their `CalibOptions::loss`).
+    pub loss: Loss,
 }
 
 impl Default for RigOptions {
     fn default() -> Self {
-        RigOptions { max_iterations: DEFAULT_RIG_ITERATIONS }
+        RigOptions { max_iterations: DEFAULT_RIG_ITERATIONS, loss: Loss::Squared }
     }
 }
 
@@ -164,6 +175,20 @@ pub struct RigFrame {
     pub cameras: Vec<usize>,
 }
 
+/// A camera's view of a frame that the joint solve left out: it disagrees with the other cameras' views of the
+/// same frame (the board moved between their exposures, unsynchronised or mislabelled frames).
+#[derive(Clone, Debug)]
+pub struct RigInconsistentView {
+    /// The frame's id.
+    pub frame: String,
+    /// The camera (index).
+    pub camera: usize,
+    /// RMS of its corners when it was left out, pixels.
+    pub rms_px: f64,
+    /// Median RMS of the views in that solve, pixels.
+    pub median_px: f64,
+}
+
 /// A rig calibration.
 #[derive(Clone, Debug)]
 pub struct RigCalibration {
@@ -189,6 +214,10 @@ pub struct RigCalibration {
     pub reason: String,
     /// Total time, milliseconds.
     pub ms: f64,
+    /// The robust loss of the joint solve.
+    pub loss: Loss,
+    /// Views left out of the joint solve because they disagree with the other cameras' views of their frame.
+    pub inconsistent_views: Vec<RigInconsistentView>,
     /// Things worth knowing that did not stop the calibration.
     pub warnings: Vec<String>,
 }
@@ -282,6 +311,8 @@ struct Joint<'a> {
     m: usize,
     obs: Vec<RigObs<'a>>,
     frames: usize,
+    /// The robust loss of the joint solve.
+    loss: Loss,
 }
 
 /// The state of the joint solve.
@@ -340,7 +371,9 @@ impl Joint<'_> {
                 let q = e.rot * (a + f.t);
                 let px = model.project(&s.params[c], &(q + e.t), Some(&mut jac))?;
                 let r = px - meas;
-                cost += 0.5 * r.norm_squared();
+                // Robust loss: cost 1/2 rho(|r|^2), gradient and Gauss-Newton matrix weighted by rho'.
+                let (rho, wt) = self.loss.eval(r.norm_squared());
+                cost += 0.5 * rho;
                 let dfree = &jac.d_params * &layout.map; // 2 x nf
                 let mut jf = [[0.0; 6]; 2];
                 for (row, out) in [&mut row0, &mut row1].into_iter().enumerate() {
@@ -356,21 +389,23 @@ impl Joint<'_> {
                     let fr = a.cross(&rd);
                     jf[row] = [fr.x, fr.y, fr.z, rd.x, rd.y, rd.z];
                 }
-                let rr = [r.x, r.y];
+                let rr = [wt * r.x, wt * r.y];
                 for (row, jr) in [&row0, &row1].into_iter().enumerate() {
                     for (p, &ip) in idx.iter().enumerate() {
                         g[ip] += jr[p] * rr[row];
+                        let wj = wt * jr[p];
                         for (q2, &iq) in idx.iter().enumerate() {
-                            h[(ip, iq)] += jr[p] * jr[q2];
+                            h[(ip, iq)] += wj * jr[q2];
                         }
                         for k in 0..6 {
-                            w[o.frame][(ip, k)] += jr[p] * jf[row][k];
+                            w[o.frame][(ip, k)] += wj * jf[row][k];
                         }
                     }
                     for a2 in 0..6 {
                         gf[o.frame][a2] += jf[row][a2] * rr[row];
+                        let wj = wt * jf[row][a2];
                         for b2 in 0..6 {
-                            hf[o.frame][(a2, b2)] += jf[row][a2] * jf[row][b2];
+                            hf[o.frame][(a2, b2)] += wj * jf[row][b2];
                         }
                     }
                 }
@@ -382,6 +417,40 @@ impl Joint<'_> {
 
     fn corners(&self) -> usize {
         self.obs.iter().map(|o| o.active.iter().filter(|&&a| a).count()).sum()
+    }
+
+    /// The observation (a camera's view of a frame) that disagrees most with the rest, if one does: its RMS is
+    /// above [`VIEW_OUTLIER_FACTOR`] times the median RMS of the observations and [`VIEW_OUTLIER_MIN_PX`], and its
+    /// frame is seen by another camera too (a frame seen by one camera cannot disagree with another; the mono
+    /// calibration judged it). Returns its index, its RMS and the median, pixels.
+    fn inconsistent_observation(&self, s: &State) -> Option<(usize, f64, f64)> {
+        let mut rms = Vec::with_capacity(self.obs.len());
+        let mut seen_by = vec![0usize; self.frames];
+        for o in &self.obs {
+            let (mut s2, mut k) = (0.0, 0);
+            for (r, &on) in self.residuals(s, o).iter().zip(&o.active) {
+                if let (Some(r), true) = (r, on) {
+                    s2 += r.norm_squared();
+                    k += 1;
+                }
+            }
+            if k > 0 {
+                seen_by[o.frame] += 1;
+            }
+            rms.push((k > 0).then(|| (s2 / k as f64).sqrt()));
+        }
+        let mut sorted: Vec<f64> = rms.iter().flatten().copied().collect();
+        if sorted.len() < 3 {
+            return None;
+        }
+        let median = median(&mut sorted);
+        let limit = (VIEW_OUTLIER_FACTOR * median).max(VIEW_OUTLIER_MIN_PX);
+        rms.iter()
+            .enumerate()
+            .filter_map(|(k, r)| r.map(|r| (k, r)))
+            .filter(|&(k, r)| r > limit && seen_by[self.obs[k].frame] >= 2)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(k, r)| (k, r, median))
     }
 
     fn apply(&self, s: &State, dg: &DVector<f64>, dfr: &[Vector6<f64>]) -> State {
@@ -430,6 +499,7 @@ impl ArrowProblem for Joint<'_> {
 /// Calibrates a rig of cameras (see the module documentation).
 pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result<RigCalibration> {
     let t0 = Instant::now();
+    options.loss.check()?;
     if cameras.len() < 2 {
         return Err(Error::InvalidArgument(format!("a rig needs at least 2 cameras, got {}", cameras.len())));
     }
@@ -579,23 +649,43 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
             obs.push(RigObs { camera: ci, frame: f, object: &v.object, image: &v.image, active });
         }
     }
-    let joint = Joint { cams, intr_off, extr_off, m, obs, frames: frame_ids.len() };
-    let start = State { params: monos.iter().map(|c| c.camera.params.clone()).collect(), extr, frames: frames0 };
+    let mut joint = Joint { cams, intr_off, extr_off, m, obs, frames: frame_ids.len(), loss: options.loss };
+    let mut state = State { params: monos.iter().map(|c| c.camera.params.clone()).collect(), extr, frames: frames0 };
     let corners = joint.corners().max(1) as f64;
-    let settings = LmSettings {
+    let mut settings = LmSettings {
         max_iterations: options.max_iterations,
         function_tolerance: FUNCTION_TOLERANCE,
         zero_cost_px2: ZERO_COST_PX2,
         corners: joint.corners(),
     };
-    let run = levenberg_marquardt(&joint, start, &settings);
-    let Some(current) = run.lin else {
-        return Err(Error::Degenerate(
-            "a corner does not project at the start of the rig solve (inconsistent cameras?)".into(),
-        ));
+    // Solve; while a camera's view of a frame disagrees with the other cameras' views of it, leave it out (worst
+    // first) and solve again.
+    let mut inconsistent = Vec::new();
+    let mut first_initial_cost = None;
+    let (current, iterations, converged, reason) = loop {
+        let run = levenberg_marquardt(&joint, state, &settings);
+        let Some(current) = run.lin else {
+            return Err(Error::Degenerate(
+                "a corner does not project at the start of the rig solve (inconsistent cameras?)".into(),
+            ));
+        };
+        first_initial_cost.get_or_insert(run.initial_cost);
+        state = run.state;
+        let worst = (inconsistent.len() < joint.obs.len() / MAX_INCONSISTENT_FRACTION)
+            .then(|| joint.inconsistent_observation(&state))
+            .flatten();
+        let Some((k, rms_px, median_px)) = worst else { break (current, run.iterations, run.converged, run.reason) };
+        let o = &mut joint.obs[k];
+        o.active.iter_mut().for_each(|a| *a = false);
+        inconsistent.push(RigInconsistentView {
+            frame: frame_ids[o.frame].clone(),
+            camera: o.camera,
+            rms_px,
+            median_px,
+        });
+        settings.corners = joint.corners();
     };
-    let (state, initial_cost, iterations, converged, reason) =
-        (run.state, run.initial_cost, run.iterations, run.converged, run.reason);
+    let initial_cost = first_initial_cost.unwrap_or(f64::INFINITY);
 
     // Covariance of the reduced unknowns: pseudo-inverse of the undamped Schur complement.
     let cov = current.covariance(NULL_EIGENVALUE_FRACTION).global.ok_or_else(|| {
@@ -617,6 +707,10 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
                 s2 += r.norm_squared();
                 k += 1;
             }
+        }
+        if k == 0 {
+            // Left out (inconsistent with the other cameras).
+            continue;
         }
         per_cam[o.camera].0 += s2;
         per_cam[o.camera].1 += k;
@@ -671,9 +765,22 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
         .into_iter()
         .zip(&state.frames)
         .zip(frame_cams)
-        .map(|((id, f), cams)| RigFrame { id, rig_from_board: f.to_iso(), cameras: cams })
+        .enumerate()
+        .map(|(fi, ((id, f), cams))| RigFrame {
+            id,
+            rig_from_board: f.to_iso(),
+            cameras: cams.into_iter().filter(|&c| per_frame_cam.contains_key(&(fi, c))).collect(),
+        })
         .collect();
     let mut warnings = Vec::new();
+    for v in &inconsistent {
+        warnings.push(format!(
+            "camera {}'s view of frame {} disagrees with the other cameras' views of it (RMS {:.3} px, median of \
+             all views {:.3} px): left out of the joint solve (did the board move between exposures, or are the \
+             frames mismatched?)",
+            cameras[v.camera].name, v.frame, v.rms_px, v.median_px
+        ));
+    }
     if !converged {
         warnings.push(format!("the rig solver did not converge: {reason}"));
     }
@@ -689,6 +796,8 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
         converged,
         reason,
         ms: t0.elapsed().as_secs_f64() * 1e3,
+        loss: options.loss,
+        inconsistent_views: inconsistent,
         warnings,
     })
 }
