@@ -60,16 +60,19 @@ where
     }
     {
         // Row r of every output, as uninitialised slices.
-        let mut per_output: Vec<std::slice::ChunksMut<'_, MaybeUninit<T>>> =
-            outs.iter_mut().map(|v| v.spare_capacity_mut()[..n].chunks_mut(width)).collect();
-        let rows: Vec<Vec<&mut [MaybeUninit<T>]>> =
-            (0..height).map(|_| per_output.iter_mut().filter_map(|c| c.next()).collect()).collect();
+        let mut per_output = outs.each_mut().map(|v| v.spare_capacity_mut()[..n].chunks_mut(width));
+        let rows: Vec<[Option<&mut [MaybeUninit<T>]>; N]> =
+            (0..height).map(|_| per_output.each_mut().map(|c| c.next())).collect();
+        // Every row of every output is there, `width` long (so the loop below writes all n values of each).
+        if !rows.iter().all(|r| r.iter().all(|c| c.as_ref().is_some_and(|c| c.len() == width))) {
+            return;
+        }
         rows.into_par_iter().enumerate().for_each_init(
             || std::array::from_fn::<Vec<T>, N, _>(|_| vec![T::default(); width]),
             |scratch, (r, mut dst)| {
                 f(r, scratch.each_mut().map(|v| v.as_mut_slice()));
                 for (d, s) in dst.iter_mut().zip(scratch.iter()) {
-                    for (d, &s) in d.iter_mut().zip(s.iter()) {
+                    for (d, &s) in d.iter_mut().flat_map(|d| d.iter_mut()).zip(s.iter()) {
                         d.write(s);
                     }
                 }
@@ -77,9 +80,33 @@ where
         );
     }
     for v in outs {
-        // SAFETY: the first n values of every output were written above: `height` rows of `width` values, each
-        // copied in full from a scratch row of `width` values (`f` sees the scratch rows as slices, so it cannot
-        // change their length).
+        // SAFETY: the first n values of every output were written above: `height` rows of `width` values (checked
+        // before the loop), each copied in full from a scratch row of `width` values (`f` sees the scratch rows as
+        // slices, so it cannot change their length).
         unsafe { v.set_len(n) };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::par_rows;
+
+    #[test]
+    fn par_rows_writes_every_value_and_reuses_the_buffers() {
+        let (mut a, mut b) = (vec![7u32; 3], Vec::new());
+        par_rows([&mut a, &mut b], 37, 11, |r, [x, y]| {
+            for (c, (x, y)) in x.iter_mut().zip(y.iter_mut()).enumerate() {
+                *x = (r * 37 + c) as u32;
+                *y = (r * 1000 + c) as u32;
+            }
+        });
+        assert_eq!(a, (0..37 * 11).collect::<Vec<u32>>());
+        assert_eq!(b, (0..37 * 11).map(|i| (i / 37 * 1000 + i % 37) as u32).collect::<Vec<u32>>());
+        let cap = a.capacity();
+        par_rows([&mut a], 5, 2, |_, [x]| x.fill(1));
+        assert_eq!((a, cap >= 10), (vec![1; 10], true));
+        let mut e = vec![1u32; 4];
+        par_rows([&mut e], 0, 9, |_, _| {});
+        assert!(e.is_empty());
     }
 }
