@@ -7,8 +7,8 @@ use anyhow::{bail, Context, Result};
 use clap::Parser;
 use rigcal::calibfile;
 use rigcal::camera::Camera;
-use rigcal::imageio::{collect_image_files, load_grey, save_grey_png};
-use rigcal::rectify::{remap, stereo_rectify, StereoRectification};
+use rigcal::imageio::{collect_image_files, load_grey, save_grey_png, GreyImage};
+use rigcal::rectify::{remap_into, stereo_rectify, StereoRectification};
 
 /// Rectify images of a stereo pair: `rigcal rectify rig.yaml cam0=left/ cam1=right/ -o out`.
 ///
@@ -108,6 +108,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
         let map_ms = started.elapsed().as_secs_f64() * 1e3;
         let dir = args.out.join(&names[i]);
         std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        // One output buffer for all of the camera's images.
+        let mut out = GreyImage::new(0, 0, 0.0);
         for f in files {
             let img = load_grey(f)?;
             if (img.width, img.height) != (cams[i].width as usize, cams[i].height as usize) {
@@ -121,7 +123,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
                     cams[i].height
                 );
             }
-            let out = remap(&img, &map, args.border);
+            remap_into(&img, &map, args.border, &mut out);
             let stem = f.file_stem().and_then(|s| s.to_str()).unwrap_or("image");
             let target = dir.join(format!("{stem}.png"));
             save_grey_png(&target, &out)?;
