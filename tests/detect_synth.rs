@@ -97,3 +97,50 @@ fn fisheye_render() {
     assert!(s.images_matched * 2 >= n, "found {}/{n}", s.images_matched);
     assert!(s.median <= 0.02 && s.p95 <= 0.05, "median {:.4} p95 {:.4}", s.median, s.p95);
 }
+
+/// Issue 3, item 1 (kuka_2): images that hold a coarser sampling lattice than their pixels, here 2x2 averages
+/// interpolated back to full size (as a binned or demosaiced capture is). With sharp edges the fit on the raw
+/// pixels locks corners where the lines run along the pixel axes onto the 2-px lattice; the precise preset's
+/// pre-filter (`DetectOptions::refine_prefilter`) removes much of it. Measured: raw pixels median 0.0315 px /
+/// p95 0.119, pre-filtered 0.0233 / 0.083.
+#[test]
+fn precise_preset_resists_a_coarser_sampling_lattice() {
+    let dir = tempfile::tempdir().unwrap();
+    render(dir.path(), (10, 10), 12, 0.3, 1.0, 16, None);
+    let truth_path = dir.path().join(synth::TRUTH_FILE);
+    let truth = synth::load_truth(&truth_path).expect("truth");
+    for view in &truth.views {
+        for image in &view.images {
+            let path = dir.path().join(&image.file);
+            let img = rigcal::imageio::load_grey(&path).expect("load");
+            rigcal::imageio::save_grey_png(&path, &coarse_lattice(&img)).expect("save");
+        }
+    }
+    let score = |opts: &DetectOptions| {
+        let report = detect_files(&[dir.path().to_path_buf()], truth.board().size(), opts, &|_| {}).expect("detect");
+        compare_with_truth(&report, &truth, &truth_path).expect("compare")
+    };
+    let raw = score(&DetectOptions { refine_prefilter: 0.0, ..DetectOptions::precise() });
+    let precise = score(&DetectOptions::precise());
+    eprintln!(
+        "coarse lattice: raw pixels median {:.4} p95 {:.4}; pre-filtered median {:.4} p95 {:.4} ({} images)",
+        raw.median, raw.p95, precise.median, precise.p95, precise.images_matched
+    );
+    assert!(precise.images_matched >= 10, "found {}", precise.images_matched);
+    assert!(precise.median <= 0.85 * raw.median, "median {:.4} vs {:.4} on raw pixels", precise.median, raw.median);
+    assert!(precise.p95 <= 0.85 * raw.p95, "p95 {:.4} vs {:.4} on raw pixels", precise.p95, raw.p95);
+}
+
+/// Means of 2x2 blocks (block `(i, j)` centred at `(2i + 0.5, 2j + 0.5)`) interpolated back to every pixel,
+/// bilinearly with the borders clamped.
+fn coarse_lattice(img: &rigcal::imageio::GreyImage) -> rigcal::imageio::GreyImage {
+    let half = rigcal::detect::filter::downsample2(img);
+    let mut out = rigcal::imageio::GreyImage::new(img.width, img.height, 0.0);
+    for y in 0..img.height {
+        for x in 0..img.width {
+            let (u, v) = ((x as f64 - 0.5) / 2.0, (y as f64 - 0.5) / 2.0);
+            out.data[y * img.width + x] = half.bilinear(u, v) as f32;
+        }
+    }
+    out
+}

@@ -31,6 +31,10 @@ pub struct Args {
     /// is more accurate on real images and about twice as slow).
     #[arg(long)]
     refine_radius: Option<f64>,
+    /// The refinement `rigcal calibrate` uses (the precise preset: windows of up to 12 px on the image smoothed by
+    /// a Gaussian of 1 px), giving the same corners; `--refine-radius` still applies.
+    #[arg(long)]
+    precise: bool,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -59,7 +63,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
         b
     };
     let on_done = |_: &rigcal::detect::ImageDetection| bar.inc(1);
-    let opts = crate::args::refine_options(DetectOptions::default(), args.refine_radius)?;
+    let base = if args.precise { DetectOptions::precise() } else { DetectOptions::default() };
+    let opts = crate::args::refine_options(base, args.refine_radius)?;
     let report = detect_files(&files, args.board, &opts, &on_done)?;
     bar.finish_and_clear();
     print_summary(&report);

@@ -129,3 +129,20 @@ fn unwritable_json_path_fails_without_leaving_a_file() {
     assert!(text(&o).contains("d.json"), "{}", text(&o));
     assert!(!out.exists());
 }
+
+#[test]
+fn precise_flag_gives_the_corners_calibrate_detects() {
+    let good = Path::new(env!("CARGO_MANIFEST_DIR")).join("../calib_sets/default/view_000.png");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("d.json");
+    let o = rigcal(&["detect", good.to_str().unwrap(), "--board", "9x6", "--precise", "--json", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let cli: Vec<[f64; 2]> = serde_json::from_value(r["images"][0]["corners"].clone()).unwrap();
+    let opts = rigcal::detect::DetectOptions::precise();
+    let lib = rigcal::detect::detect_files(&[good.clone()], "9x6".parse().unwrap(), &opts, &|_| {}).unwrap();
+    assert_eq!(cli.len(), 54);
+    assert_eq!(cli, lib.images[0].corners, "rigcal detect --precise must reproduce DetectOptions::precise");
+    let fast = rigcal::detect::detect_files(&[good], "9x6".parse().unwrap(), &Default::default(), &|_| {}).unwrap();
+    assert_ne!(cli, fast.images[0].corners);
+}

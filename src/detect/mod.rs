@@ -7,8 +7,9 @@
 //!    the directions of the two grid lines through the corner ([`candidates`]);
 //! 3. a grid grown from seed corners, row by row, predicting each corner quadratically from the previous ones
 //!    and searching again for corners the candidate list missed ([`grid`]);
-//! 4. when a grid of exactly the board's size is found: every corner refined on the raw pixels by fitting a
-//!    blurred X-junction model ([`refine`]) and put in the canonical order ([`order`]).
+//! 4. when a grid of exactly the board's size is found: every corner refined by fitting a blurred X-junction
+//!    model ([`refine`]) to the raw pixels, or (the precise preset) to the pixels pre-filtered by a small Gaussian,
+//!    and put in the canonical order ([`order`]).
 //!
 //! Time is bounded: a fixed number of seeds is tried, and a second scale only when the first found part of a board.
 
@@ -42,23 +43,37 @@ pub struct DetectOptions {
     pub ring_radius: f64,
     /// Largest radius of the refinement window, pixels.
     pub refine_radius: f64,
+    /// Standard deviation of a Gaussian that smooths the full-resolution pixels the refinement fits (computed for
+    /// each window only; at most a quarter of the window's radius), pixels; 0: the fit sees the raw pixels. The
+    /// model stays exact, since a Gaussian-blurred X-junction blurred again is one with edge width
+    /// `sqrt(s^2 + 2 sigma^2)`, while what real cameras add at the pixel scale (a coarser sampling lattice behind
+    /// the delivered pixels: binning, demosaicing, resampling; compression) is smoothed away instead of pulling
+    /// sharp edges towards that lattice. See [`PRECISE_REFINE_PREFILTER`].
+    pub refine_prefilter: f32,
 }
 
 impl Default for DetectOptions {
     /// The detector's defaults: refinement windows of at most [`FAST_REFINE_RADIUS`] px (as fast as OpenCV's
     /// classic detector with `cornerSubPix`).
     fn default() -> Self {
-        Self { sigma: 1.5, half_resolution_from: 400, ring_radius: 3.5, refine_radius: FAST_REFINE_RADIUS }
+        Self {
+            sigma: 1.5,
+            half_resolution_from: 400,
+            ring_radius: 3.5,
+            refine_radius: FAST_REFINE_RADIUS,
+            refine_prefilter: 0.0,
+        }
     }
 }
 
 impl DetectOptions {
     /// The settings `rigcal calibrate` uses: refinement windows of up to [`PRECISE_REFINE_RADIUS`] px where the
-    /// squares allow. Larger windows average out what real images add to the ideal corner (print texture,
-    /// sharpening halos, noise): on kuka_2 the calibration RMS goes from 0.146 px to 0.103 px, on the underwater
-    /// air set from 0.265 to 0.233, at about twice the detection time.
+    /// squares allow, on the image pre-filtered by a Gaussian of [`PRECISE_REFINE_PREFILTER`] px. Larger windows
+    /// average out what real images add to the ideal corner (print texture, sharpening halos, noise): on kuka_2
+    /// the calibration RMS goes from 0.146 px to 0.103 px, on the underwater air set from 0.265 to 0.233, at about
+    /// twice the detection time; the pre-filter takes kuka_2 on to 0.079 px (below).
     pub fn precise() -> Self {
-        Self { refine_radius: PRECISE_REFINE_RADIUS, ..Self::default() }
+        Self { refine_radius: PRECISE_REFINE_RADIUS, refine_prefilter: PRECISE_REFINE_PREFILTER, ..Self::default() }
     }
 }
 
@@ -66,6 +81,19 @@ impl DetectOptions {
 pub const FAST_REFINE_RADIUS: f64 = 6.0;
 /// Largest refinement radius of [`DetectOptions::precise`], pixels.
 pub const PRECISE_REFINE_RADIUS: f64 = 12.0;
+/// Pre-filter of [`DetectOptions::precise`]: Gaussian sigma in pixels (issue 3, item 1).
+///
+/// The fit assumes pixels that sample a Gaussian-blurred junction. Real images often hold a coarser lattice: on
+/// kuka_2 (1920x1200) grey-level steps between pixels `2k+1` and `2k+2` are on average 1.8 times those between
+/// `2k` and `2k+1`, in both axes, as in a binned or demosaiced capture interpolated to full size. Where the grid
+/// lines run along the pixel axes the fitted corners then lock onto that 2-px lattice: the error is a function of
+/// the corner's position modulo 2 px with an amplitude of 0.13 px, and the views with axis-aligned lines had twice
+/// the calibration residual of the others. A Gaussian of 1 px leaves the blurred-junction model exact and halves
+/// that amplitude: kuka_2 RMS 0.103 -> 0.079 px (OpenCV SB 0.082); on renders (blur 0.7, noise 2, radius 12)
+/// the median error goes 0.0081 -> 0.0087 px (the fast preset's is 0.0100), on JPEG renders (quality 75) it
+/// improves, 0.0128 -> 0.0113 px. 1.5 px gives kuka_2 0.076 but costs more on ideal renders. Figures and the
+/// diagnosis: `docs/detect.md`, step 4.
+pub const PRECISE_REFINE_PREFILTER: f32 = 1.0;
 
 /// Most candidates kept per corner of the board (plus a fixed allowance).
 const CANDIDATES_PER_CORNER: usize = 5;
@@ -229,13 +257,14 @@ fn detect_at_level(
     Err(LevelMiss { partial: best, junctions: n0 })
 }
 
-/// Refines every corner of a grid on the raw image. Returns the refined grid and how many kept their coarse place.
+/// Refines every corner of a grid on the raw image (pre-filtered by `opts.refine_prefilter` in each window).
+/// Returns the refined grid and how many kept their coarse place.
 fn refine_all(img: &GreyImage, grid: &[Vec<Vector2<f64>>], opts: &DetectOptions) -> (Vec<Vec<Vector2<f64>>>, usize) {
     let h = grid.len();
     let w = grid[0].len();
     let mut out = grid.to_vec();
     let mut unrefined = 0;
-    let mut fitter = refine::CornerFitter::default();
+    let mut fitter = refine::CornerFitter::with_prefilter(opts.refine_prefilter);
     for r in 0..h {
         for c in 0..w {
             let p = grid[r][c];

@@ -8,10 +8,20 @@
 //! gradient. An ideal X-junction blurred by an isotropic kernel is point-symmetric about its corner, and so is the
 //! model, which keeps the fit unbiased where the lines are not orthogonal; pixels are used at their centres with
 //! no interpolation. Gauss-Newton with Levenberg damping, weights tapering to zero at the window's edge.
+//!
+//! Optionally ([`CornerFitter::with_prefilter`]) the window's pixels are those of the image smoothed by a Gaussian
+//! of `sigma` px (computed for the window only, with the borders clamped as in [`gaussian_blur`]): a blurred
+//! junction blurred again is the same model with `s' = sqrt(s^2 + 2 sigma^2)`, while pixel-scale artefacts of real
+//! cameras that the model cannot describe (a coarser sampling lattice behind the pixels, from binning,
+//! demosaicing or resampling) are smoothed instead of pulling sharp edges onto that lattice. Why and how much:
+//! [`crate::detect::PRECISE_REFINE_PREFILTER`].
+//!
+//! [`gaussian_blur`]: crate::imgproc::gaussian_blur
 
 use nalgebra::{SMatrix, SVector, Vector2};
 
 use crate::imageio::GreyImage;
+use crate::imgproc::{gaussian_kernel, DETECT_RADIUS_SIGMAS};
 
 type V9 = SVector<f64, 9>;
 type M9 = SMatrix<f64, 9, 9>;
@@ -30,6 +40,8 @@ const MAX_ROUNDS: usize = 1;
 const RECENTRE_TOL: f64 = 0.02;
 /// Initial edge width s (sqrt 2 times a blur of about 1 px).
 const S_INIT: f64 = 1.5;
+/// The pre-filter's sigma is at most this fraction of the window's radius.
+pub const PREFILTER_RADIUS_FRACTION: f64 = 0.25;
 
 /// Result of the fit.
 #[derive(Clone, Copy, Debug)]
@@ -72,21 +84,35 @@ pub fn fit_corner(img: &GreyImage, start: Vector2<f64>, dirs: [Vector2<f64>; 2],
 pub struct CornerFitter {
     win: Window,
     scratch: Scratch,
+    prefilter: Option<Prefilter>,
 }
 
 impl CornerFitter {
+    /// A fitter that fits the model to the image smoothed by a Gaussian of `sigma` pixels (see the module
+    /// documentation); `sigma <= 0` (or not finite) fits the raw pixels, as [`CornerFitter::default`].
+    ///
+    /// The Gaussian is narrowed to [`PREFILTER_RADIUS_FRACTION`] of the window's radius in small windows (small
+    /// squares), so that it does not carry the neighbouring squares' edges into the window.
+    pub fn with_prefilter(sigma: f32) -> Self {
+        let prefilter = (sigma > 0.0 && sigma.is_finite()).then(|| Prefilter::new(sigma));
+        Self { prefilter, ..Self::default() }
+    }
+
     /// Fits the model in a window of `radius` around `start`, with the lines initially along `dirs`.
     pub fn fit(&mut self, img: &GreyImage, start: Vector2<f64>, dirs: [Vector2<f64>; 2], radius: f64) -> Option<Refined> {
         // Normals of the lines.
         let t1 = dirs[0].y.atan2(dirs[0].x) + std::f64::consts::FRAC_PI_2;
         let t2 = dirs[1].y.atan2(dirs[1].x) + std::f64::consts::FRAC_PI_2;
         let mut q = V9::from_column_slice(&[start.x, start.y, t1, t2, S_INIT, 0.0, 0.0, 0.0, 0.0]);
+        if let Some(p) = self.prefilter.as_mut() {
+            p.set_sigma(p.max_sigma.min((PREFILTER_RADIUS_FRACTION * radius) as f32));
+        }
         // The window may be re-centred on the fitted corner and the fit repeated (MAX_ROUNDS): the model and the
         // image are both point-symmetric about the true corner, so a window symmetric about it leaves no bias.
         let mut centre = start;
         let mut cost = f64::NAN;
         for round in 0..MAX_ROUNDS {
-            if !self.win.fill(img, centre, radius) {
+            if !self.win.fill(img, centre, radius, self.prefilter.as_mut()) {
                 return None;
             }
             self.scratch.resize(self.win.len());
@@ -126,14 +152,16 @@ impl Window {
         self.x.len()
     }
 
-    /// Takes the pixels within `radius` of `centre`, with weights tapering to zero at the edge. False when the
-    /// window leaves the image or holds too few pixels.
-    fn fill(&mut self, img: &GreyImage, centre: Vector2<f64>, radius: f64) -> bool {
+    /// Takes the pixels within `radius` of `centre` (of the image smoothed by `prefilter`, when given), with
+    /// weights tapering to zero at the edge. False when the window leaves the image or holds too few pixels.
+    fn fill(&mut self, img: &GreyImage, centre: Vector2<f64>, radius: f64, prefilter: Option<&mut Prefilter>) -> bool {
         let r = radius.ceil() as isize;
         let (cx, cy) = (centre.x.round() as isize, centre.y.round() as isize);
         if cx - r < 0 || cy - r < 0 || cx + r >= img.width as isize || cy + r >= img.height as isize {
             return false;
         }
+        let side = (2 * r + 1) as usize;
+        let patch = prefilter.map(|p| p.smooth(img, cx - r, cy - r, side));
         self.ox = cx as f64;
         self.oy = cy as f64;
         self.x.clear();
@@ -149,11 +177,76 @@ impl Window {
                 }
                 self.x.push((x - cx) as f32);
                 self.y.push((y - cy) as f32);
-                self.v.push(img.at(x as usize, y as usize));
+                self.v.push(match &patch {
+                    Some(p) => p[(y - (cy - r)) as usize * side + (x - (cx - r)) as usize],
+                    None => img.at(x as usize, y as usize),
+                });
                 self.w.push((1.0 - rho2) as f32);
             }
         }
         self.len() >= MIN_WINDOW_PIXELS
+    }
+}
+
+/// Gaussian smoothing of square patches: the same kernel and clamped borders as [`gaussian_blur`], so a patch
+/// equals the same pixels of the whole image blurred, at the cost of the patch only.
+///
+/// [`gaussian_blur`]: crate::imgproc::gaussian_blur
+struct Prefilter {
+    /// The sigma asked for; windows too small for it get less ([`PREFILTER_RADIUS_FRACTION`]).
+    max_sigma: f32,
+    /// The sigma of `kernel`.
+    sigma: f32,
+    kernel: Vec<f32>,
+    /// Horizontal pass: `side + 2 k` rows of `side` values.
+    rows: Vec<f32>,
+    /// The smoothed patch, `side` x `side`.
+    out: Vec<f32>,
+}
+
+impl Prefilter {
+    fn new(sigma: f32) -> Self {
+        let kernel = gaussian_kernel(sigma, DETECT_RADIUS_SIGMAS);
+        Self { max_sigma: sigma, sigma, kernel, rows: Vec::new(), out: Vec::new() }
+    }
+
+    fn set_sigma(&mut self, sigma: f32) {
+        if sigma != self.sigma {
+            self.sigma = sigma;
+            self.kernel = gaussian_kernel(sigma, DETECT_RADIUS_SIGMAS);
+        }
+    }
+
+    /// The smoothed image on the `side` x `side` patch whose top-left pixel is `(x0, y0)` (inside the image).
+    fn smooth(&mut self, img: &GreyImage, x0: isize, y0: isize, side: usize) -> &[f32] {
+        let k = (self.kernel.len() / 2) as isize;
+        let (w, h) = (img.width as isize, img.height as isize);
+        let n_rows = side + 2 * k as usize;
+        self.rows.clear();
+        self.rows.resize(n_rows * side, 0.0);
+        for (j, row) in self.rows.chunks_exact_mut(side).enumerate() {
+            let y = (y0 - k + j as isize).clamp(0, h - 1) as usize;
+            let src = &img.data[y * img.width..(y + 1) * img.width];
+            for (i, o) in row.iter_mut().enumerate() {
+                let x = x0 + i as isize;
+                let mut acc = 0.0f32;
+                for (t, kv) in self.kernel.iter().enumerate() {
+                    acc += kv * src[(x + t as isize - k).clamp(0, w - 1) as usize];
+                }
+                *o = acc;
+            }
+        }
+        self.out.clear();
+        self.out.resize(side * side, 0.0);
+        for (j, out) in self.out.chunks_exact_mut(side).enumerate() {
+            for (t, kv) in self.kernel.iter().enumerate() {
+                let src = &self.rows[(j + t) * side..(j + t + 1) * side];
+                for (o, s) in out.iter_mut().zip(src) {
+                    *o += kv * s;
+                }
+            }
+        }
+        &self.out
     }
 }
 
@@ -547,6 +640,27 @@ mod tests {
                 b[k] -= h;
                 let num = (model(&a, x, y).0 - model(&b, x, y).0) / (2.0 * h);
                 assert!((num - j[k]).abs() < 1e-5 * (1.0 + num.abs()), "param {k}: {} vs {num}", j[k]);
+            }
+        }
+    }
+
+    #[test]
+    fn prefilter_patches_equal_the_blurred_image() {
+        let (w, h) = (37usize, 29usize);
+        let data = (0..w * h).map(|i| ((i * 7919) % 251) as f32).collect();
+        let img = GreyImage { width: w, height: h, data };
+        let full = crate::imgproc::gaussian_blur(&img, 1.0);
+        let mut pf = Prefilter::new(1.0);
+        // Inside, and touching every border (where the kernel reaches past the image and is clamped).
+        let (xe, ye) = (w as isize - 11, h as isize - 11);
+        for &(x0, y0, side) in &[(10isize, 8isize, 9usize), (0, 0, 7), (xe, ye, 11), (0, 15, 5)] {
+            let p = pf.smooth(&img, x0, y0, side).to_vec();
+            for j in 0..side {
+                for i in 0..side {
+                    let want = full.at(x0 as usize + i, y0 as usize + j);
+                    let got = p[j * side + i];
+                    assert!((got - want).abs() < 1e-3, "({x0},{y0}) {i},{j}: {got} vs {want}");
+                }
             }
         }
     }
