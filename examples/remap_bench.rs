@@ -30,6 +30,11 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let repeats: usize = std::env::args().nth(1).map_or(Ok(20), |s| s.parse())?;
+    // Allocator steady state, as in a long-running process (and in the Python process that times OpenCV): glibc
+    // serves blocks above its mmap threshold with fresh pages from the kernel, and page faults then dominate the
+    // small sizes (they serialise over threads); freeing one large block raises the threshold (to that size, up to 32 MB),
+    // after which image-sized blocks come back from the heap.
+    drop(std::hint::black_box(vec![1u8; 24 << 20]));
     for (w, h) in SIZES {
         let f = FOCAL_PER_WIDTH * w as f64;
         let (cx, cy) = (0.5 * (w as f64 - 1.0) + 3.2, 0.5 * (h as f64 - 1.0) - 2.1);

@@ -34,6 +34,8 @@
 //!
 //! The valid-region rectangles are each camera's inner rectangle in output pixels, clipped to the image.
 
+use std::mem::MaybeUninit;
+
 use nalgebra::{Isometry3, Matrix3, Matrix3x4, Matrix4, Rotation3, UnitQuaternion, Vector2, Vector3, Vector4};
 
 use crate::camera::Camera;
@@ -476,10 +478,13 @@ pub fn remap_into(src: &GreyImage, map: &UndistortMap, border: f32, out: &mut Gr
     let lim = RemapLimits::new(src.width, src.height);
     let (mx, my) = (&map.map_x, &map.map_y);
     let w = map.width;
-    crate::simd::par_rows([&mut out.data], w, map.height, |row, [line]| {
-        let span = row * w..(row + 1) * w;
-        remap_row(data, &lim, &mx[span.clone()], &my[span], line, border);
-    });
+    // SAFETY: remap_row writes every value of the row it is given.
+    unsafe {
+        crate::simd::par_rows_uninit(&mut out.data, w, map.height, |row, line| {
+            let span = row * w..(row + 1) * w;
+            remap_row(data, &lim, &mx[span.clone()], &my[span], line, border);
+        })
+    };
 }
 
 /// Where map positions fall in a source image of at least 2x2 pixels, for bilinear sampling.
@@ -517,8 +522,12 @@ impl RemapLimits {
 
 /// One output row of [`remap`]: eight pixels at a time with AVX2 gathers where the CPU has them, the rest (and
 /// every pixel elsewhere) by [`remap_row_body`].
-fn remap_row(data: &[f32], lim: &RemapLimits, mx: &[f32], my: &[f32], line: &mut [f32], border: f32) {
+fn remap_row(data: &[f32], lim: &RemapLimits, mx: &[f32], my: &[f32], line: &mut [MaybeUninit<f32>], border: f32) {
     let n = line.len().min(mx.len()).min(my.len());
+    // Every value of the row is written (callers rely on it): past the map's row, the border.
+    for o in &mut line[n..] {
+        o.write(border);
+    }
     #[cfg(target_arch = "x86_64")]
     if crate::simd::has_avx2_fma() && lim.fits_i32() && data.len() >= lim.len {
         // SAFETY: the CPU has AVX2 and FMA; the index bounds are the function's stated preconditions, checked here.
@@ -526,6 +535,30 @@ fn remap_row(data: &[f32], lim: &RemapLimits, mx: &[f32], my: &[f32], line: &mut
         return remap_row_body(data, lim, &mx[done..n], &my[done..n], &mut line[done..n], border);
     }
     remap_row_body(data, lim, &mx[..n], &my[..n], &mut line[..n], border)
+}
+
+/// The pixels at `idx` and `idx + 1` (in `f32` elements from `base`) for eight indices, as two vectors: the pair is
+/// fetched as one 64-bit element, which halves the gathered elements (gathers cost about one cycle per element).
+///
+/// # Safety
+/// The CPU must have AVX2; `base + idx` and `base + idx + 1` must be readable for every lane.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn gather_pairs(
+    base: *const f32,
+    idx: std::arch::x86_64::__m256i,
+) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256) {
+    use std::arch::x86_64::*;
+    let p = base as *const i64;
+    // Lanes 0-3 and 4-7: [a0 b0 a1 b1 | a2 b2 a3 b3], [a4 b4 a5 b5 | a6 b6 a7 b7] (scale 4: indices count floats).
+    let lo = _mm256_castsi256_ps(_mm256_i32gather_epi64::<4>(p, _mm256_castsi256_si128(idx)));
+    let hi = _mm256_castsi256_ps(_mm256_i32gather_epi64::<4>(p, _mm256_extracti128_si256::<1>(idx)));
+    // Per 128-bit lane: [a0 a1 a4 a5 | a2 a3 a6 a7], then the 64-bit chunks in order 0 2 1 3.
+    let a = _mm256_shuffle_ps::<0b10_00_10_00>(lo, hi);
+    let b = _mm256_shuffle_ps::<0b11_01_11_01>(lo, hi);
+    let order = |v: __m256| _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(v)));
+    (order(a), order(b))
 }
 
 /// [`remap_row_body`] for the first multiple of eight pixels of a row, with AVX2 gathers; returns how many pixels
@@ -542,7 +575,7 @@ unsafe fn remap_row_avx2(
     lim: &RemapLimits,
     mx: &[f32],
     my: &[f32],
-    line: &mut [f32],
+    line: &mut [MaybeUninit<f32>],
     border: f32,
 ) -> usize {
     use std::arch::x86_64::*;
@@ -553,7 +586,6 @@ unsafe fn remap_row_avx2(
     let (xcmax, ycmax) = (_mm256_set1_ps(lim.x0max + 1.0), _mm256_set1_ps(lim.y0max + 1.0));
     let (x0max, y0max) = (_mm256_set1_epi32(lim.x0max as i32), _mm256_set1_epi32(lim.y0max as i32));
     let sw = _mm256_set1_epi32(lim.sw as i32);
-    let one = _mm256_set1_epi32(1);
     let border = _mm256_set1_ps(border);
     let base = data.as_ptr();
     let mut k = 0;
@@ -574,19 +606,16 @@ unsafe fn remap_row_avx2(
         let fx = _mm256_sub_ps(xc, _mm256_cvtepi32_ps(x0));
         let fy = _mm256_sub_ps(yc, _mm256_cvtepi32_ps(y0));
         let i = _mm256_add_epi32(_mm256_mullo_epi32(y0, sw), x0);
-        let i1 = _mm256_add_epi32(i, one);
         let isw = _mm256_add_epi32(i, sw);
-        let isw1 = _mm256_add_epi32(isw, one);
-        // SAFETY (gathers): 0 <= x0 <= sw - 2 and 0 <= y0 <= sh - 2, so every index is at most sh * sw - 1 <
-        // data.len(), and below 2^31.
-        let a = _mm256_i32gather_ps::<4>(base, i);
-        let b = _mm256_i32gather_ps::<4>(base, i1);
-        let c = _mm256_i32gather_ps::<4>(base, isw);
-        let d = _mm256_i32gather_ps::<4>(base, isw1);
+        // SAFETY (gathers): 0 <= x0 <= sw - 2 and 0 <= y0 <= sh - 2, so every pair (i, i + 1) and (i + sw,
+        // i + sw + 1) is inside the image: i + sw + 1 <= sh * sw - 1 < data.len(), and below 2^31.
+        let (a, b) = gather_pairs(base, i);
+        let (c, d) = gather_pairs(base, isw);
         let top = _mm256_fmadd_ps(_mm256_sub_ps(b, a), fx, a);
         let bottom = _mm256_fmadd_ps(_mm256_sub_ps(d, c), fx, c);
         let v = _mm256_fmadd_ps(_mm256_sub_ps(bottom, top), fy, top);
-        _mm256_storeu_ps(line.as_mut_ptr().add(k), _mm256_blendv_ps(border, v, inside));
+        // MaybeUninit<f32> has the layout of f32.
+        _mm256_storeu_ps(line.as_mut_ptr().add(k) as *mut f32, _mm256_blendv_ps(border, v, inside));
         k += 8;
     }
     n
@@ -595,7 +624,7 @@ unsafe fn remap_row_avx2(
 /// Bilinear samples of one output row. Positions outside the source's area, and NaN, give `border`. Written
 /// without branches so that it vectorises (the four neighbours are gathered).
 #[inline(always)]
-fn remap_row_body(data: &[f32], lim: &RemapLimits, mx: &[f32], my: &[f32], line: &mut [f32], border: f32) {
+fn remap_row_body(data: &[f32], lim: &RemapLimits, mx: &[f32], my: &[f32], line: &mut [MaybeUninit<f32>], border: f32) {
     if !lim.fits_i32() || data.len() < lim.len {
         // Beyond 2^31 pixels (far past the image loader's limit): bounds-checked indexing.
         return remap_row_checked(data, lim, mx, my, line, border);
@@ -632,15 +661,22 @@ fn remap_row_body(data: &[f32], lim: &RemapLimits, mx: &[f32], my: &[f32], line:
         let top = a + (b - a) * fx;
         let bottom = c + (d - c) * fx;
         let v = top + (bottom - top) * fy;
-        line[k] = if inside { v } else { border };
+        line[k].write(if inside { v } else { border });
     }
 }
 
 /// [`remap_row_body`] with checked indexing, for any size.
-fn remap_row_checked(data: &[f32], lim: &RemapLimits, mx: &[f32], my: &[f32], line: &mut [f32], border: f32) {
+fn remap_row_checked(
+    data: &[f32],
+    lim: &RemapLimits,
+    mx: &[f32],
+    my: &[f32],
+    line: &mut [MaybeUninit<f32>],
+    border: f32,
+) {
     let sw = lim.sw;
     for ((o, &x), &y) in line.iter_mut().zip(mx).zip(my) {
-        *o = border;
+        let mut v = border;
         if x >= -0.5 && x <= lim.xlim && y >= -0.5 && y <= lim.ylim {
             let xc = x.max(0.0).min(lim.x0max + 1.0);
             let yc = y.max(0.0).min(lim.y0max + 1.0);
@@ -650,9 +686,10 @@ fn remap_row_checked(data: &[f32], lim: &RemapLimits, mx: &[f32], my: &[f32], li
             if let Some(q) = data.get(y0 * sw + x0..y0 * sw + x0 + sw + 2) {
                 let top = q[0] + (q[1] - q[0]) * fx;
                 let bottom = q[sw] + (q[sw + 1] - q[sw]) * fx;
-                *o = top + (bottom - top) * fy;
+                v = top + (bottom - top) * fy;
             }
         }
+        o.write(v);
     }
 }
 
@@ -818,10 +855,16 @@ mod tests {
             mx.push(pick(&mut rng, sw as f64));
             my.push(pick(&mut rng, sh as f64));
         }
-        let (mut fast, mut scalar, mut checked) = (vec![0f32; n], vec![0f32; n], vec![0f32; n]);
-        remap_row(&data, &lim, &mx, &my, &mut fast, -7.0);
-        remap_row_body(&data, &lim, &mx, &my, &mut scalar, -7.0);
-        remap_row_checked(&data, &lim, &mx, &my, &mut checked, -7.0);
+        let run = |kernel: &dyn Fn(&mut [MaybeUninit<f32>])| -> Vec<f32> {
+            let mut out = vec![MaybeUninit::new(f32::NAN); n];
+            kernel(&mut out);
+            // Initialised above (and every value written by the kernel).
+            out.into_iter().map(|v| unsafe { v.assume_init() }).collect()
+        };
+        let fast = run(&|o| remap_row(&data, &lim, &mx, &my, o, -7.0));
+        let scalar = run(&|o| remap_row_body(&data, &lim, &mx, &my, o, -7.0));
+        let checked = run(&|o| remap_row_checked(&data, &lim, &mx, &my, o, -7.0));
+        assert!(fast.iter().chain(&scalar).chain(&checked).all(|v| !v.is_nan()), "a value was not written");
         let mut border = 0;
         for k in 0..n {
             // Fused multiply-adds round differently: a few ulps of 250.

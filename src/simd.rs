@@ -72,8 +72,11 @@ where
             |scratch, (r, mut dst)| {
                 f(r, scratch.each_mut().map(|v| v.as_mut_slice()));
                 for (d, s) in dst.iter_mut().zip(scratch.iter()) {
-                    for (d, &s) in d.iter_mut().flat_map(|d| d.iter_mut()).zip(s.iter()) {
-                        d.write(s);
+                    if let Some(d) = d {
+                        // A plain element loop over two slices: compiled to a copy.
+                        for (d, &s) in d.iter_mut().zip(s.iter()) {
+                            d.write(s);
+                        }
                     }
                 }
             },
@@ -85,6 +88,28 @@ where
         // slices, so it cannot change their length).
         unsafe { v.set_len(n) };
     }
+}
+
+/// Fills `out` (cleared; its capacity is reused) with `height` rows of `width` values written in parallel by
+/// `f(row, values)` straight into the buffer (no scratch row, no zero fill).
+///
+/// # Safety
+/// `f` must write every value of each row it is given (with `MaybeUninit::write`); the buffer's length is set
+/// to `width * height` afterwards.
+pub(crate) unsafe fn par_rows_uninit<T, F>(out: &mut Vec<T>, width: usize, height: usize, f: F)
+where
+    T: Send + Sync,
+    F: Fn(usize, &mut [std::mem::MaybeUninit<T>]) + Sync + Send,
+{
+    use rayon::prelude::*;
+    out.clear();
+    let Some(n) = width.checked_mul(height).filter(|&n| n > 0) else {
+        return;
+    };
+    out.reserve(n);
+    out.spare_capacity_mut()[..n].par_chunks_mut(width).enumerate().for_each(|(r, row)| f(r, row));
+    // SAFETY: the caller's contract: every one of the n values was written.
+    unsafe { out.set_len(n) };
 }
 
 #[cfg(test)]
