@@ -152,7 +152,7 @@ fn plan(args: &Args) -> Result<SynthPlan> {
     plan.cameras = rig.into_iter().map(|cam_from_rig| RigCamera { camera: camera.clone(), cam_from_rig }).collect();
     plan.board = Board::new(args.board, args.square)?;
     let mut options = match &plan.views {
-        ViewSpec::Generated { options, .. } => options.clone(),
+        ViewSpec::Generated { options, .. } => *options,
         ViewSpec::Explicit(_) => Default::default(),
     };
     options.max_tilt_deg = args.max_tilt;

@@ -290,7 +290,7 @@ impl<'m, 'a> GridFinder<'m, 'a> {
                     continue;
                 }
                 let (w, h) = grid.dims();
-                if (side < 2 && w >= max_side + 1) || (side >= 2 && h >= max_side + 1) {
+                if (side < 2 && w > max_side) || (side >= 2 && h > max_side) {
                     open[side] = false;
                     continue;
                 }
