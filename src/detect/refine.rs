@@ -305,9 +305,15 @@ impl Scratch {
     }
 }
 
+simd_dispatch!(
+    /// [`normal_equations_body`], vectorised 8 lanes wide where the CPU has AVX2 and FMA.
+    fn normal_equations(win: &Window, q: &V9, sc: &mut Scratch) -> (f64, M9, V9) = normal_equations_body
+);
+
 /// Weighted cost, J^T W J and J^T W r of the model at `q` over the window: the model is evaluated for every pixel
 /// in `f32` lanes, then the 45 distinct products are dot products of columns.
-fn normal_equations(win: &Window, q: &V9, sc: &mut Scratch) -> (f64, M9, V9) {
+#[inline(always)]
+fn normal_equations_body(win: &Window, q: &V9, sc: &mut Scratch) -> (f64, M9, V9) {
     let n = win.len();
     let m = ModelF32::new(q, win.ox, win.oy);
     {
@@ -354,7 +360,7 @@ fn normal_equations(win: &Window, q: &V9, sc: &mut Scratch) -> (f64, M9, V9) {
 }
 
 /// Dot product in eight independent `f32` lanes (so that it vectorises), summed in `f64`.
-#[inline]
+#[inline(always)]
 fn dot(a: &[f32], b: &[f32]) -> f64 {
     let mut acc = [0.0f32; 8];
     let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
