@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # cam_from_rig errors on rendered rigs with the foundation's image noise (issue 4, item 2): for each seed, render a
 # rig (`rigcal synth --cameras N`, blur 0.7 px, noise 2 grey levels), calibrate it with `rigcal rig`, detect the
-# same corners with `rigcal detect` (the precise preset, as `rigcal rig` uses), and run OpenCV stereoCalibrate
+# same corners with `rigcal detect --precise` (the preset `rigcal rig` uses), and run OpenCV stereoCalibrate
 # pairwise on those corners (bench/rig_vs_opencv.py). Prints the per-set table and the summary over seeds.
 #
 # Usage: bench/rig_render_vs_opencv.sh [SEEDS] [CAMERAS...]   (default: seeds 1-10, rigs of 3 and 4 cameras)
@@ -23,7 +23,7 @@ for n in "${counts[@]}"; do
     cams=()
     for c in $(seq 0 $((n - 1))); do
       cams+=("cam$c=$set_dir/cam$c")
-      "$bin" detect "$set_dir/cam$c" --board 9x6 --refine-radius 12 --json "$set_dir/detect_cam$c.json" --quiet
+      "$bin" detect "$set_dir/cam$c" --board 9x6 --precise --json "$set_dir/detect_cam$c.json" --quiet
     done
     "$bin" rig "${cams[@]}" --board 9x6 --square 0.03 -o "$set_dir/rig.yaml" --report "$set_dir/report.json" >/dev/null
     python3 bench/rig_render_json.py "$set_dir" "$n" > "$work/c${n}_s${seed}.json"
