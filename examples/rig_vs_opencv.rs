@@ -35,7 +35,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .enumerate()
         .map(|(i, cam_from_rig)| {
             let d = i as f64;
-            let params = vec![520.0 + 3.0 * d, 519.0 + 3.0 * d, 318.6 + d, 241.3 - d, -0.28, 0.09, 0.0008, -0.0005, 0.0];
+            let params =
+                vec![520.0 + 3.0 * d, 519.0 + 3.0 * d, 318.6 + d, 241.3 - d, -0.28, 0.09, 0.0008, -0.0005, 0.0];
             Camera::new(ModelKind::PinholeRadtan5, params, 640, 480).map(|camera| RigCamera { camera, cam_from_rig })
         })
         .collect::<Result<_, _>>()?;

@@ -1,7 +1,7 @@
 //! Times the detector's stages on one image: `cargo run --release --example time_stages -- image 24x17`
-use std::time::Instant;
 use nalgebra::Vector2;
 use rigcal::detect::{candidates::ResponseMap, filter, DetectOptions};
+use std::time::Instant;
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let img = rigcal::imageio::load_grey(std::path::Path::new(&a[1])).expect("image");
@@ -9,7 +9,11 @@ fn main() {
     let opts = DetectOptions::default();
     for _ in 0..3 {
         let t = Instant::now();
-        let work = if img.width.min(img.height) >= opts.half_resolution_from { filter::downsample2(&img) } else { img.clone() };
+        let work = if img.width.min(img.height) >= opts.half_resolution_from {
+            filter::downsample2(&img)
+        } else {
+            img.clone()
+        };
         let t1 = t.elapsed().as_secs_f64() * 1e3;
         let smooth = filter::gaussian_blur(&work, opts.sigma);
         let t2 = t.elapsed().as_secs_f64() * 1e3;
@@ -20,7 +24,12 @@ fn main() {
         let t4 = t.elapsed().as_secs_f64() * 1e3;
         let k = (size.count() / 3).clamp(1, maxima.len()) - 1;
         let thr = (0.01 * maxima[k].2).max(0.05);
-        let cands: Vec<_> = maxima.iter().take_while(|m| m.2 >= thr).take(5 * size.count() + 200).filter_map(|&(x, y, _)| map.candidate_at(Vector2::new(x as f64, y as f64), opts.ring_radius)).collect();
+        let cands: Vec<_> = maxima
+            .iter()
+            .take_while(|m| m.2 >= thr)
+            .take(5 * size.count() + 200)
+            .filter_map(|&(x, y, _)| map.candidate_at(Vector2::new(x as f64, y as f64), opts.ring_radius))
+            .collect();
         let t5 = t.elapsed().as_secs_f64() * 1e3;
         let d = rigcal::detect::detect_board(&img, size, &opts);
         let t6 = t.elapsed().as_secs_f64() * 1e3 - t5;

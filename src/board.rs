@@ -48,10 +48,10 @@ impl FromStr for BoardSize {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self, Error> {
         let bad = |reason: &str| Error::InvalidBoard { spec: s.to_string(), reason: reason.to_string() };
-        let (c, r) = s
-            .split_once(['x', 'X'])
-            .ok_or_else(|| bad("expected inner corners as COLSxROWS, for example 9x6"))?;
-        let parse = |t: &str| t.trim().parse::<u32>().map_err(|_| bad("expected inner corners as COLSxROWS, for example 9x6"));
+        let (c, r) =
+            s.split_once(['x', 'X']).ok_or_else(|| bad("expected inner corners as COLSxROWS, for example 9x6"))?;
+        let parse =
+            |t: &str| t.trim().parse::<u32>().map_err(|_| bad("expected inner corners as COLSxROWS, for example 9x6"));
         let (cols, rows) = (parse(c)?, parse(r)?);
         if cols < 2 || rows < 2 {
             return Err(bad("a board needs at least 2 inner corners in each direction"));
@@ -67,7 +67,10 @@ impl Board {
     /// A board of the given size and square side.
     pub fn new(size: BoardSize, square: f64) -> Result<Self, Error> {
         if !(square.is_finite() && square > 0.0) {
-            return Err(Error::InvalidBoard { spec: format!("{size}"), reason: format!("square size {square} must be positive") });
+            return Err(Error::InvalidBoard {
+                spec: format!("{size}"),
+                reason: format!("square size {square} must be positive"),
+            });
         }
         Ok(Board { cols: size.cols, rows: size.rows, square })
     }

@@ -226,7 +226,11 @@ impl CameraEntry {
         let model = ModelKind::from_name(&self.model).map_err(|e| bad(e.to_string()))?;
         let names = model.param_names();
         if let Some((n, _)) = self.params.0.iter().find(|(n, _)| !names.contains(&n.as_str())) {
-            return Err(bad(format!("model {} has no parameter '{n}' (its parameters: {})", self.model, names.join(" "))));
+            return Err(bad(format!(
+                "model {} has no parameter '{n}' (its parameters: {})",
+                self.model,
+                names.join(" ")
+            )));
         }
         let params = names
             .iter()

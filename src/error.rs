@@ -111,9 +111,11 @@ pub enum Error {
         source: Box<Error>,
     },
     /// Rig cameras that share no frame, directly or through other cameras, with camera 0.
-    #[error("the rig's co-observation graph is not connected: camera(s) {disconnected} share no board view \
+    #[error(
+        "the rig's co-observation graph is not connected: camera(s) {disconnected} share no board view \
              (directly or through other cameras) with camera(s) {connected}; check that frames are matched \
-             across cameras (file names) and that the boards are seen by overlapping cameras")]
+             across cameras (file names) and that the boards are seen by overlapping cameras"
+    )]
     RigDisconnected {
         /// Names of the cameras not reached from camera 0.
         disconnected: String,

@@ -70,9 +70,8 @@ pub fn load_grey(path: &Path) -> Result<GreyImage> {
     if len == 0 {
         return Err(err("empty file (0 bytes)".into()));
     }
-    let reader = ImageReader::new(BufReader::new(file))
-        .with_guessed_format()
-        .map_err(|e| err(format!("cannot read: {e}")))?;
+    let reader =
+        ImageReader::new(BufReader::new(file)).with_guessed_format().map_err(|e| err(format!("cannot read: {e}")))?;
     let Some(format) = reader.format() else {
         return Err(err("not an image in a supported format (PNG, JPEG, GIF, BMP, TIFF)".into()));
     };
@@ -213,7 +212,8 @@ pub fn save_grey_png(path: &Path, img: &GreyImage) -> Result<()> {
     let (w, h) = (u32::try_from(img.width), u32::try_from(img.height));
     let (Ok(w), Ok(h)) = (w, h) else { return Err(err("image too large to write".into())) };
     let bytes: Vec<u8> = img.data.iter().map(|v| v.round().clamp(0.0, 255.0) as u8).collect();
-    let buf = image::GrayImage::from_raw(w, h, bytes).ok_or_else(|| err("pixel count does not match the size".into()))?;
+    let buf =
+        image::GrayImage::from_raw(w, h, bytes).ok_or_else(|| err("pixel count does not match the size".into()))?;
     let mut png = Vec::new();
     DynamicImage::ImageLuma8(buf)
         .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)

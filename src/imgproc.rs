@@ -60,4 +60,3 @@ pub fn gaussian_blur_radius(img: &GreyImage, sigma: f32, radius_sigmas: f32) -> 
     }
     GreyImage { width: w, height: h, data }
 }
-

@@ -20,12 +20,16 @@ fn golden() -> CalibrationFile {
     )
     .unwrap();
     let std = [0.81, 0.79, 0.52, 0.47, 0.0041, 0.052, 0.00012, 0.00011, f64::NAN];
-    let right = Camera::new(ModelKind::PinholeK1k2Skew, vec![832.5, 832.53, 303.959, 206.585, 0.2045, -0.228, 0.19], 640, 480)
-        .unwrap();
+    let right =
+        Camera::new(ModelKind::PinholeK1k2Skew, vec![832.5, 832.53, 303.959, 206.585, 0.2045, -0.228, 0.19], 640, 480)
+            .unwrap();
     let rig = nalgebra::Isometry3::translation(-0.1, 0.0, 0.0);
     CalibrationFile {
         rigcal_calibration: SCHEMA_VERSION,
-        cameras: vec![CameraEntry::new("left", &cam, Some(&std), None), CameraEntry::new("right", &right, None, Some(&rig))],
+        cameras: vec![
+            CameraEntry::new("left", &cam, Some(&std), None),
+            CameraEntry::new("right", &right, None, Some(&rig)),
+        ],
         provenance: Provenance {
             rigcal_version: "0.1.0".into(),
             date: "2026-12-12T07:40:00Z".into(),

@@ -144,7 +144,10 @@ fn noisy_corners_give_small_errors() {
             assert!(*er < 3e-3 && *et < 1e-3, "{count} cameras, camera {i}: errors {er:e} rad, {et:e} m");
             // The standard deviations describe the errors (camera 0 is the reference: no error, no std).
             if i > 0 {
-                assert!(*er < STD_FACTOR * sr && *et < STD_FACTOR * st, "camera {i}: {er:e} vs {sr:e}, {et:e} vs {st:e}");
+                assert!(
+                    *er < STD_FACTOR * sr && *et < STD_FACTOR * st,
+                    "camera {i}: {er:e} vs {sr:e}, {et:e} vs {st:e}"
+                );
             }
         }
     }

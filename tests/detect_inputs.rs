@@ -79,9 +79,13 @@ fn dark_and_low_contrast_boards_are_found() {
         let dir = tempfile::tempdir().unwrap();
         let summary = synth::render_set(&plan, dir.path()).unwrap();
         let truth = summary.truth;
-        let report =
-            rigcal::detect::detect_files(&[dir.path().to_path_buf()], "9x6".parse().unwrap(), &DetectOptions::default(), &|_| {})
-                .unwrap();
+        let report = rigcal::detect::detect_files(
+            &[dir.path().to_path_buf()],
+            "9x6".parse().unwrap(),
+            &DetectOptions::default(),
+            &|_| {},
+        )
+        .unwrap();
         let stats = rigcal::detect::compare_with_truth(&report, &truth, &dir.path().join(synth::TRUTH_FILE)).unwrap();
         assert_eq!(stats.images_matched, 4, "dark {dark} light {light}: found {}", stats.images_matched);
         assert!(stats.median < 0.1, "dark {dark} light {light}: median {:.3}", stats.median);

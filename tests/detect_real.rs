@@ -24,7 +24,10 @@ fn count(set: &str, pattern: Option<&str>, board: &str) -> Option<(usize, usize)
         assert!(img.error.is_none(), "{}: {:?}", img.file, img.error);
         if img.found {
             assert_eq!(img.corners.len(), size.count());
-            assert!(img.corners.iter().all(|c| c[0] >= -0.5 && c[1] >= -0.5 && c[0] < img.width as f64 && c[1] < img.height as f64));
+            assert!(img
+                .corners
+                .iter()
+                .all(|c| c[0] >= -0.5 && c[1] >= -0.5 && c[0] < img.width as f64 && c[1] < img.height as f64));
         } else {
             eprintln!("not found: {} ({:?})", img.file, img.note);
         }

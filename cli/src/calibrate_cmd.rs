@@ -93,9 +93,6 @@ macro_rules! out {
     }};
 }
 
-
-
-
 fn parse_fixed(items: &[String]) -> Result<Vec<FixedParam>> {
     items
         .iter()
@@ -192,7 +189,9 @@ pub(crate) fn views_from_detections(report: &DetectionReport, board: &Board) -> 
             image: img.corners.iter().map(|c| nalgebra::Vector2::new(c[0], c[1])).collect(),
         });
     }
-    let size = size.with_context(|| format!("the board {} was found in none of the {} images", board.size(), report.images.len()))?;
+    let size = size.with_context(|| {
+        format!("the board {} was found in none of the {} images", board.size(), report.images.len())
+    })?;
     Ok((views, missing, size))
 }
 
@@ -249,7 +248,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 if args.inputs.is_empty() {
                     bail!("give image files or folders (or --corners, or --detections)");
                 }
-                detect_files(&args.inputs, size, &crate::args::refine_options(DetectOptions::precise(), args.refine_radius)?, &|_| {})?
+                detect_files(
+                    &args.inputs,
+                    size,
+                    &crate::args::refine_options(DetectOptions::precise(), args.refine_radius)?,
+                    &|_| {},
+                )?
             }
         };
         let (views, missing, wh) = views_from_detections(&report, &board)?;

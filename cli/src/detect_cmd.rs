@@ -43,7 +43,6 @@ pub struct Args {
     quiet: bool,
 }
 
-
 pub fn run(args: Args) -> Result<ExitCode> {
     if let Some(t) = args.threads {
         if t == 0 {

@@ -12,9 +12,9 @@ use rigcal::board::{Board, BoardSize};
 use rigcal::calib::rig::{self, calibrate_rig, RigCalibration, RigCameraInput, RigOptions, RigView};
 use rigcal::calib::CalibOptions;
 use rigcal::calibfile::{self, CalibrationFile, CameraEntry, Provenance, ProvenanceBoard, RectificationEntry};
-use rigcal::rectify::{median_p95, rig_pair_epipolar, StereoRectification};
 use rigcal::camera::ModelKind;
 use rigcal::detect::{detect_files, DetectOptions};
+use rigcal::rectify::{median_p95, rig_pair_epipolar, StereoRectification};
 use rigcal::synth::truth::ParamMap;
 use rigcal::transform::RigidFile;
 
@@ -448,9 +448,7 @@ fn run_cameras(cameras: &[(String, String)], common: &Common) -> Result<ExitCode
         counts.push((images, missing));
     }
     // Frame names that match nowhere are the usual mistake: say so before the graph error.
-    let shared = inputs[1..].iter().any(|c| {
-        c.views.iter().any(|v| inputs[0].views.iter().any(|w| w.frame == v.frame))
-    });
+    let shared = inputs[1..].iter().any(|c| c.views.iter().any(|v| inputs[0].views.iter().any(|w| w.frame == v.frame)));
     if !shared && common.frame_match == FrameMatch::Name {
         out!(
             "note: no file name of {} recurs in another camera; frames are matched by file name (without \
@@ -487,9 +485,9 @@ fn run_cameras(cameras: &[(String, String)], common: &Common) -> Result<ExitCode
             .iter()
             .zip(&rects)
             .filter_map(|(p, r)| {
-                r.rect.as_ref().map(|rect| {
-                    RectificationEntry::new(&cal.cameras[p.a].name, &cal.cameras[p.b].name, rect)
-                })
+                r.rect
+                    .as_ref()
+                    .map(|rect| RectificationEntry::new(&cal.cameras[p.a].name, &cal.cameras[p.b].name, rect))
             })
             .collect(),
     };

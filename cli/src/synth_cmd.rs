@@ -90,16 +90,15 @@ pub struct Args {
     quiet: bool,
 }
 
-
-
 /// How far a file's R may be from a rotation (|R^T R - I|): rounded numbers are fine, and are re-orthonormalised.
 const ROTATION_TOL: f64 = 1e-3;
 
 /// Reads a JSON list of transforms in file form (`{"R": rows, "t": [x, y, z]}`).
 fn read_transforms(path: &Path) -> Result<Vec<nalgebra::Isometry3<f64>>> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let list: Vec<RigidFile> = serde_json::from_str(&text)
-        .with_context(|| format!("{}: expected a JSON list of {{\"R\": 3x3 rows, \"t\": [x, y, z]}}", path.display()))?;
+    let list: Vec<RigidFile> = serde_json::from_str(&text).with_context(|| {
+        format!("{}: expected a JSON list of {{\"R\": 3x3 rows, \"t\": [x, y, z]}}", path.display())
+    })?;
     if list.is_empty() {
         bail!("{}: the list of transforms is empty", path.display());
     }

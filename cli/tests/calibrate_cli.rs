@@ -27,8 +27,13 @@ fn assert_no_panic(o: &Output) {
 }
 
 fn camera() -> Camera {
-    Camera::new(ModelKind::PinholeRadtan5, vec![520.0, 518.0, 318.6, 241.3, -0.28, 0.09, 0.0008, -0.0005, 0.0], 640, 480)
-        .unwrap()
+    Camera::new(
+        ModelKind::PinholeRadtan5,
+        vec![520.0, 518.0, 318.6, 241.3, -0.28, 0.09, 0.0008, -0.0005, 0.0],
+        640,
+        480,
+    )
+    .unwrap()
 }
 
 /// Writes `n` corner files and a model file of a 9x6 board seen through `camera()` into `dir`.
@@ -144,7 +149,15 @@ fn two_views_are_too_few() {
     let (files, model) = write_corner_files(dir.path(), 2);
     let out = dir.path().join("camera.yaml");
     let o = rigcal(&[
-        "calibrate", "--corners", &files[0], &files[1], "--model-points", &model, "--size", "640x480", "-o",
+        "calibrate",
+        "--corners",
+        &files[0],
+        &files[1],
+        "--model-points",
+        &model,
+        "--size",
+        "640x480",
+        "-o",
         out.to_str().unwrap(),
     ]);
     assert_no_panic(&o);

@@ -123,7 +123,8 @@ fn json_output_follows_the_documented_schema() {
 fn unwritable_json_path_fails_without_leaving_a_file() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("missing-folder").join("d.json");
-    let o = rigcal(&["detect", fixture("noboard").to_str().unwrap(), "--board", "9x6", "--json", out.to_str().unwrap()]);
+    let o =
+        rigcal(&["detect", fixture("noboard").to_str().unwrap(), "--board", "9x6", "--json", out.to_str().unwrap()]);
     assert_no_panic(&o);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("d.json"), "{}", text(&o));

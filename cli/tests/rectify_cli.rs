@@ -16,14 +16,26 @@ fn rendered_pair_is_rectified() {
     let dir = tempfile::tempdir().unwrap();
     let set = dir.path().join("set");
     let s = set.to_str().unwrap();
-    let o = rigcal(&["synth", "-o", s, "--cameras", "2", "--views", "5", "--seed", "3", "--subsamples", "2", "--quiet"]);
+    let o =
+        rigcal(&["synth", "-o", s, "--cameras", "2", "--views", "5", "--seed", "3", "--subsamples", "2", "--quiet"]);
     assert!(o.status.success(), "{}", text(&o));
     let rig = dir.path().join("rig.yaml");
     let report = dir.path().join("report.json");
     let (c0, c1) = (format!("{s}/cam0"), format!("{s}/cam1"));
     let o = rigcal(&[
-        "stereo", &c0, &c1, "--board", "9x6", "--square", "0.03", "-o", rig.to_str().unwrap(), "--report",
-        report.to_str().unwrap(), "--threads", "1",
+        "stereo",
+        &c0,
+        &c1,
+        "--board",
+        "9x6",
+        "--square",
+        "0.03",
+        "-o",
+        rig.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--threads",
+        "1",
     ]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("rectified epipolar error median"), "{}", text(&o));
@@ -36,7 +48,14 @@ fn rendered_pair_is_rectified() {
     assert_eq!((file.rectification[0].cam0.as_str(), file.rectification[0].cam1.as_str()), ("left", "right"));
 
     let out = dir.path().join("rectified");
-    let o = rigcal(&["rectify", rig.to_str().unwrap(), &format!("cam0={c0}"), &format!("right={c1}"), "-o", out.to_str().unwrap()]);
+    let o = rigcal(&[
+        "rectify",
+        rig.to_str().unwrap(),
+        &format!("cam0={c0}"),
+        &format!("right={c1}"),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     for cam in ["left", "right"] {
         let n = std::fs::read_dir(out.join(cam)).unwrap().count();
@@ -49,7 +68,8 @@ fn rendered_pair_is_rectified() {
     let o = rigcal(&["rectify", rig.to_str().unwrap(), &format!("cam7={c0}"), "-o", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("cam7"), "{}", text(&o));
-    let o = rigcal(&["rectify", rig.to_str().unwrap(), &format!("cam0={c0}"), "-o", out.to_str().unwrap(), "--alpha", "2"]);
+    let o =
+        rigcal(&["rectify", rig.to_str().unwrap(), &format!("cam0={c0}"), "-o", out.to_str().unwrap(), "--alpha", "2"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("alpha"), "{}", text(&o));
 }

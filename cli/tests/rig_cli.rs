@@ -15,21 +15,34 @@ fn rendered_rig_calibrates_and_writes_file_and_report() {
     let dir = tempfile::tempdir().unwrap();
     let set = dir.path().join("set");
     let s = set.to_str().unwrap();
-    let o = rigcal(&["synth", "-o", s, "--cameras", "2", "--views", "5", "--seed", "3", "--subsamples", "2", "--quiet"]);
+    let o =
+        rigcal(&["synth", "-o", s, "--cameras", "2", "--views", "5", "--seed", "3", "--subsamples", "2", "--quiet"]);
     assert!(o.status.success(), "{}", text(&o));
     let out = dir.path().join("rig.yaml");
     let report = dir.path().join("report.json");
     let (c0, c1) = (format!("{s}/cam0"), format!("{s}/cam1"));
     let o = rigcal(&[
-        "stereo", &c0, &c1, "--board", "9x6", "--square", "0.03", "-o", out.to_str().unwrap(), "--report",
-        report.to_str().unwrap(), "--threads", "1",
+        "stereo",
+        &c0,
+        &c1,
+        "--board",
+        "9x6",
+        "--square",
+        "0.03",
+        "-o",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--threads",
+        "1",
     ]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("pair left-right"), "{}", text(&o));
     let file = rigcal::calibfile::load(&out).unwrap();
     assert_eq!(file.cameras.len(), 2);
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
-    let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(set.join("ground_truth.json")).unwrap()).unwrap();
+    let truth: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(set.join("ground_truth.json")).unwrap()).unwrap();
     let t = &r["cameras"][1]["cam_from_rig"]["t"];
     let tt = &truth["cameras"][1]["cam_from_rig"]["t"];
     assert_eq!(r["cameras"][1]["cam_from_rig"]["R"].as_array().unwrap().len(), 3);
@@ -42,19 +55,54 @@ fn rendered_rig_calibrates_and_writes_file_and_report() {
     assert_eq!(r["inconsistent_views"].as_array().map(Vec::len), Some(0), "{}", r["inconsistent_views"]);
     // A robust loss; a bad one is refused before anything is written.
     let o = rigcal(&[
-        "stereo", &c0, &c1, "--board", "9x6", "--square", "0.03", "-o", out.to_str().unwrap(), "--report",
-        report.to_str().unwrap(), "--threads", "1", "--loss", "huber:1.5",
+        "stereo",
+        &c0,
+        &c1,
+        "--board",
+        "9x6",
+        "--square",
+        "0.03",
+        "-o",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--threads",
+        "1",
+        "--loss",
+        "huber:1.5",
     ]);
     assert!(o.status.success(), "{}", text(&o));
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     assert_eq!(r["solver"]["loss"], "huber(1.5 px)");
     let fresh = dir.path().join("never.yaml");
-    let o = rigcal(&["stereo", &c0, &c1, "--board", "9x6", "--square", "0.03", "-o", fresh.to_str().unwrap(), "--loss", "huber:-2"]);
+    let o = rigcal(&[
+        "stereo",
+        &c0,
+        &c1,
+        "--board",
+        "9x6",
+        "--square",
+        "0.03",
+        "-o",
+        fresh.to_str().unwrap(),
+        "--loss",
+        "huber:-2",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("--loss") || text(&o).contains("scale must be positive"), "{}", text(&o));
     assert!(!fresh.exists());
     // The rig form with the same folders; cameras named as given.
-    let o = rigcal(&["rig", &format!("a={c0}"), &format!("b={c1}"), "--board", "9x6", "--square", "0.03", "-o", out.to_str().unwrap()]);
+    let o = rigcal(&[
+        "rig",
+        &format!("a={c0}"),
+        &format!("b={c1}"),
+        "--board",
+        "9x6",
+        "--square",
+        "0.03",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("pair a-b"), "{}", text(&o));
 }
@@ -64,17 +112,35 @@ fn bad_rig_input_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let set = dir.path().join("set");
     let s = set.to_str().unwrap();
-    let o = rigcal(&["synth", "-o", s, "--cameras", "2", "--views", "4", "--seed", "5", "--subsamples", "1", "--quiet"]);
+    let o =
+        rigcal(&["synth", "-o", s, "--cameras", "2", "--views", "4", "--seed", "5", "--subsamples", "1", "--quiet"]);
     assert!(o.status.success(), "{}", text(&o));
     let out = dir.path().join("rig.yaml");
-    let o = rigcal(&["rig", &format!("{s}/cam0"), &format!("b={s}/cam1"), "--board", "9x6", "--square", "0.03", "-o", out.to_str().unwrap()]);
+    let o = rigcal(&[
+        "rig",
+        &format!("{s}/cam0"),
+        &format!("b={s}/cam1"),
+        "--board",
+        "9x6",
+        "--square",
+        "0.03",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("expected NAME=FOLDER"), "{}", text(&o));
     // Frames matched by number: the rendered files view_000.png ... still match; an empty folder does not.
     let empty = dir.path().join("empty");
     std::fs::create_dir(&empty).unwrap();
     let o = rigcal(&[
-        "rig", &format!("a={s}/cam0"), &format!("b={}", empty.display()), "--board", "9x6", "--square", "0.03", "-o",
+        "rig",
+        &format!("a={s}/cam0"),
+        &format!("b={}", empty.display()),
+        "--board",
+        "9x6",
+        "--square",
+        "0.03",
+        "-o",
         out.to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(2));

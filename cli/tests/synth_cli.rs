@@ -16,7 +16,8 @@ fn renders_images_and_ground_truth_that_detect_matches() {
     let out = dir.path().join("set");
     let o = rigcal(&["synth", "-o", out.to_str().unwrap(), "--views", "3", "--board", "7x5", "--seed", "4", "--quiet"]);
     assert!(o.status.success(), "{}", text(&o));
-    let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("ground_truth.json")).unwrap()).unwrap();
+    let truth: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("ground_truth.json")).unwrap()).unwrap();
     assert_eq!(truth["board"]["cols"], 7);
     assert_eq!(truth["views"].as_array().unwrap().len(), 3);
     assert_eq!(truth["cameras"][0]["params"]["fx"], 520.0);
@@ -41,9 +42,19 @@ fn given_poses_and_rig_are_used() {
     )
     .unwrap();
     let out = dir.path().join("set");
-    let o = rigcal(&["synth", "-o", out.to_str().unwrap(), "--poses", poses.to_str().unwrap(), "--rig", rig.to_str().unwrap(), "--quiet"]);
+    let o = rigcal(&[
+        "synth",
+        "-o",
+        out.to_str().unwrap(),
+        "--poses",
+        poses.to_str().unwrap(),
+        "--rig",
+        rig.to_str().unwrap(),
+        "--quiet",
+    ]);
     assert!(o.status.success(), "{}", text(&o));
-    let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("ground_truth.json")).unwrap()).unwrap();
+    let truth: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("ground_truth.json")).unwrap()).unwrap();
     assert_eq!(truth["views"][0]["rig_from_board"]["t"][2], 0.5);
     assert_eq!(truth["cameras"][1]["cam_from_rig"]["t"][0], -0.05);
     assert!(out.join("cam1/view_000.png").exists());

@@ -20,7 +20,10 @@ pub const MAX_POINTS: usize = 1_000_000;
 /// Reads the points of a corner or model file.
 pub fn read_points(path: &Path) -> Result<Vec<Vector2<f64>>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let bad = |line: usize, reason: String| Error::Parse { path: path.to_path_buf(), reason: format!("line {line}: {reason}") };
+    let bad = |line: usize, reason: String| Error::Parse {
+        path: path.to_path_buf(),
+        reason: format!("line {line}: {reason}"),
+    };
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let line_no = i + 1;

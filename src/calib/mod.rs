@@ -39,7 +39,6 @@ use std::time::Instant;
 
 use nalgebra::{DMatrix, Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
 
-
 pub use loss::Loss;
 pub use params::{FixedParam, ParamLayout};
 pub use report::CalibReport;
@@ -265,7 +264,14 @@ fn all_fixed(model: ModelKind) -> Result<ParamLayout> {
 }
 
 /// Refits one view's pose with the camera fixed, using the active corners.
-fn refit_pose(model: ModelKind, params: &[f64], view: &CalibView, active: &[bool], pose: Pose, opts: &CalibOptions) -> Option<Pose> {
+fn refit_pose(
+    model: ModelKind,
+    params: &[f64],
+    view: &CalibView,
+    active: &[bool],
+    pose: Pose,
+    opts: &CalibOptions,
+) -> Option<Pose> {
     let layout = all_fixed(model).ok()?;
     let problem = Problem {
         model: model.model(),
@@ -277,7 +283,14 @@ fn refit_pose(model: ModelKind, params: &[f64], view: &CalibView, active: &[bool
 }
 
 /// The outlier corners of a view, worst first, refitting the pose without the flagged ones after each.
-fn flag_corners(model: ModelKind, params: &[f64], view: &CalibView, st: &ViewState, limit: f64, opts: &CalibOptions) -> Vec<usize> {
+fn flag_corners(
+    model: ModelKind,
+    params: &[f64],
+    view: &CalibView,
+    st: &ViewState,
+    limit: f64,
+    opts: &CalibOptions,
+) -> Vec<usize> {
     let Some(mut pose) = st.pose else { return Vec::new() };
     let mut active = st.active.clone();
     let mut flagged = Vec::new();
@@ -587,9 +600,12 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
         let mut pose = st.pose;
         let mut pose_std = None;
         if let Some(k) = slot[i] {
-            pose_std = solution.pose_cov.get(k).copied().flatten().map(|c| {
-                std::array::from_fn(|d| (c[(d, d)] * sigma2).max(0.0).sqrt())
-            });
+            pose_std = solution
+                .pose_cov
+                .get(k)
+                .copied()
+                .flatten()
+                .map(|c| std::array::from_fn(|d| (c[(d, d)] * sigma2).max(0.0).sqrt()));
         } else if let Some(p) = pose {
             pose = refit_pose(model, &params, v, &vec![true; v.image.len()], p, opts);
         }

@@ -97,9 +97,7 @@ pub fn find(residuals: &[Vec<Option<Vector2<f64>>>], active: &[&[bool]]) -> Flag
     let limit = (CORNER_OUTLIER_SIGMAS * sigma).max(CORNER_OUTLIER_MIN_PX);
     let corners = residuals
         .iter()
-        .map(|res| {
-            res.iter().enumerate().filter(|(_, r)| r.is_none_or(|r| r.norm() > limit)).map(|(k, _)| k).collect()
-        })
+        .map(|res| res.iter().enumerate().filter(|(_, r)| r.is_none_or(|r| r.norm() > limit)).map(|(k, _)| k).collect())
         .collect();
     Flags { views, corners, corner_limit: limit }
 }

@@ -14,7 +14,10 @@ pub(crate) fn cameras() -> Vec<Camera> {
         p(ModelKind::PinholeK1k2, &[832.5, 832.53, 303.96, 206.59, -0.228, 0.19]),
         p(ModelKind::PinholeRadtan4, &[520.0, 522.0, 318.6, 241.3, -0.28, 0.09, 0.0008, -0.0005]),
         p(ModelKind::PinholeRadtan5, &[536.07, 536.01, 342.37, 235.53, -0.2651, -0.0466, 0.00183, -0.00031, 0.2522]),
-        p(ModelKind::PinholeRational8, &[600.0, 600.0, 320.0, 240.0, 0.1, -0.05, 0.001, 0.0005, 0.01, 0.2, -0.02, 0.01]),
+        p(
+            ModelKind::PinholeRational8,
+            &[600.0, 600.0, 320.0, 240.0, 0.1, -0.05, 0.001, 0.0005, 0.01, 0.2, -0.02, 0.01],
+        ),
         p(ModelKind::PinholeK1k2Skew, &[832.5, 832.53, 303.96, 206.59, 0.2045, -0.228, 0.19]),
     ];
     // Every pinhole model of the registry is here.
@@ -53,7 +56,8 @@ fn board() -> Board {
 fn noise_free_round_trip_recovers_every_model() {
     for cam in cameras() {
         let v = views(&cam, &board(), 12, 7, 0.0);
-        let cal = calibrate(&v, &CalibOptions::new(cam.model, 640, 480)).unwrap_or_else(|e| panic!("{:?}: {e}", cam.model));
+        let cal =
+            calibrate(&v, &CalibOptions::new(cam.model, 640, 480)).unwrap_or_else(|e| panic!("{:?}: {e}", cam.model));
         if cam.model == ModelKind::PinholeRational8 {
             // Numerator and denominator trade against each other: the coefficients are not identifiable at this
             // field of view (the solver says so), the projection is. Compare the projections over the image.
@@ -89,11 +93,8 @@ fn gradient_matches_numeric_differences() {
         let v = views(&cam, &Board { cols: 6, rows: 5, square: 0.04 }, 3, 3, 0.3);
         let layout = ParamLayout::new(cam.model, &[], None).unwrap();
         let active: Vec<Vec<bool>> = v.iter().map(|v| vec![true; v.image.len()]).collect();
-        let obs: Vec<Obs> = v
-            .iter()
-            .zip(&active)
-            .map(|(v, a)| Obs { object: &v.object, image: &v.image, active: a })
-            .collect();
+        let obs: Vec<Obs> =
+            v.iter().zip(&active).map(|(v, a)| Obs { object: &v.object, image: &v.image, active: a }).collect();
         for loss in [Loss::Squared, Loss::Huber(0.2), Loss::Cauchy(0.3)] {
             let problem = Problem { model: cam.model.model(), views: obs.clone(), layout: &layout, loss };
             let poses: Vec<Pose> = generate_poses(&cam, &Board { cols: 6, rows: 5, square: 0.04 }, 3, 50.0, 3)
@@ -108,8 +109,14 @@ fn gradient_matches_numeric_differences() {
                 let mut b = cam.params.clone();
                 a[k] += h;
                 b[k] -= h;
-                let num = (problem.total_cost(&a, &poses).unwrap() - problem.total_cost(&b, &poses).unwrap()) / (2.0 * h);
-                assert!((num - g_cam[k]).abs() <= 1e-5 * (1.0 + num.abs()), "{:?} {loss:?} param {k}: {} vs {num}", cam.model, g_cam[k]);
+                let num =
+                    (problem.total_cost(&a, &poses).unwrap() - problem.total_cost(&b, &poses).unwrap()) / (2.0 * h);
+                assert!(
+                    (num - g_cam[k]).abs() <= 1e-5 * (1.0 + num.abs()),
+                    "{:?} {loss:?} param {k}: {} vs {num}",
+                    cam.model,
+                    g_cam[k]
+                );
             }
             for (i, gp) in g_pose.iter().enumerate() {
                 for d in 0..6 {
@@ -123,7 +130,12 @@ fn gradient_matches_numeric_differences() {
                     let num = (problem.total_cost(&cam.params, &pa).unwrap()
                         - problem.total_cost(&cam.params, &pb).unwrap())
                         / (2.0 * h);
-                    assert!((num - gp[d]).abs() <= 1e-5 * (1.0 + num.abs()), "{:?} view {i} pose {d}: {} vs {num}", cam.model, gp[d]);
+                    assert!(
+                        (num - gp[d]).abs() <= 1e-5 * (1.0 + num.abs()),
+                        "{:?} view {i} pose {d}: {} vs {num}",
+                        cam.model,
+                        gp[d]
+                    );
                 }
             }
         }
@@ -200,7 +212,10 @@ fn fronto_parallel(cam: &Camera, n: usize, noise: f64) -> Vec<CalibView> {
             let object = b.corners();
             let image = object
                 .iter()
-                .map(|x| cam.project(&(pose * Point3::from(*x)).coords).unwrap() + Vector2::new(rng.normal(), rng.normal()) * noise)
+                .map(|x| {
+                    cam.project(&(pose * Point3::from(*x)).coords).unwrap()
+                        + Vector2::new(rng.normal(), rng.normal()) * noise
+                })
                 .collect();
             CalibView { name: format!("fp{i}"), object, image }
         })

@@ -57,5 +57,10 @@ pub fn compare(cal: &Calibration, truth: &Camera) -> TruthComparison {
             count += 1;
         }
     }
-    TruthComparison { params, mean_px: if count > 0 { sum / count as f64 } else { f64::NAN }, max_px: max, pixels: count }
+    TruthComparison {
+        params,
+        mean_px: if count > 0 { sum / count as f64 } else { f64::NAN },
+        max_px: max,
+        pixels: count,
+    }
 }

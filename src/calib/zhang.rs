@@ -16,7 +16,9 @@
 //! unique: when it is tiny, several cameras fit the views equally well (fronto-parallel views leave focal
 //! length and principal point undetermined) and calibration stops with [`Error::Degenerate`].
 
-use nalgebra::{DMatrix, Isometry3, Matrix3, Rotation3, SymmetricEigen, Translation3, UnitQuaternion, Vector2, Vector3};
+use nalgebra::{
+    DMatrix, Isometry3, Matrix3, Rotation3, SymmetricEigen, Translation3, UnitQuaternion, Vector2, Vector3,
+};
 
 use crate::error::{Error, Result};
 
@@ -62,7 +64,14 @@ impl ZhangIntrinsics {
 /// The row `v_ij` of Zhang's eq. 8 for columns `i`, `j` of `h`.
 fn v_row(h: &Matrix3<f64>, i: usize, j: usize) -> [f64; 6] {
     let (a, b) = (h.column(i), h.column(j));
-    [a[0] * b[0], a[0] * b[1] + a[1] * b[0], a[1] * b[1], a[2] * b[0] + a[0] * b[2], a[2] * b[1] + a[1] * b[2], a[2] * b[2]]
+    [
+        a[0] * b[0],
+        a[0] * b[1] + a[1] * b[0],
+        a[1] * b[1],
+        a[2] * b[0] + a[0] * b[2],
+        a[2] * b[1] + a[1] * b[2],
+        a[2] * b[2],
+    ]
 }
 
 /// Zhang's closed-form intrinsics from homographies of images `width x height`.

@@ -75,14 +75,7 @@ impl CameraModel for KannalaBrandt {
                 let dth = Vector3::new(p.x / r * p.z / norm2, p.y / r * p.z / norm2, -r / norm2);
                 let dr = Vector3::new(p.x / r, p.y / r, 0.0);
                 let ds = dth * (dtheta_d / r) - dr * (theta_d / r2);
-                Matrix2x3::new(
-                    s + p.x * ds.x,
-                    p.x * ds.y,
-                    p.x * ds.z,
-                    p.y * ds.x,
-                    s + p.y * ds.y,
-                    p.y * ds.z,
-                )
+                Matrix2x3::new(s + p.x * ds.x, p.x * ds.y, p.x * ds.z, p.y * ds.x, s + p.y * ds.y, p.y * ds.z)
             };
             jac.d_point = Matrix2x3::new(fx, 0.0, 0.0, 0.0, fy, 0.0).fixed_view::<2, 2>(0, 0) * dxy;
             let dp = &mut jac.d_params;

@@ -142,8 +142,12 @@ pub struct ProjectJacobians {
 pub trait CameraModel: Sync {
     /// Projects a point in the camera frame to a pixel; `None` outside the model's valid domain (behind the camera,
     /// or beyond the radius where the distortion stops being one-to-one). Fills `jac` when given.
-    fn project(&self, params: &[f64], point_in_cam: &Vector3<f64>, jac: Option<&mut ProjectJacobians>)
-        -> Option<Vector2<f64>>;
+    fn project(
+        &self,
+        params: &[f64],
+        point_in_cam: &Vector3<f64>,
+        jac: Option<&mut ProjectJacobians>,
+    ) -> Option<Vector2<f64>>;
     /// The unit ray in the camera frame that projects to `pixel`; `None` where the model has no inverse.
     fn unproject(&self, params: &[f64], pixel: &Vector2<f64>) -> Option<Vector3<f64>>;
 }

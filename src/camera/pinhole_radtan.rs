@@ -157,7 +157,11 @@ impl CameraModel for PinholeRadtan {
             for (i, &slot) in self.slots.iter().enumerate() {
                 let (gx, gy) = match slot {
                     K1 | K2 | K3 => {
-                        let pw = powers[match slot { K1 => 0, K2 => 1, _ => 2 }];
+                        let pw = powers[match slot {
+                            K1 => 0,
+                            K2 => 1,
+                            _ => 2,
+                        }];
                         (x * pw / dist.den, y * pw / dist.den)
                     }
                     K4 | K5 | K6 => {

@@ -71,7 +71,12 @@ fn jacobians_match_central_differences() {
                 let num = (cam.project(&a).unwrap() - cam.project(&b).unwrap()) / (2.0 * h);
                 for r in 0..2 {
                     let an = jac.d_point[(r, k)];
-                    assert!((an - num[r]).abs() < 1e-5 * (1.0 + an.abs()), "{:?} d_point {r},{k}: {an} vs {}", cam.model, num[r]);
+                    assert!(
+                        (an - num[r]).abs() < 1e-5 * (1.0 + an.abs()),
+                        "{:?} d_point {r},{k}: {an} vs {}",
+                        cam.model,
+                        num[r]
+                    );
                 }
             }
             for k in 0..cam.params.len() {
@@ -97,8 +102,8 @@ fn jacobians_match_central_differences() {
 
 #[test]
 fn fisheye_sees_beyond_ninety_degrees() {
-    let cam = Camera::new(ModelKind::KannalaBrandt, vec![200.0, 200.0, 320.0, 240.0, 0.0, 0.0, 0.0, 0.0], 640, 480)
-        .unwrap();
+    let cam =
+        Camera::new(ModelKind::KannalaBrandt, vec![200.0, 200.0, 320.0, 240.0, 0.0, 0.0, 0.0, 0.0], 640, 480).unwrap();
     // 100 degrees off axis: theta_d = 1.745 rad, 349 px from the centre.
     let a = 100f64.to_radians();
     let p = Vector3::new(a.sin(), 0.0, a.cos());

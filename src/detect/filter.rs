@@ -59,7 +59,11 @@ mod tests {
         let data = (0..w * h)
             .map(|i| {
                 let (x, y) = ((i % w) as f32 - 20.0, (i / w) as f32 - 20.0);
-                if x * y > 0.0 { 200.0 } else { 50.0 }
+                if x * y > 0.0 {
+                    200.0
+                } else {
+                    50.0
+                }
             })
             .collect();
         let s = gaussian_blur(&GreyImage { width: w, height: h, data }, 1.5);

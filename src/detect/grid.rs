@@ -75,7 +75,16 @@ impl<'m, 'a> GridFinder<'m, 'a> {
         let bw = (map.smooth.width as f64 / BUCKET).ceil() as usize + 1;
         let bh = (map.smooth.height as f64 / BUCKET).ceil() as usize + 1;
         let max_dist = 0.45 * map.smooth.width.max(map.smooth.height) as f64;
-        let mut f = Self { cands: Vec::new(), map, ring_radius, rescue_floor, max_dist, buckets: vec![Vec::new(); bw * bh], bw, bh };
+        let mut f = Self {
+            cands: Vec::new(),
+            map,
+            ring_radius,
+            rescue_floor,
+            max_dist,
+            buckets: vec![Vec::new(); bw * bh],
+            bw,
+            bh,
+        };
         for c in cands {
             f.push(c);
         }

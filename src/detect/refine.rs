@@ -66,7 +66,11 @@ fn erf_with_exp(x: f64, exp_mx2: f64) -> f64 {
     let t = 1.0 / (1.0 + P * ax);
     let poly = t * (A[0] + t * (A[1] + t * (A[2] + t * (A[3] + t * A[4]))));
     let y = 1.0 - poly * exp_mx2;
-    if x < 0.0 { -y } else { y }
+    if x < 0.0 {
+        -y
+    } else {
+        y
+    }
 }
 
 #[cfg(test)]
@@ -99,7 +103,13 @@ impl CornerFitter {
     }
 
     /// Fits the model in a window of `radius` around `start`, with the lines initially along `dirs`.
-    pub fn fit(&mut self, img: &GreyImage, start: Vector2<f64>, dirs: [Vector2<f64>; 2], radius: f64) -> Option<Refined> {
+    pub fn fit(
+        &mut self,
+        img: &GreyImage,
+        start: Vector2<f64>,
+        dirs: [Vector2<f64>; 2],
+        radius: f64,
+    ) -> Option<Refined> {
         // Normals of the lines.
         let t1 = dirs[0].y.atan2(dirs[0].x) + std::f64::consts::FRAC_PI_2;
         let t2 = dirs[1].y.atan2(dirs[1].x) + std::f64::consts::FRAC_PI_2;
@@ -580,8 +590,7 @@ fn exp_neg(t: f64) -> f64 {
     let p = 1.0
         + r * (1.0
             + r * (0.5
-                + r * (1.0 / 6.0
-                    + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
+                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
     p * f64::from_bits(((k as i64 + 1023) as u64) << 52)
 }
 

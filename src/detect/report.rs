@@ -68,7 +68,10 @@ pub fn detect_path(path: &Path, size: BoardSize, opts: &DetectOptions) -> ImageD
             ms: 0.0,
             load_ms: 0.0,
             note: None,
-            error: Some(format!("{}: internal error while reading or searching this file (please report it)", path.display())),
+            error: Some(format!(
+                "{}: internal error while reading or searching this file (please report it)",
+                path.display()
+            )),
         },
     }
 }

@@ -273,4 +273,3 @@ pub fn load_truth(path: &Path) -> Result<GroundTruth> {
     truth.validate().map_err(|reason| Error::Parse { path: path.to_path_buf(), reason })?;
     Ok(truth)
 }
-
