@@ -5,7 +5,7 @@ use nalgebra::{Isometry3, Matrix3, Point3, Vector2};
 use rigcal::calib::rig::{calibrate_rig, RigOptions};
 use rigcal::camera::{Camera, ModelKind};
 use rigcal::imageio::GreyImage;
-use rigcal::rectify::{median_p95, remap, rig_pair_epipolar, stereo_rectify, Layout, UndistortMap};
+use rigcal::rectify::{median_p95, remap, remap_into, rig_pair_epipolar, stereo_rectify, Layout, UndistortMap};
 use rigcal::synth::{project_corners, simple_rig, RigCamera, SynthPlan, ViewSpec};
 
 mod common;
@@ -111,6 +111,33 @@ fn alpha_zero_keeps_only_valid_pixels_and_one_keeps_all() {
     }
     assert!(stereo_rectify(&c0.camera, &c1.camera, &rel, 1.5, None).is_err());
     assert!(stereo_rectify(&c0.camera, &c1.camera, &Isometry3::identity(), 0.0, None).is_err());
+}
+
+#[test]
+fn remap_into_reuses_any_buffer_and_equals_remap() {
+    let src = camera(ModelKind::PinholeRadtan5, 0.0);
+    let k = Matrix3::new(450.0, 0.0, 351.5, 0.0, 450.0, 249.5, 0.0, 0.0, 1.0);
+    let rot = nalgebra::Rotation3::from_euler_angles(0.02, -0.05, 0.01).into_inner();
+    let map = UndistortMap::new(&src, &k, &rot, 703, 500).unwrap();
+    let mut img = GreyImage::new(640, 480, 0.0);
+    for (i, v) in img.data.iter_mut().enumerate() {
+        *v = ((i * 7919) % 251) as f32;
+    }
+    let fresh = remap(&img, &map, 5.0);
+    // Buffers larger, smaller and of another shape than the output, and one holding an earlier result.
+    for start in [GreyImage::new(2000, 1000, -1.0), GreyImage::new(3, 2, 9.0), GreyImage::new(0, 0, 0.0), fresh.clone()]
+    {
+        let mut out = start;
+        remap_into(&img, &map, 5.0, &mut out);
+        assert_eq!((out.width, out.height), (703, 500));
+        assert_eq!(out.data, fresh.data);
+    }
+    // A map whose arrays do not match its size: all border, into a reused buffer too.
+    let mut bad = map.clone();
+    bad.map_x.pop();
+    let mut out = fresh.clone();
+    remap_into(&img, &bad, 5.0, &mut out);
+    assert!(out.data.len() == 703 * 500 && out.data.iter().all(|&v| v == 5.0));
 }
 
 #[test]
