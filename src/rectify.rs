@@ -335,7 +335,7 @@ impl UndistortMap {
         if w.checked_mul(h).is_none_or(|n| n > isize::MAX as usize / 4) {
             return Err(Error::InvalidArgument(format!("map size {width}x{height} is too large")));
         }
-        let fast = FastRadtan::of(source);
+        let fast = FastProjection::of(source);
         let (mut map_x, mut map_y) = (Vec::new(), Vec::new());
         crate::simd::par_rows([&mut map_x, &mut map_y], w, h, |row, [mx, my]| {
             let base = m * Vector3::new(0.0, row as f64, 1.0);
@@ -352,7 +352,7 @@ impl UndistortMap {
                         continue;
                     }
                     let r = base + step * col as f64;
-                    if fast.is_some() && r.z <= 0.0 {
+                    if fast.as_ref().is_some_and(|f| f.decided_none(&r)) {
                         continue;
                     }
                     let (px, py) = source.project(&r).map_or((f32::NAN, f32::NAN), |p| (p.x as f32, p.y as f32));
@@ -363,6 +363,136 @@ impl UndistortMap {
         });
         Ok(Self { width: w, height: h, map_x, map_y })
     }
+}
+
+/// A model's projection without Jacobians for the map build, one output row at a time: it decides most pixels
+/// (the same pixel as [`Camera::project`], computed in `f32`) and leaves NaN where the model must decide.
+enum FastProjection {
+    Radtan(FastRadtan),
+    KannalaBrandt(FastKb),
+}
+
+impl FastProjection {
+    fn of(camera: &Camera) -> Option<Self> {
+        FastRadtan::of(camera).map(Self::Radtan).or_else(|| FastKb::of(camera).map(Self::KannalaBrandt))
+    }
+
+    /// Projects the row; returns whether some pixel is left to the model.
+    fn project_row(&self, base: &Vector3<f64>, step: &Vector3<f64>, mx: &mut [f32], my: &mut [f32]) -> bool {
+        match self {
+            Self::Radtan(f) => f.project_row(base, step, mx, my),
+            Self::KannalaBrandt(f) => project_row_kb(f, base, step, mx, my),
+        }
+    }
+
+    /// Whether a NaN the fast path left for `ray` is its decision (no projection), not a question to the model.
+    fn decided_none(&self, ray: &Vector3<f64>) -> bool {
+        match self {
+            // The pinhole models see nothing at or behind z = 0.
+            Self::Radtan(_) => ray.z <= 0.0,
+            Self::KannalaBrandt(_) => false,
+        }
+    }
+}
+
+/// Angles of the Kannala-Brandt domain scan, between the axis and pi.
+const KB_DOMAIN_SCAN: usize = 4096;
+/// The fast Kannala-Brandt path decides rays up to this fraction of the first angle where the model stops being
+/// one-to-one (or pi), and rays at least this far off the axis (relative to their length).
+const KB_DOMAIN_MARGIN: f64 = 1e-3;
+
+/// The Kannala-Brandt model (`src/camera/kannala_brandt.rs`) in `f32` for the map build: `theta = atan2(r, Z)`
+/// from a polynomial arctangent (error below 2e-7 rad), `theta_d = theta (1 + k1 theta^2 + ... + k4 theta^8)`.
+/// It decides rays whose angle is below the first angle where `d theta_d / d theta` stops being positive (found
+/// once by a fine scan, with a margin), where the model's own domain test passes too; rays near the axis or that
+/// angle are left to the model.
+struct FastKb {
+    f: [f32; 4],
+    k: [f32; 4],
+    theta_max: f32,
+}
+
+impl FastKb {
+    fn of(camera: &Camera) -> Option<Self> {
+        if camera.model != crate::camera::ModelKind::KannalaBrandt {
+            return None;
+        }
+        let p = &camera.params;
+        let k = [p[4], p[5], p[6], p[7]];
+        let slope = |t: f64| {
+            let t2 = t * t;
+            1.0 + t2 * (3.0 * k[0] + t2 * (5.0 * k[1] + t2 * (7.0 * k[2] + t2 * 9.0 * k[3])))
+        };
+        let pi = std::f64::consts::PI;
+        let first_fold = (1..=KB_DOMAIN_SCAN).map(|i| pi * i as f64 / KB_DOMAIN_SCAN as f64).find(|&t| slope(t) <= 0.0);
+        // The scan's step is pi / 4096: the fold lies after the last positive sample.
+        let theta_max = first_fold.map_or(pi, |t| t - pi / KB_DOMAIN_SCAN as f64) * (1.0 - KB_DOMAIN_MARGIN);
+        Some(Self {
+            f: [p[0], p[1], p[2], p[3]].map(|v| v as f32),
+            k: k.map(|v| v as f32),
+            theta_max: theta_max as f32,
+        })
+    }
+}
+
+simd_dispatch!(
+    /// [`project_row_kb_body`], vectorised where the CPU allows.
+    fn project_row_kb(f: &FastKb, base: &Vector3<f64>, step: &Vector3<f64>, mx: &mut [f32], my: &mut [f32]) -> bool = project_row_kb_body
+);
+
+/// The ray `base + col * step` of an output row, summed in `f64` (the sum cancels near the principal point, which
+/// in `f32` would cost up to an ulp of `|base|`) and rounded to `f32` for the rest of the projection.
+#[inline(always)]
+fn ray_f32(base: &Vector3<f64>, step: &Vector3<f64>, col: usize) -> (f32, f32, f32) {
+    // Through i32, which converts in vector registers (rows are far shorter than 2^31).
+    let c = col as i32 as f64;
+    ((base.x + step.x * c) as f32, (base.y + step.y * c) as f32, (base.z + step.z * c) as f32)
+}
+
+/// `atan(a)` for `a` in `[0, 1]`: an odd polynomial of degree 15 fitted to the arctangent (least squares on
+/// Chebyshev nodes; error below 5e-8 in exact arithmetic, 1.5e-7 in `f32`).
+#[inline(always)]
+fn atan_unit_f32(a: f32) -> f32 {
+    const C: [f32; 8] = [
+        9.999_994e-1,
+        -3.333_010_6e-1,
+        1.994_850_5e-1,
+        -1.391_578e-1,
+        9.656_195e-2,
+        -5.606_228e-2,
+        2.194_596e-2,
+        -4.073_121e-3,
+    ];
+    let t = a * a;
+    let p = C[0] + t * (C[1] + t * (C[2] + t * (C[3] + t * (C[4] + t * (C[5] + t * (C[6] + t * C[7]))))));
+    a * p
+}
+
+/// [`FastProjection::project_row`] for Kannala-Brandt: branch-free, so that the loop vectorises.
+#[inline(always)]
+fn project_row_kb_body(f: &FastKb, base: &Vector3<f64>, step: &Vector3<f64>, mx: &mut [f32], my: &mut [f32]) -> bool {
+    let [k1, k2, k3, k4] = f.k;
+    let [fx, fy, cx, cy] = f.f;
+    let margin = KB_DOMAIN_MARGIN as f32;
+    let mut undecided = false;
+    for (col, (ox, oy)) in mx.iter_mut().zip(my.iter_mut()).enumerate() {
+        let (rx, ry, rz) = ray_f32(base, step, col);
+        let r = (rx * rx + ry * ry).sqrt();
+        let az = rz.abs();
+        // theta = atan2(r, z) in [0, pi].
+        let (lo, hi) = (r.min(az), r.max(az));
+        let a = atan_unit_f32(lo / hi);
+        let a = if r > az { std::f32::consts::FRAC_PI_2 - a } else { a };
+        let theta = if rz < 0.0 { std::f32::consts::PI - a } else { a };
+        let t2 = theta * theta;
+        let theta_d = theta * (1.0 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4))));
+        let s = theta_d / r;
+        let ok = (theta < f.theta_max) & (r > margin * hi);
+        undecided |= !ok;
+        *ox = if ok { fx * (s * rx) + cx } else { f32::NAN };
+        *oy = if ok { fy * (s * ry) + cy } else { f32::NAN };
+    }
+    undecided
 }
 
 /// The pinhole models with polynomial radial and tangential distortion (no rational denominator), projected
@@ -410,12 +540,9 @@ fn project_row_body(f: &FastRadtan, base: &Vector3<f64>, step: &Vector3<f64>, mx
     let [k1, k2, k3, p1, p2] = f.k.map(|v| v as f32);
     let [fx, fy, cx, cy] = f.f.map(|v| v as f32);
     let (ak1, ak2, ak3) = (3.0 * k1.abs(), 5.0 * k2.abs(), 7.0 * k3.abs());
-    let (bx, by, bz) = (base.x as f32, base.y as f32, base.z as f32);
-    let (sx, sy, sz) = (step.x as f32, step.y as f32, step.z as f32);
     let mut undecided = false;
     for (col, (ox, oy)) in mx.iter_mut().zip(my.iter_mut()).enumerate() {
-        let c = col as i32 as f32;
-        let (rx, ry, rz) = (bx + sx * c, by + sy * c, bz + sz * c);
+        let (rx, ry, rz) = ray_f32(base, step, col);
         let iz = 1.0 / rz;
         let (x, y) = (rx * iz, ry * iz);
         let r2 = x * x + y * y;
@@ -882,5 +1009,50 @@ mod tests {
             border += usize::from(!inside);
         }
         assert!(border > 10 && border < n - 10, "{border}");
+    }
+
+    #[test]
+    fn fast_kannala_brandt_matches_the_model() {
+        // The ROS fisheye lens, and one whose model folds back inside the field of view.
+        for k in [[-0.0321, -0.0181, 0.0011, 0.0013], [0.05, -0.3, 0.0, 0.0]] {
+            let cam = Camera::new(
+                ModelKind::KannalaBrandt,
+                vec![290.1, 289.3, 400.0, 274.1, k[0], k[1], k[2], k[3]],
+                800,
+                503,
+            )
+            .unwrap();
+            let fast = FastKb::of(&cam).unwrap();
+            // Rays over the whole sphere but the poles: x from -3 to 3, y and z = +-1, in rows.
+            let n = 241;
+            let step = Vector3::new(6.0 / (n - 1) as f64, 0.0, 0.0);
+            let (mut mx, mut my) = (vec![0f32; n], vec![0f32; n]);
+            let (mut decided, mut deferred) = (0, 0);
+            for z in [1.0, 0.3, -0.2, -1.0] {
+                for j in -40..=40 {
+                    let base = Vector3::new(-3.0, j as f64 * 0.05, z);
+                    let any = project_row_kb(&fast, &base, &step, &mut mx, &mut my);
+                    let mut row_deferred = false;
+                    for (col, (&x, &y)) in mx.iter().zip(&my).enumerate() {
+                        let ray = base + step * col as f64;
+                        if x.is_nan() {
+                            deferred += 1;
+                            row_deferred = true;
+                            continue;
+                        }
+                        decided += 1;
+                        let q = cam.project(&ray).unwrap_or_else(|| panic!("{ray:?}: fast path gave ({x}, {y})"));
+                        let d = ((x as f64 - q.x).powi(2) + (y as f64 - q.y).powi(2)).sqrt();
+                        // f32 and an arctangent good to 1.5e-7 rad: about 1e-6 of the pixel's distance from the
+                        // origin plus 1000 px (the rays behind the camera land thousands of pixels out).
+                        assert!(d < 1e-6 * (q.norm() + 1000.0), "{k:?} {ray:?}: ({x}, {y}) vs {q}: {d:e}");
+                    }
+                    assert_eq!(any, row_deferred);
+                }
+            }
+            eprintln!("{k:?}: {decided} decided, {deferred} left to the model, theta_max {}", fast.theta_max);
+            // Both paths are exercised (the second lens folds back at 53 degrees: most rays go to the model).
+            assert!(decided > 1000 && deferred > 0, "{decided} {deferred}");
+        }
     }
 }
