@@ -21,21 +21,14 @@ fn rendered_rig_calibrates_and_writes_file_and_report() {
     let out = dir.path().join("rig.yaml");
     let report = dir.path().join("report.json");
     let (c0, c1) = (format!("{s}/cam0"), format!("{s}/cam1"));
-    let o = rigcal(&[
-        "stereo",
-        &c0,
-        &c1,
-        "--board",
-        "9x6",
-        "--square",
-        "0.03",
-        "-o",
-        out.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-        "--threads",
-        "1",
-    ]);
+    let (out_s, report_s) = (out.to_str().unwrap(), report.to_str().unwrap());
+    // `rigcal stereo` on the rendered pair, writing `file`, with extra flags.
+    let stereo = |file: &str, extra: &[&str]| {
+        let mut args = vec!["stereo", &c0, &c1, "--board", "9x6", "--square", "0.03", "-o", file, "--threads", "1"];
+        args.extend_from_slice(extra);
+        rigcal(&args)
+    };
+    let o = stereo(out_s, &["--report", report_s]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("pair left-right"), "{}", text(&o));
     let file = rigcal::calibfile::load(&out).unwrap();
@@ -54,40 +47,12 @@ fn rendered_rig_calibrates_and_writes_file_and_report() {
     assert_eq!(r["solver"]["loss"], "squared");
     assert_eq!(r["inconsistent_views"].as_array().map(Vec::len), Some(0), "{}", r["inconsistent_views"]);
     // A robust loss; a bad one is refused before anything is written.
-    let o = rigcal(&[
-        "stereo",
-        &c0,
-        &c1,
-        "--board",
-        "9x6",
-        "--square",
-        "0.03",
-        "-o",
-        out.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-        "--threads",
-        "1",
-        "--loss",
-        "huber:1.5",
-    ]);
+    let o = stereo(out_s, &["--report", report_s, "--loss", "huber:1.5"]);
     assert!(o.status.success(), "{}", text(&o));
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     assert_eq!(r["solver"]["loss"], "huber(1.5 px)");
     let fresh = dir.path().join("never.yaml");
-    let o = rigcal(&[
-        "stereo",
-        &c0,
-        &c1,
-        "--board",
-        "9x6",
-        "--square",
-        "0.03",
-        "-o",
-        fresh.to_str().unwrap(),
-        "--loss",
-        "huber:-2",
-    ]);
+    let o = stereo(fresh.to_str().unwrap(), &["--loss", "huber:-2"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("--loss") || text(&o).contains("scale must be positive"), "{}", text(&o));
     assert!(!fresh.exists());
