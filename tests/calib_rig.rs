@@ -196,6 +196,26 @@ fn a_desynchronised_view_is_left_out_and_reported() {
 }
 
 #[test]
+fn a_view_a_camera_cannot_spare_is_kept_with_a_warning() {
+    // Camera 2 sees 3 frames only (the mono minimum): its desynchronised view of frame 6 stays in, with a warning.
+    let plan = plan(3, 5);
+    let mut inp = inputs(&plan, 0.1, &|c, f| c == 2 && ![2, 6, 9].contains(&f));
+    assert_eq!(inp[2].views.len(), 3);
+    // With three views the camera absorbs much of a small shift; 15 mm stands out.
+    desynchronise(&plan, &mut inp, 2, 6, Vector3::new(0.015, -0.008, 0.0));
+    let cal = calibrate_rig(&inp, &RigOptions::default()).unwrap();
+    for c in &cal.cameras {
+        eprintln!("{}: rms {:.3} px, mono {:.3} px", c.name, c.rms_px, c.mono.rms_px);
+    }
+    assert!(cal.inconsistent_views.is_empty(), "{:?}", cal.inconsistent_views);
+    assert!(
+        cal.warnings.iter().any(|w| w.contains("cam2") && w.contains("frame006") && w.contains("is kept")),
+        "{:?}",
+        cal.warnings
+    );
+}
+
+#[test]
 fn robust_loss_in_the_joint_solve() {
     use rigcal::calib::Loss;
     let plan = plan(3, 5);

@@ -12,9 +12,9 @@
 //! (U - sum W_i V_i^-1 W_i^T) d_cam = -g_cam + sum W_i V_i^-1 g_i,     d_i = V_i^-1 (-g_i - W_i^T d_cam)
 //! ```
 //! so one iteration costs time linear in the number of views (the step, the control loop and the covariance are
-//! [`super::schur`]'s, shared with the rig solver). The covariance of the free camera parameters is the inverse of
-//! the undamped Schur complement, that of a pose `V_i^-1 + V_i^-1 W_i^T S^-1 W_i V_i^-1` (both still to be
-//! multiplied by the residual variance).
+//! those of the private `calib::schur`, shared with the rig solver). The covariance of the free camera parameters
+//! is the inverse of the undamped Schur complement, that of a pose `V_i^-1 + V_i^-1 W_i^T S^-1 W_i V_i^-1` (both
+//! still to be multiplied by the residual variance).
 
 use nalgebra::{DMatrix, DVector, Matrix2x3, Matrix2xX, Matrix3, Matrix6, Rotation3, Vector2, Vector3, Vector6};
 use rayon::prelude::*;

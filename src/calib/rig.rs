@@ -23,11 +23,15 @@
 //!
 //! The joint solve uses the corners and views that each camera's mono calibration used (its outlier views and
 //! dropped corners stay out) and [`RigOptions::loss`] (plain least squares by default; Huber or Cauchy weights
-//! as in the mono solver). After it, a camera's view of a frame whose RMS is above [`VIEW_OUTLIER_FACTOR`] times
-//! the median over all views and [`VIEW_OUTLIER_MIN_PX`], in a frame that another camera saw too, disagrees with
-//! the other cameras (the board moved between exposures, unsynchronised or mislabelled frames): the worst such
-//! view is left out and the solve rerun, until none is left (at most one view in
-//! [`MAX_INCONSISTENT_FRACTION`]); each is reported in [`RigCalibration::inconsistent_views`] and the warnings.
+//! as in the mono solver). After it, when a camera's view of a frame has an RMS above [`VIEW_OUTLIER_FACTOR`] times
+//! the median over all views and [`VIEW_OUTLIER_MIN_PX`], in a frame that another camera saw too, the cameras
+//! disagree about that frame (the board moved between exposures, unsynchronised or mislabelled frames). The culprit
+//! is the view whose removal leaves the most consistent solve (the lowest mean squared residual; tried for the
+//! views above twice the median, worst first, at most [`MAX_CULPRIT_CANDIDATES`]): the largest residuals are not
+//! always the culprit's, since a camera with few views bends towards its own bad view. It is left out and the solve
+//! rerun, until the solve is consistent; each is reported in [`RigCalibration::inconsistent_views`] and the
+//! warnings. A camera's last 3 views or last view of a shared frame are never left out (nor more than one view in
+//! [`MAX_INCONSISTENT_FRACTION`]): such a culprit is kept, with a warning.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -52,6 +56,13 @@ pub const ROTATION_OUTLIER_FACTOR: f64 = 3.0;
 pub const MIN_ROTATION_OUTLIER_RAD: f64 = 1e-3;
 /// At most one in this many observations (camera views of frames) may be left out as inconsistent.
 pub const MAX_INCONSISTENT_FRACTION: usize = 4;
+/// Views tried as the culprit of an inconsistency, worst first (each costs a solve).
+pub const MAX_CULPRIT_CANDIDATES: usize = 12;
+/// Iteration limit of the solves that try a candidate.
+const CULPRIT_ITERATIONS: usize = 30;
+/// Views a camera keeps at least when views inconsistent with the other cameras are left out (the mono
+/// calibration's minimum).
+const MIN_VIEWS_LEFT: usize = 3;
 /// Default iteration limit of the joint solve.
 pub const DEFAULT_RIG_ITERATIONS: usize = 100;
 /// Converged when no unknown moves by more than this relative to `|value| + 1`.
@@ -315,6 +326,18 @@ struct Joint<'a> {
     loss: Loss,
 }
 
+/// What [`Joint::consistency`] found.
+struct Consistency {
+    /// Candidate culprits (observation indices).
+    candidates: Vec<usize>,
+    /// RMS of every observation, pixels (0 for one left out).
+    rms: Vec<f64>,
+    /// Median of those, pixels.
+    median: f64,
+    /// Whether each observation's camera can spare it.
+    spare: Vec<bool>,
+}
+
 /// The state of the joint solve.
 #[derive(Clone)]
 struct State {
@@ -419,11 +442,12 @@ impl Joint<'_> {
         self.obs.iter().map(|o| o.active.iter().filter(|&&a| a).count()).sum()
     }
 
-    /// The observation (a camera's view of a frame) that disagrees most with the rest, if one does: its RMS is
-    /// above [`VIEW_OUTLIER_FACTOR`] times the median RMS of the observations and [`VIEW_OUTLIER_MIN_PX`], and its
-    /// frame is seen by another camera too (a frame seen by one camera cannot disagree with another; the mono
-    /// calibration judged it). Returns its index, its RMS and the median, pixels.
-    fn inconsistent_observation(&self, s: &State) -> Option<(usize, f64, f64)> {
+    /// Whether the solve at `s` is consistent: `None` when no camera's view of a frame has an RMS above
+    /// [`VIEW_OUTLIER_FACTOR`] times the median RMS of the views and [`VIEW_OUTLIER_MIN_PX`] (in a frame another
+    /// camera saw too: a frame seen by one camera cannot disagree; the mono calibration judged it). Otherwise the
+    /// candidates for the culprit: the views above twice the median in frames other cameras saw, worst first (at
+    /// most [`MAX_CULPRIT_CANDIDATES`]).
+    fn consistency(&self, s: &State) -> Option<Consistency> {
         let mut rms = Vec::with_capacity(self.obs.len());
         let mut seen_by = vec![0usize; self.frames];
         for o in &self.obs {
@@ -445,12 +469,38 @@ impl Joint<'_> {
         }
         let median = median(&mut sorted);
         let limit = (VIEW_OUTLIER_FACTOR * median).max(VIEW_OUTLIER_MIN_PX);
-        rms.iter()
-            .enumerate()
-            .filter_map(|(k, r)| r.map(|r| (k, r)))
-            .filter(|&(k, r)| r > limit && seen_by[self.obs[k].frame] >= 2)
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(k, r)| (k, r, median))
+        let shared = |k: usize| seen_by[self.obs[k].frame] >= 2;
+        if !rms.iter().enumerate().any(|(k, r)| r.is_some_and(|r| r > limit) && shared(k)) {
+            return None;
+        }
+        // Per camera, its views left, and those in frames another camera saw: leaving a view out must keep
+        // MIN_VIEWS_LEFT views and one shared frame (else its intrinsics or cam_from_rig would be undetermined).
+        let (mut views, mut shared_views) = (vec![0usize; self.cams.len()], vec![0usize; self.cams.len()]);
+        for (k, (o, r)) in self.obs.iter().zip(&rms).enumerate() {
+            if r.is_some() {
+                views[o.camera] += 1;
+                shared_views[o.camera] += usize::from(shared(k));
+            }
+        }
+        let mut candidates: Vec<usize> =
+            (0..self.obs.len()).filter(|&k| shared(k) && rms[k].is_some_and(|r| r > 2.0 * median)).collect();
+        candidates.sort_by(|&a, &b| rms[b].unwrap_or(0.0).total_cmp(&rms[a].unwrap_or(0.0)));
+        candidates.truncate(MAX_CULPRIT_CANDIDATES);
+        let spare = self.obs.iter().map(|o| views[o.camera] > MIN_VIEWS_LEFT && shared_views[o.camera] >= 2).collect();
+        Some(Consistency { candidates, rms: rms.iter().map(|r| r.unwrap_or(0.0)).collect(), median, spare })
+    }
+
+    /// The mean squared corner residual (pixels^2) of the solve without observation `k`, from `s`; `None` when
+    /// it cannot be evaluated.
+    fn mean_square_without(&mut self, k: usize, s: &State, settings: &LmSettings) -> Option<f64> {
+        let saved = std::mem::take(&mut self.obs[k].active);
+        self.obs[k].active = vec![false; saved.len()];
+        let corners = self.corners();
+        let trial =
+            LmSettings { corners, max_iterations: settings.max_iterations.min(CULPRIT_ITERATIONS), ..*settings };
+        let run = levenberg_marquardt(&*self, s.clone(), &trial);
+        self.obs[k].active = saved;
+        run.lin.map(|l| 2.0 * l.cost / corners.max(1) as f64)
     }
 
     fn apply(&self, s: &State, dg: &DVector<f64>, dfr: &[Vector6<f64>]) -> State {
@@ -661,6 +711,7 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
     // Solve; while a camera's view of a frame disagrees with the other cameras' views of it, leave it out (worst
     // first) and solve again.
     let mut inconsistent = Vec::new();
+    let mut kept_inconsistent = None;
     let mut first_initial_cost = None;
     let (current, iterations, converged, reason) = loop {
         let run = levenberg_marquardt(&joint, state, &settings);
@@ -671,21 +722,38 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
         };
         first_initial_cost.get_or_insert(run.initial_cost);
         state = run.state;
-        let worst = (inconsistent.len() < joint.obs.len() / MAX_INCONSISTENT_FRACTION)
-            .then(|| joint.inconsistent_observation(&state))
-            .flatten();
-        let Some((k, rms_px, median_px)) = worst else { break (current, run.iterations, run.converged, run.reason) };
-        let o = &mut joint.obs[k];
-        o.active.iter_mut().for_each(|a| *a = false);
-        inconsistent.push(RigInconsistentView {
-            frame: frame_ids[o.frame].clone(),
-            camera: o.camera,
-            rms_px,
-            median_px,
-        });
+        let done = (current, run.iterations, run.converged, run.reason);
+        let Some(check) = joint.consistency(&state) else { break done };
+        // The culprit is the view whose removal leaves the most consistent solve (a camera with few views can
+        // bend towards a bad view of its own, so that the largest residuals are then in other cameras' views).
+        let Some((k, _)) = check
+            .candidates
+            .iter()
+            .filter_map(|&k| joint.mean_square_without(k, &state, &settings).map(|c| (k, c)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+        else {
+            break done;
+        };
+        let (o, rms_px, median_px) = (&joint.obs[k], check.rms[k], check.median);
+        let view = RigInconsistentView { frame: frame_ids[o.frame].clone(), camera: o.camera, rms_px, median_px };
+        if !check.spare[k] || inconsistent.len() >= joint.obs.len() / MAX_INCONSISTENT_FRACTION {
+            kept_inconsistent = Some(view);
+            break done;
+        }
+        joint.obs[k].active.iter_mut().for_each(|a| *a = false);
+        inconsistent.push(view);
         settings.corners = joint.corners();
     };
     let initial_cost = first_initial_cost.unwrap_or(f64::INFINITY);
+    let kept_inconsistent = kept_inconsistent.map(|v| {
+        format!(
+            "camera {}'s view of frame {} disagrees with the other cameras' views of it (RMS {:.3} px, median of all \
+             views {:.3} px) but is kept: the camera cannot spare it (its last 3 views or last shared frame), or a \
+             quarter of the views are out already (did the board move between exposures, or are the frames \
+             mismatched?)",
+            cameras[v.camera].name, v.frame, v.rms_px, v.median_px
+        )
+    });
 
     // Covariance of the reduced unknowns: pseudo-inverse of the undamped Schur complement.
     let cov = current.covariance(NULL_EIGENVALUE_FRACTION).global.ok_or_else(|| {
@@ -772,7 +840,7 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
             cameras: cams.into_iter().filter(|&c| per_frame_cam.contains_key(&(fi, c))).collect(),
         })
         .collect();
-    let mut warnings = Vec::new();
+    let mut warnings: Vec<String> = kept_inconsistent.into_iter().collect();
     for v in &inconsistent {
         warnings.push(format!(
             "camera {}'s view of frame {} disagrees with the other cameras' views of it (RMS {:.3} px, median of \
