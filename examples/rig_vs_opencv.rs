@@ -2,8 +2,9 @@
 //! `calibrate_rig`; writes the corners, the truth and rigcal's `cam_from_rig` as JSON for
 //! `bench/rig_vs_opencv.py` (OpenCV stereoCalibrate pairwise on the same corners).
 //!
-//! Usage: `cargo run --release --example rig_vs_opencv -- OUT.json [CAMERAS] [SEED] [NOISE_PX] [FRAMES] [SKIP]`:
-//! camera `c > 0` leaves out frame `f` when `f + c` is a multiple of SKIP (default 5; 0 keeps every frame).
+//! Usage: `cargo run --release --example rig_vs_opencv -- OUT.json [CAMERAS] [SEED] [NOISE_PX] [FRAMES] [SKIP]
+//! [TOE_IN_DEG]`: camera `c > 0` leaves out frame `f` when `f + c` is a multiple of SKIP (default 5; 0 keeps every
+//! frame); each camera is turned by TOE_IN_DEG (default 4) from the previous one.
 
 use nalgebra::{Isometry3, Vector2};
 use rigcal::board::Board;
@@ -16,21 +17,23 @@ use rigcal::transform::RigidFile;
 
 /// Baseline of the rig, metres.
 const BASELINE: f64 = 0.08;
-/// Toe-in of each camera relative to the previous one, degrees.
+/// Toe-in of each camera relative to the previous one, degrees (default).
 const TOE_IN_DEG: f64 = 4.0;
 /// Every `SKIP_PERIOD`-th frame of a camera other than 0 is left out (frames seen by fewer cameras), by default.
 const SKIP_PERIOD: usize = 5;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
-    let out = args.get(1).ok_or("usage: rig_vs_opencv OUT.json [CAMERAS] [SEED] [NOISE_PX] [FRAMES] [SKIP]")?;
+    let out =
+        args.get(1).ok_or("usage: rig_vs_opencv OUT.json [CAMERAS] [SEED] [NOISE_PX] [FRAMES] [SKIP] [TOE_IN_DEG]")?;
     let count: usize = args.get(2).map_or(Ok(3), |s| s.parse())?;
     let seed: u64 = args.get(3).map_or(Ok(5), |s| s.parse())?;
     let noise: f64 = args.get(4).map_or(Ok(0.1), |s| s.parse())?;
     let frames_n: usize = args.get(5).map_or(Ok(14), |s| s.parse())?;
     let skip_period: usize = args.get(6).map_or(Ok(SKIP_PERIOD), |s| s.parse())?;
+    let toe_in: f64 = args.get(7).map_or(Ok(TOE_IN_DEG), |s| s.parse())?;
     let mut plan = SynthPlan::default_mono();
-    plan.cameras = simple_rig(count, BASELINE, TOE_IN_DEG)?
+    plan.cameras = simple_rig(count, BASELINE, toe_in)?
         .into_iter()
         .enumerate()
         .map(|(i, cam_from_rig)| {
