@@ -20,8 +20,15 @@ pub fn gaussian_blur(img: &GreyImage, sigma: f32) -> GreyImage {
     gaussian_blur_radius(img, sigma, DETECT_RADIUS_SIGMAS)
 }
 
-/// Separable Gaussian smoothing with clamped borders and a kernel out to `radius_sigmas` deviations.
-pub fn gaussian_blur_radius(img: &GreyImage, sigma: f32, radius_sigmas: f32) -> GreyImage {
+simd_dispatch!(
+    /// Separable Gaussian smoothing with clamped borders and a kernel out to `radius_sigmas` deviations (compiled
+    /// for AVX2 too, chosen at run time; the same operations, so the same result to the bit).
+    pub fn gaussian_blur_radius(img: &GreyImage, sigma: f32, radius_sigmas: f32) -> GreyImage = gaussian_blur_body
+);
+
+/// [`gaussian_blur_radius`].
+#[inline(always)]
+fn gaussian_blur_body(img: &GreyImage, sigma: f32, radius_sigmas: f32) -> GreyImage {
     if !(sigma > 0.0 && sigma.is_finite()) || img.width == 0 || img.height == 0 {
         return img.clone();
     }
@@ -59,4 +66,22 @@ pub fn gaussian_blur_radius(img: &GreyImage, sigma: f32, radius_sigmas: f32) -> 
         }
     }
     GreyImage { width: w, height: h, data }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vector_blur_equals_the_portable_one_to_the_bit() {
+        let mut img = GreyImage::new(101, 37, 0.0);
+        for (i, v) in img.data.iter_mut().enumerate() {
+            *v = ((i * 7919) % 251) as f32 * 0.73;
+        }
+        for sigma in [0.4, 1.0, 1.5, 3.7] {
+            let a = gaussian_blur_radius(&img, sigma, DETECT_RADIUS_SIGMAS);
+            let b = gaussian_blur_body(&img, sigma, DETECT_RADIUS_SIGMAS);
+            assert!(a.data.iter().zip(&b.data).all(|(x, y)| x.to_bits() == y.to_bits()), "sigma {sigma}");
+        }
+    }
 }

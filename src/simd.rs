@@ -18,9 +18,9 @@ pub(crate) fn has_avx2_fma() -> bool {
 /// Defines `$name`, which runs the `#[inline(always)]` function `$body` compiled for AVX2 and FMA when the CPU
 /// has them (so that its loop vectorises 4 doubles / 8 floats wide, with gathers), else as built.
 macro_rules! simd_dispatch {
-    ($(#[$m:meta])* fn $name:ident($($a:ident: $t:ty),*) -> $r:ty = $body:ident) => {
+    ($(#[$m:meta])* $vis:vis fn $name:ident($($a:ident: $t:ty),*) -> $r:ty = $body:ident) => {
         $(#[$m])*
-        fn $name($($a: $t),*) -> $r {
+        $vis fn $name($($a: $t),*) -> $r {
             #[cfg(target_arch = "x86_64")]
             {
                 #[target_feature(enable = "avx2,fma")]
