@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 use rigcal::board::{Board, BoardSize};
 use rigcal::calib::corner_files::load_corner_views;
-use rigcal::calib::{calibrate, CalibOptions, CalibView, Calibration};
+use rigcal::calib::{calibrate, views_from_detections, CalibOptions, Calibration};
 use rigcal::camera::ModelKind;
 use rigcal::detect::{detect_files, DetectOptions};
 
@@ -25,18 +25,9 @@ fn calibrate_set(set: &str, prefix: &str, board: &str, square: f64) -> Option<Ca
     let size: BoardSize = board.parse().unwrap();
     let b = Board::new(size, square).unwrap();
     let report = detect_files(&files, size, &DetectOptions::precise(), &|_| {}).expect("detect");
-    let (w, h) = (report.images[0].width as u32, report.images[0].height as u32);
-    let views: Vec<CalibView> = report
-        .images
-        .iter()
-        .filter(|i| i.found)
-        .map(|i| CalibView {
-            name: i.file.clone(),
-            object: b.corners(),
-            image: i.corners.iter().map(|c| nalgebra::Vector2::new(c[0], c[1])).collect(),
-        })
-        .collect();
-    let cal = calibrate(&views, &CalibOptions::new(ModelKind::PinholeRadtan5, w, h)).expect("calibrates");
+    let d = views_from_detections(&report, &b).expect("boards found");
+    let cal =
+        calibrate(&d.views, &CalibOptions::new(ModelKind::PinholeRadtan5, d.width, d.height)).expect("calibrates");
     let p = &cal.camera.params;
     eprintln!(
         "{set} {prefix}: {}/{} views, RMS {:.4} px, fx {:.2} fy {:.2} cx {:.2} cy {:.2}",

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use rigcal::board::Board;
-use rigcal::calib::{calibrate, truth, CalibOptions, CalibView};
+use rigcal::calib::{calibrate, truth, views_from_detections, CalibOptions};
 use rigcal::detect::{detect_files, DetectOptions};
 use rigcal::synth::load_truth;
 
@@ -15,16 +15,7 @@ fn default_set_calibrates_close_to_its_truth() {
     let true_cam = gt.cameras[0].camera().unwrap();
     let board: Board = gt.board();
     let report = detect_files(&[dir.clone()], board.size(), &DetectOptions::default(), &|_| {}).unwrap();
-    let views: Vec<CalibView> = report
-        .images
-        .iter()
-        .filter(|i| i.found)
-        .map(|i| CalibView {
-            name: i.file.clone(),
-            object: board.corners(),
-            image: i.corners.iter().map(|c| nalgebra::Vector2::new(c[0], c[1])).collect(),
-        })
-        .collect();
+    let views = views_from_detections(&report, &board).unwrap().views;
     assert_eq!(views.len(), gt.views.len());
     let cal = calibrate(&views, &CalibOptions::new(true_cam.model, true_cam.width, true_cam.height)).unwrap();
     let c = truth::compare(&cal, &true_cam);

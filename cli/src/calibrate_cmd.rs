@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use clap::Parser;
 use rigcal::board::{Board, BoardSize};
 use rigcal::calib::report::ReportView;
-use rigcal::calib::{calibrate, CalibOptions, CalibReport, CalibView, Calibration, FixedParam};
+use rigcal::calib::{calibrate, views_from_detections, CalibOptions, CalibReport, Calibration, FixedParam};
 use rigcal::calibfile::{self, CalibrationFile};
 use rigcal::camera::ModelKind;
 use rigcal::detect::{detect_files, DetectOptions, DetectionReport};
@@ -156,45 +156,6 @@ impl DetectionsFile {
     }
 }
 
-/// Views, the files without a board (with the reason) and the image size.
-pub(crate) type DetectedViews = (Vec<CalibView>, Vec<(String, String)>, (u32, u32));
-
-/// Views from a detection report: found boards only; the others are returned as (file, note).
-pub(crate) fn views_from_detections(report: &DetectionReport, board: &Board) -> Result<DetectedViews> {
-    let mut views = Vec::new();
-    let mut missing = Vec::new();
-    let mut size = None;
-    for img in &report.images {
-        if !img.found || img.corners.len() != board.size().count() {
-            let why = img.error.clone().or_else(|| img.note.clone()).unwrap_or_else(|| "board not found".into());
-            missing.push((img.file.clone(), format!("board not found: {why}")));
-            continue;
-        }
-        let s = (img.width as u32, img.height as u32);
-        match size {
-            None => size = Some(s),
-            Some(t) if t != s => bail!(
-                "{}: image size {}x{} differs from the first image's {}x{}: one calibration is for one camera",
-                img.file,
-                s.0,
-                s.1,
-                t.0,
-                t.1
-            ),
-            _ => {}
-        }
-        views.push(CalibView {
-            name: img.file.clone(),
-            object: board.corners(),
-            image: img.corners.iter().map(|c| nalgebra::Vector2::new(c[0], c[1])).collect(),
-        });
-    }
-    let size = size.with_context(|| {
-        format!("the board {} was found in none of the {} images", board.size(), report.images.len())
-    })?;
-    Ok((views, missing, size))
-}
-
 pub fn run(args: Args) -> Result<ExitCode> {
     if let Some(t) = args.threads {
         if t == 0 {
@@ -256,7 +217,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 )?
             }
         };
-        let (views, missing, wh) = views_from_detections(&report, &board)?;
+        let d = views_from_detections(&report, &board)?;
+        let (views, missing, wh) = (d.views, d.missing, (d.width, d.height));
         let wh = match &args.size {
             Some(s) => crate::args::parse_size(s, 1)?,
             None => wh,

@@ -161,12 +161,13 @@ fn camera_input(
     let files = input_files(input)?;
     let det = crate::args::refine_options(DetectOptions::precise(), common.refine_radius)?;
     let report = detect_files(&files, board.size(), &det, &|_| {}).with_context(|| format!("camera {name}"))?;
-    let (calib_views, missing, (w, h)) = crate::calibrate_cmd::views_from_detections(&report, board)
-        .with_context(|| format!("camera {name} ({input})"))?;
-    let missing = missing.into_iter().map(|(file, _)| file).collect();
+    let detected =
+        rigcal::calib::views_from_detections(&report, board).with_context(|| format!("camera {name} ({input})"))?;
+    let missing = detected.missing.into_iter().map(|(file, _)| file).collect();
+    let (w, h) = (detected.width, detected.height);
     let mut ids: BTreeMap<String, String> = BTreeMap::new();
-    let mut views = Vec::with_capacity(calib_views.len());
-    for view in calib_views {
+    let mut views = Vec::with_capacity(detected.views.len());
+    for view in detected.views {
         let id = frame_id(&view.name, common.frame_match)?;
         if let Some(other) = ids.insert(id.clone(), view.name.clone()) {
             bail!("camera {name}: {other} and {} both give the frame id '{id}' (see --match)", view.name);

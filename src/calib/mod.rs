@@ -20,6 +20,7 @@
 //! `pinhole-k1k2-skew` has one (`skew`, Zhang's gamma): it is estimated, or held at zero when fixed.
 
 pub mod corner_files;
+pub mod detections;
 pub mod distortion;
 pub mod homography;
 pub mod lm;
@@ -39,6 +40,7 @@ use std::time::Instant;
 
 use nalgebra::{DMatrix, Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
 
+pub use detections::{views_from_detections, DetectedViews};
 pub use loss::Loss;
 pub use params::{FixedParam, ParamLayout};
 pub use report::CalibReport;

@@ -22,7 +22,7 @@ pub fn data_dir(set: &str) -> Option<PathBuf> {
 /// preset, frames matched by the number in the file name. `None` (with a notice) when the data is absent.
 pub fn opencv_stereo_rig_inputs() -> Option<Vec<rigcal::calib::rig::RigCameraInput>> {
     use rigcal::calib::rig::{frame_id, FrameMatch, RigCameraInput, RigView};
-    use rigcal::calib::{CalibOptions, CalibView};
+    use rigcal::calib::{views_from_detections, CalibOptions};
     use rigcal::detect::{detect_files, DetectOptions};
     let dir = data_dir("opencv-stereo-9x6")?;
     let board = rigcal::board::Board::new("9x6".parse().unwrap(), 0.03).unwrap();
@@ -35,18 +35,11 @@ pub fn opencv_stereo_rig_inputs() -> Option<Vec<rigcal::calib::rig::RigCameraInp
             .collect();
         files.sort();
         let report = detect_files(&files, board.size(), &DetectOptions::precise(), &|_| {}).unwrap();
-        let views: Vec<RigView> = report
-            .images
-            .iter()
-            .filter(|i| i.found)
-            .map(|i| RigView {
-                frame: frame_id(&i.file, FrameMatch::Number).unwrap(),
-                view: CalibView {
-                    name: i.file.clone(),
-                    object: board.corners(),
-                    image: i.corners.iter().map(|c| nalgebra::Vector2::new(c[0], c[1])).collect(),
-                },
-            })
+        let views: Vec<RigView> = views_from_detections(&report, &board)
+            .unwrap()
+            .views
+            .into_iter()
+            .map(|view| RigView { frame: frame_id(&view.name, FrameMatch::Number).unwrap(), view })
             .collect();
         assert_eq!(views.len(), 13, "{side}");
         inputs.push(RigCameraInput {
