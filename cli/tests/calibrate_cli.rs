@@ -2,23 +2,18 @@
 //! named with their line, an unwritable output path leaving no file, and degenerate data explained.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
+
+mod common;
+use common::{rigcal, text};
 
 use nalgebra::{Point3, Vector2};
 use rigcal::board::Board;
 use rigcal::camera::{Camera, ModelKind};
 use rigcal::synth::generate_poses;
 
-fn rigcal(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rigcal")).args(args).output().expect("run rigcal")
-}
-
 fn fixture(p: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/calib").join(p)
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
 
 fn assert_no_panic(o: &Output) {

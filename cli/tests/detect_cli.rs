@@ -2,18 +2,13 @@
 //! reason, a non-zero exit where nothing usable remains, and no panic; one bad file in a folder is skipped.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn rigcal(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rigcal")).args(args).output().expect("run rigcal")
-}
+mod common;
+use common::{rigcal, text};
 
 fn fixture(p: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures").join(p)
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
 
 fn assert_no_panic(o: &Output) {

@@ -1,15 +1,8 @@
 //! `rigcal rectify` as a user runs it: a rendered stereo pair calibrated, then rectified; the report's epipolar
 //! figures; bad input.
 
-use std::process::{Command, Output};
-
-fn rigcal(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rigcal")).args(args).output().expect("run rigcal")
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
+mod common;
+use common::{rigcal, text};
 
 #[test]
 fn rendered_pair_is_rectified() {

@@ -1,14 +1,7 @@
 //! `rigcal rig` and `rigcal stereo` as a user runs them: a rendered rig, the file and report, and bad input.
 
-use std::process::{Command, Output};
-
-fn rigcal(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rigcal")).args(args).output().expect("run rigcal")
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
+mod common;
+use common::{rigcal, text};
 
 #[test]
 fn rendered_rig_calibrates_and_writes_file_and_report() {

@@ -1,14 +1,7 @@
 //! `rigcal synth` as a user runs it: the files it writes, given poses and rigs, and bad input.
 
-use std::process::{Command, Output};
-
-fn rigcal(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rigcal")).args(args).output().expect("run rigcal")
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
+mod common;
+use common::{rigcal, text};
 
 #[test]
 fn renders_images_and_ground_truth_that_detect_matches() {
