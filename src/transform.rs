@@ -42,3 +42,59 @@ impl RigidFile {
 pub fn rotation_from_axis_angle(w: &Vector3<f64>) -> UnitQuaternion<f64> {
     UnitQuaternion::from_scaled_axis(*w)
 }
+
+/// A rigid transform `a_from_b`: takes points of frame `b` into frame `a` (`x_a = rot x_b + t`). The one pose type
+/// of the solvers (board poses, `cam_from_rig`, hand-eye links); name variables after the frames they join
+/// (`cam_from_board`, `rig_from_board`). Unknown transforms move by local steps ([`Transform::moved`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transform {
+    /// Rotation, `b` to `a`.
+    pub rot: Matrix3<f64>,
+    /// Translation, metres (or the board's unit).
+    pub t: Vector3<f64>,
+}
+
+impl Transform {
+    /// The identity.
+    pub fn identity() -> Self {
+        Transform { rot: Matrix3::identity(), t: Vector3::zeros() }
+    }
+    /// From a rotation matrix and a translation.
+    pub fn new(rot: Matrix3<f64>, t: Vector3<f64>) -> Self {
+        Transform { rot, t }
+    }
+    /// From an isometry.
+    pub fn from_isometry(iso: &Isometry3<f64>) -> Self {
+        Transform { rot: iso.rotation.to_rotation_matrix().into_inner(), t: iso.translation.vector }
+    }
+    /// As an isometry (the rotation re-orthonormalised).
+    pub fn to_isometry(&self) -> Isometry3<f64> {
+        let rot = Rotation3::from_matrix_eps(&self.rot, 1e-15, 20, Rotation3::identity());
+        Isometry3::from_parts(Translation3::from(self.t), UnitQuaternion::from_rotation_matrix(&rot))
+    }
+    /// A point of frame `b` in frame `a`.
+    pub fn apply(&self, x: &Vector3<f64>) -> Vector3<f64> {
+        self.rot * x + self.t
+    }
+    /// `b_from_a`.
+    pub fn inverse(&self) -> Self {
+        let rt = self.rot.transpose();
+        Transform { rot: rt, t: -(rt * self.t) }
+    }
+    /// `a_from_c = self (a_from_b) * other (b_from_c)`.
+    pub fn compose(&self, other: &Transform) -> Self {
+        Transform { rot: self.rot * other.rot, t: self.rot * other.t + self.t }
+    }
+    /// Moved by a local step `d = (dw, dt)`: `rot <- exp([dw]x) rot`, `t <- t + dt` (the solvers' update).
+    pub fn moved(&self, d: &[f64]) -> Self {
+        let dw = Vector3::new(d[0], d[1], d[2]);
+        Transform { rot: Rotation3::new(dw).into_inner() * self.rot, t: self.t + Vector3::new(d[3], d[4], d[5]) }
+    }
+}
+
+impl std::ops::Mul for Transform {
+    type Output = Transform;
+    fn mul(self, rhs: Transform) -> Transform {
+        self.compose(&rhs)
+    }
+}

@@ -23,8 +23,8 @@ pub mod corner_files;
 pub mod detections;
 pub mod distortion;
 pub mod homography;
-pub mod lm;
 pub mod loss;
+pub mod observation;
 pub mod outliers;
 pub mod params;
 pub mod report;
@@ -38,7 +38,7 @@ mod tests;
 
 use std::time::Instant;
 
-use nalgebra::{DMatrix, Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
+use nalgebra::{DMatrix, Isometry3, Matrix3, Vector2, Vector3};
 
 pub use detections::{views_from_detections, DetectedViews};
 pub use loss::Loss;
@@ -48,7 +48,8 @@ pub use zhang::{ZhangConstraints, ZhangIntrinsics};
 
 use crate::camera::{Camera, ModelKind};
 use crate::error::{Error, Result};
-use lm::{Obs, Pose, Problem};
+use crate::transform::Transform;
+use observation::{CameraBlock, Link, Observation, Problem, State};
 
 /// Fewest usable views for a calibration.
 pub const MIN_VIEWS: usize = 3;
@@ -207,18 +208,32 @@ struct ViewState {
     usable: bool,
     outlier: bool,
     note: Option<String>,
-    pose: Option<Pose>,
+    pose: Option<Transform>,
     active: Vec<bool>,
     outlier_corners: Vec<usize>,
 }
 
-fn pose_from_iso(iso: &Isometry3<f64>) -> Pose {
-    Pose { rot: iso.rotation.to_rotation_matrix().into_inner(), t: iso.translation.vector }
-}
-
-fn iso_from_pose(p: &Pose) -> Isometry3<f64> {
-    let rot = Rotation3::from_matrix_eps(&p.rot, 1e-15, 20, Rotation3::identity());
-    Isometry3::from_parts(Translation3::from(p.t), UnitQuaternion::from_rotation_matrix(&rot))
+/// Mono calibration as a configuration of the observation model: one camera, one frame per view, each view's
+/// chain `[Frame(view)]` (`cam_from_board`).
+fn mono_problem<'a>(
+    model: ModelKind,
+    layout: &ParamLayout,
+    views: &[(&'a CalibView, &[bool])],
+    loss: Loss,
+) -> Result<Problem<'a>> {
+    let observations = views
+        .iter()
+        .enumerate()
+        .map(|(f, (v, active))| Observation {
+            camera: 0,
+            chain: vec![Link::Frame(f)],
+            object: &v.object,
+            image: &v.image,
+            active: active.to_vec(),
+        })
+        .collect();
+    let camera = CameraBlock { model: model.model(), layout: layout.clone() };
+    Problem::new(vec![camera], observations, 0, views.len(), loss)
 }
 
 /// Checks the views' shapes and numbers.
@@ -271,17 +286,13 @@ fn refit_pose(
     params: &[f64],
     view: &CalibView,
     active: &[bool],
-    pose: Pose,
+    pose: Transform,
     opts: &CalibOptions,
-) -> Option<Pose> {
+) -> Option<Transform> {
     let layout = all_fixed(model).ok()?;
-    let problem = Problem {
-        model: model.model(),
-        views: vec![Obs { object: &view.object, image: &view.image, active }],
-        layout: &layout,
-        loss: opts.loss,
-    };
-    problem.solve(params.to_vec(), vec![pose], opts.max_iterations).poses.first().copied()
+    let problem = mono_problem(model, &layout, &[(view, active)], opts.loss).ok()?;
+    let start = State { params: vec![params.to_vec()], globals: Vec::new(), frames: vec![pose] };
+    problem.solve(start, opts.max_iterations).ok()?.state.frames.first().copied()
 }
 
 /// The outlier corners of a view, worst first, refitting the pose without the flagged ones after each.
@@ -437,7 +448,7 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
     for (st, h) in states.iter_mut().zip(&homs) {
         if let Some(h) = h {
             match zhang::cam_from_board_from_homography(&kmat, h) {
-                Some(iso) => st.pose = Some(pose_from_iso(&iso)),
+                Some(iso) => st.pose = Some(Transform::from_isometry(&iso)),
                 None => {
                     st.usable = false;
                     st.note = Some("no board pose fits the corners".into());
@@ -448,11 +459,11 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
 
     // 3. Linear distortion start.
     if opts.initial.is_none() {
-        let obs: Vec<(Obs, Pose)> = views
+        let obs: Vec<(&CalibView, &[bool], Transform)> = views
             .iter()
             .zip(&states)
             .filter(|(_, s)| s.usable)
-            .filter_map(|(v, s)| Some((Obs { object: &v.object, image: &v.image, active: &s.active }, s.pose?)))
+            .filter_map(|(v, s)| Some((v, s.active.as_slice(), s.pose?)))
             .collect();
         distortion::linear_start(model, &mut params, &layout, &obs);
     }
@@ -466,22 +477,17 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
         if used_idx.len() < MIN_VIEWS {
             return Err(too_few(&states));
         }
-        let problem = Problem {
-            model: model.model(),
-            views: used_idx
-                .iter()
-                .map(|&i| Obs { object: &views[i].object, image: &views[i].image, active: &states[i].active })
-                .collect(),
-            layout: &layout,
-            loss: opts.loss,
-        };
-        let poses: Vec<Pose> = used_idx.iter().filter_map(|&i| states[i].pose).collect();
-        let mut sol = problem.solve(params.clone(), poses, opts.max_iterations);
+        let used: Vec<(&CalibView, &[bool])> =
+            used_idx.iter().map(|&i| (&views[i], states[i].active.as_slice())).collect();
+        let problem = mono_problem(model, &layout, &used, opts.loss)?;
+        let poses: Vec<Transform> = used_idx.iter().filter_map(|&i| states[i].pose).collect();
+        let start = State { params: vec![params.clone()], globals: Vec::new(), frames: poses };
+        let mut sol = problem.solve(start, opts.max_iterations)?;
         if initial_rms.is_none() {
-            initial_rms = Some((2.0 * sol.initial_cost / problem.num_corners().max(1) as f64).sqrt());
+            initial_rms = Some((2.0 * sol.initial_cost / problem.corners().max(1) as f64).sqrt());
         }
-        params.clone_from(&sol.params);
-        for (&i, p) in used_idx.iter().zip(&sol.poses) {
+        params.clone_from(&sol.state.params[0]);
+        for (&i, p) in used_idx.iter().zip(&sol.state.frames) {
             states[i].pose = Some(*p);
         }
         let residuals: Vec<Vec<Option<Vector2<f64>>>> = if sol.residuals.len() == used_idx.len() {
@@ -545,7 +551,7 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
     let weighted = 2.0 * solution.final_cost;
     let sigma2 = if dof > 0 { weighted / dof as f64 } else { 0.0 };
     let n = names.len();
-    let Some(cov_free) = &solution.cov_free else {
+    let Some(cov_free) = &solution.cov_global else {
         return Err(Error::Degenerate(
             "the normal equations are singular at the solution: some parameters are not determined by the views \
              (fix them, or add views tilted in different directions)"
@@ -564,14 +570,17 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
         let list = involved.iter().map(|&i| names[i]).collect::<Vec<_>>().join(" ");
         if involved.iter().any(|&i| PINHOLE_PARAMS.contains(&names[i])) {
             return Err(Error::Degenerate(format!(
-                "the views do not determine the parameters {list} (only a combination of them): fix some of them,                  or add views tilted by 20 to 50 degrees about different axes"
+                "the views do not determine the parameters {list} (only a combination of them): fix some of them, \
+                 or add views tilted by 20 to 50 degrees about different axes"
             )));
         }
         for &i in &involved {
             std[i] = f64::NAN;
         }
         warnings.push(format!(
-            "the distortion coefficients {list} are not separately determined by these views (only a combination              is); their standard deviations are unknown: the projection is still fitted, but consider a model with              fewer coefficients or fixing some"
+            "the distortion coefficients {list} are not separately determined by these views (only a combination \
+             is); their standard deviations are unknown: the projection is still fitted, but consider a model with \
+             fewer coefficients or fixing some"
         ));
     }
     for name in ["fx", "fy"] {
@@ -603,7 +612,7 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
         let mut pose_std = None;
         if let Some(k) = slot[i] {
             pose_std = solution
-                .pose_cov
+                .frame_cov
                 .get(k)
                 .copied()
                 .flatten()
@@ -630,7 +639,7 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
             used,
             outlier: st.outlier,
             note: st.note.clone(),
-            cam_from_board: pose.as_ref().map(iso_from_pose),
+            cam_from_board: pose.as_ref().map(Transform::to_isometry),
             pose_std,
             rms_px: rms,
             residuals: residuals.iter().map(|r| r.map(|r| [r.x, r.y])).collect(),

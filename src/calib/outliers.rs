@@ -11,9 +11,10 @@
 
 use nalgebra::Vector2;
 
-use super::lm::Pose;
+use super::observation;
 use super::CalibView;
 use crate::camera::ModelKind;
+use crate::transform::Transform;
 
 /// A view is an outlier when its median corner error is above this multiple of the median over all corners ...
 pub const VIEW_OUTLIER_FACTOR: f64 = 4.0;
@@ -35,13 +36,16 @@ pub fn extent(px: &[Vector2<f64>]) -> f64 {
 }
 
 /// Projected minus measured pixel of every corner of a view (`None` where it does not project, or without a pose).
-pub fn residuals(model: ModelKind, params: &[f64], pose: &Option<Pose>, view: &CalibView) -> Vec<Option<Vector2<f64>>> {
-    let m = model.model();
-    view.object
-        .iter()
-        .zip(&view.image)
-        .map(|(x, meas)| pose.as_ref().and_then(|p| m.project(params, &p.apply(x), None)).map(|px| px - meas))
-        .collect()
+pub fn residuals(
+    model: ModelKind,
+    params: &[f64],
+    cam_from_board: &Option<Transform>,
+    view: &CalibView,
+) -> Vec<Option<Vector2<f64>>> {
+    match cam_from_board {
+        Some(p) => observation::residuals(model.model(), params, p, &view.object, &view.image),
+        None => vec![None; view.image.len()],
+    }
 }
 
 /// The flags of one solve.

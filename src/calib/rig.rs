@@ -36,18 +36,16 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use nalgebra::{
-    DMatrix, DVector, Isometry3, Matrix2x3, Matrix2xX, Matrix3, Matrix6, Rotation3, Translation3, UnitQuaternion,
-    Vector2, Vector3, Vector6,
-};
+use nalgebra::{Isometry3, Matrix3, Vector3};
 
 use super::loss::Loss;
+use super::observation::{CameraBlock, Link, Observation, Problem, State};
 use super::outliers::{VIEW_OUTLIER_FACTOR, VIEW_OUTLIER_MIN_PX};
 use super::params::ParamLayout;
-use super::schur::{levenberg_marquardt, ArrowProblem, ArrowSystem, LmSettings, Step};
 use super::{calibrate, CalibOptions, CalibView, Calibration};
-use crate::camera::{Camera, ProjectJacobians};
+use crate::camera::Camera;
 use crate::error::{Error, Result};
+use crate::transform::Transform;
 
 /// Per-frame relative-rotation estimates farther from the first mean than this many times their median
 /// distance (and [`MIN_ROTATION_OUTLIER_RAD`]) are left out of the average.
@@ -65,14 +63,6 @@ const CULPRIT_ITERATIONS: usize = 30;
 const MIN_VIEWS_LEFT: usize = 3;
 /// Default iteration limit of the joint solve.
 pub const DEFAULT_RIG_ITERATIONS: usize = 100;
-/// Converged when no unknown moves by more than this relative to `|value| + 1`.
-const STEP_TOLERANCE: f64 = 1e-12;
-/// Converged when an accepted step lowers the cost by less than this fraction.
-const FUNCTION_TOLERANCE: f64 = 1e-10;
-/// Converged when the mean squared residual is below this (pixels squared): exact data.
-const ZERO_COST_PX2: f64 = 1e-24;
-/// Eigenvalues of the scaled reduced system below this fraction of the largest are treated as undetermined.
-const NULL_EIGENVALUE_FRACTION: f64 = 1e-12;
 
 /// How the views of different cameras are matched into frames ([`frame_id`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -233,30 +223,6 @@ pub struct RigCalibration {
     pub warnings: Vec<String>,
 }
 
-/// A rigid pose as a rotation matrix and translation.
-#[derive(Clone, Copy, Debug)]
-struct Rt {
-    rot: Matrix3<f64>,
-    t: Vector3<f64>,
-}
-
-impl Rt {
-    fn identity() -> Self {
-        Rt { rot: Matrix3::identity(), t: Vector3::zeros() }
-    }
-    fn from_iso(iso: &Isometry3<f64>) -> Self {
-        Rt { rot: iso.rotation.to_rotation_matrix().into_inner(), t: iso.translation.vector }
-    }
-    fn to_iso(self) -> Isometry3<f64> {
-        let rot = Rotation3::from_matrix_eps(&self.rot, 1e-15, 20, Rotation3::identity());
-        Isometry3::from_parts(Translation3::from(self.t), UnitQuaternion::from_rotation_matrix(&rot))
-    }
-    fn moved(&self, d: &[f64]) -> Rt {
-        let dw = Vector3::new(d[0], d[1], d[2]);
-        Rt { rot: Rotation3::new(dw).into_inner() * self.rot, t: self.t + Vector3::new(d[3], d[4], d[5]) }
-    }
-}
-
 /// The rotation nearest (Frobenius) to a matrix.
 fn project_to_so3(m: &Matrix3<f64>) -> Matrix3<f64> {
     let svd = m.svd(true, true);
@@ -289,41 +255,27 @@ fn median(values: &mut [f64]) -> f64 {
 
 /// Robust average of rigid transforms: chordal mean of the rotations after rejecting outliers, per-axis median
 /// of the translations of the kept ones. Returns the average and how many were rejected.
-fn robust_average(estimates: &[Rt]) -> (Rt, usize) {
-    let mean = |set: &[&Rt]| project_to_so3(&set.iter().fold(Matrix3::zeros(), |acc, e| acc + e.rot));
-    let all: Vec<&Rt> = estimates.iter().collect();
+fn robust_average(estimates: &[Transform]) -> (Transform, usize) {
+    let mean = |set: &[&Transform]| project_to_so3(&set.iter().fold(Matrix3::zeros(), |acc, e| acc + e.rot));
+    let all: Vec<&Transform> = estimates.iter().collect();
     let first = mean(&all);
     let dist: Vec<f64> = estimates.iter().map(|e| rotation_distance(&first, &e.rot)).collect();
     let limit = (ROTATION_OUTLIER_FACTOR * median(&mut dist.clone())).max(MIN_ROTATION_OUTLIER_RAD);
-    let kept: Vec<&Rt> = estimates.iter().zip(&dist).filter(|(_, &d)| d <= limit).map(|(e, _)| e).collect();
+    let kept: Vec<&Transform> = estimates.iter().zip(&dist).filter(|(_, &d)| d <= limit).map(|(e, _)| e).collect();
     let kept = if kept.is_empty() { all } else { kept };
     let rot = mean(&kept);
     let t = Vector3::from_fn(|i, _| median(&mut kept.iter().map(|e| e.t[i]).collect::<Vec<_>>()));
-    (Rt { rot, t }, estimates.len() - kept.len())
+    (Transform { rot, t }, estimates.len() - kept.len())
 }
 
-/// One camera's observation of one frame in the joint solve.
-struct RigObs<'a> {
-    camera: usize,
-    frame: usize,
-    object: &'a [Vector3<f64>],
-    image: &'a [Vector2<f64>],
-    active: Vec<bool>,
-}
-
-/// The joint problem's fixed structure.
+/// The joint problem: the observation model with the chain `[Frame(f)]` for camera 0 and
+/// `[Global(c - 1), Frame(f)]` (`cam_c_from_rig * rig_from_board`) for camera `c`.
 struct Joint<'a> {
-    cams: Vec<(&'static dyn crate::camera::CameraModel, ParamLayout)>,
-    /// Offset of each camera's free intrinsics in the reduced vector.
-    intr_off: Vec<usize>,
-    /// Offset of each camera's extrinsic block (None for camera 0).
-    extr_off: Vec<Option<usize>>,
-    /// Size of the reduced vector.
-    m: usize,
-    obs: Vec<RigObs<'a>>,
+    problem: Problem<'a>,
+    /// Per observation, its camera and frame.
+    obs: Vec<(usize, usize)>,
+    cameras: usize,
     frames: usize,
-    /// The robust loss of the joint solve.
-    loss: Loss,
 }
 
 /// What [`Joint::consistency`] found.
@@ -338,110 +290,7 @@ struct Consistency {
     spare: Vec<bool>,
 }
 
-/// The state of the joint solve.
-#[derive(Clone)]
-struct State {
-    params: Vec<Vec<f64>>,
-    extr: Vec<Rt>,
-    frames: Vec<Rt>,
-}
-
 impl Joint<'_> {
-    /// Residuals of an observation (`None` where a corner does not project).
-    fn residuals(&self, s: &State, o: &RigObs) -> Vec<Option<Vector2<f64>>> {
-        let (model, _) = &self.cams[o.camera];
-        let e = &s.extr[o.camera];
-        let f = &s.frames[o.frame];
-        o.object
-            .iter()
-            .zip(o.image)
-            .map(|(x, m)| {
-                let p = e.rot * (f.rot * x + f.t) + e.t;
-                model.project(&s.params[o.camera], &p, None).map(|px| px - m)
-            })
-            .collect()
-    }
-
-    fn linearise(&self, s: &State) -> Option<ArrowSystem> {
-        let m = self.m;
-        let mut h = DMatrix::zeros(m, m);
-        let mut g = DVector::zeros(m);
-        let mut hf = vec![Matrix6::zeros(); self.frames];
-        let mut gf = vec![Vector6::zeros(); self.frames];
-        let mut w = vec![DMatrix::zeros(m, 6); self.frames];
-        let mut cost = 0.0;
-        let mut idx: Vec<usize> = Vec::new();
-        let mut row0: Vec<f64> = Vec::new();
-        let mut row1: Vec<f64> = Vec::new();
-        for o in &self.obs {
-            let c = o.camera;
-            let (model, layout) = &self.cams[c];
-            let n = s.params[c].len();
-            let nf = layout.num_free();
-            let mut jac = ProjectJacobians { d_point: Matrix2x3::zeros(), d_params: Matrix2xX::zeros(n) };
-            let e = &s.extr[c];
-            let f = &s.frames[o.frame];
-            idx.clear();
-            idx.extend(self.intr_off[c]..self.intr_off[c] + nf);
-            if let Some(off) = self.extr_off[c] {
-                idx.extend(off..off + 6);
-            }
-            for ((x, meas), &on) in o.object.iter().zip(o.image).zip(&o.active) {
-                if !on {
-                    continue;
-                }
-                let a = f.rot * x;
-                let q = e.rot * (a + f.t);
-                let px = model.project(&s.params[c], &(q + e.t), Some(&mut jac))?;
-                let r = px - meas;
-                // Robust loss: cost 1/2 rho(|r|^2), gradient and Gauss-Newton matrix weighted by rho'.
-                let (rho, wt) = self.loss.eval(r.norm_squared());
-                cost += 0.5 * rho;
-                let dfree = &jac.d_params * &layout.map; // 2 x nf
-                let mut jf = [[0.0; 6]; 2];
-                for (row, out) in [&mut row0, &mut row1].into_iter().enumerate() {
-                    out.clear();
-                    out.extend((0..nf).map(|k| dfree[(row, k)]));
-                    let dj = Vector3::new(jac.d_point[(row, 0)], jac.d_point[(row, 1)], jac.d_point[(row, 2)]);
-                    if self.extr_off[c].is_some() {
-                        let rot = q.cross(&dj);
-                        out.extend_from_slice(rot.as_slice());
-                        out.extend_from_slice(dj.as_slice());
-                    }
-                    let rd = e.rot.transpose() * dj;
-                    let fr = a.cross(&rd);
-                    jf[row] = [fr.x, fr.y, fr.z, rd.x, rd.y, rd.z];
-                }
-                let rr = [wt * r.x, wt * r.y];
-                for (row, jr) in [&row0, &row1].into_iter().enumerate() {
-                    for (p, &ip) in idx.iter().enumerate() {
-                        g[ip] += jr[p] * rr[row];
-                        let wj = wt * jr[p];
-                        for (q2, &iq) in idx.iter().enumerate() {
-                            h[(ip, iq)] += wj * jr[q2];
-                        }
-                        for k in 0..6 {
-                            w[o.frame][(ip, k)] += wj * jf[row][k];
-                        }
-                    }
-                    for a2 in 0..6 {
-                        gf[o.frame][a2] += jf[row][a2] * rr[row];
-                        let wj = wt * jf[row][a2];
-                        for b2 in 0..6 {
-                            hf[o.frame][(a2, b2)] += wj * jf[row][b2];
-                        }
-                    }
-                }
-            }
-        }
-        // Global unknowns: every free intrinsic and extrinsic; local blocks: the frames' poses.
-        Some(ArrowSystem { u: h, g, w, v: hf, gp: gf, cost })
-    }
-
-    fn corners(&self) -> usize {
-        self.obs.iter().map(|o| o.active.iter().filter(|&&a| a).count()).sum()
-    }
-
     /// Whether the solve at `s` is consistent: `None` when no camera's view of a frame has an RMS above
     /// [`VIEW_OUTLIER_FACTOR`] times the median RMS of the views and [`VIEW_OUTLIER_MIN_PX`] (in a frame another
     /// camera saw too: a frame seen by one camera cannot disagree; the mono calibration judged it). Otherwise the
@@ -450,18 +299,18 @@ impl Joint<'_> {
     fn consistency(&self, s: &State) -> Option<Consistency> {
         let mut rms = Vec::with_capacity(self.obs.len());
         let mut seen_by = vec![0usize; self.frames];
-        for o in &self.obs {
-            let (mut s2, mut k) = (0.0, 0);
-            for (r, &on) in self.residuals(s, o).iter().zip(&o.active) {
+        for (k, (o, &(_, frame))) in self.problem.observations().iter().zip(&self.obs).enumerate() {
+            let (mut s2, mut n) = (0.0, 0);
+            for (r, &on) in self.problem.residuals(s, k).iter().zip(&o.active) {
                 if let (Some(r), true) = (r, on) {
                     s2 += r.norm_squared();
-                    k += 1;
+                    n += 1;
                 }
             }
-            if k > 0 {
-                seen_by[o.frame] += 1;
+            if n > 0 {
+                seen_by[frame] += 1;
             }
-            rms.push((k > 0).then(|| (s2 / k as f64).sqrt()));
+            rms.push((n > 0).then(|| (s2 / n as f64).sqrt()));
         }
         let mut sorted: Vec<f64> = rms.iter().flatten().copied().collect();
         if sorted.len() < 3 {
@@ -469,80 +318,42 @@ impl Joint<'_> {
         }
         let median = median(&mut sorted);
         let limit = (VIEW_OUTLIER_FACTOR * median).max(VIEW_OUTLIER_MIN_PX);
-        let shared = |k: usize| seen_by[self.obs[k].frame] >= 2;
+        let shared = |k: usize| seen_by[self.obs[k].1] >= 2;
         if !rms.iter().enumerate().any(|(k, r)| r.is_some_and(|r| r > limit) && shared(k)) {
             return None;
         }
         // Per camera, its views left, and those in frames another camera saw: leaving a view out must keep
         // MIN_VIEWS_LEFT views and one shared frame (else its intrinsics or cam_from_rig would be undetermined).
-        let (mut views, mut shared_views) = (vec![0usize; self.cams.len()], vec![0usize; self.cams.len()]);
-        for (k, (o, r)) in self.obs.iter().zip(&rms).enumerate() {
+        let (mut views, mut shared_views) = (vec![0usize; self.cameras], vec![0usize; self.cameras]);
+        for (k, (&(camera, _), r)) in self.obs.iter().zip(&rms).enumerate() {
             if r.is_some() {
-                views[o.camera] += 1;
-                shared_views[o.camera] += usize::from(shared(k));
+                views[camera] += 1;
+                shared_views[camera] += usize::from(shared(k));
             }
         }
         let mut candidates: Vec<usize> =
             (0..self.obs.len()).filter(|&k| shared(k) && rms[k].is_some_and(|r| r > 2.0 * median)).collect();
         candidates.sort_by(|&a, &b| rms[b].unwrap_or(0.0).total_cmp(&rms[a].unwrap_or(0.0)));
         candidates.truncate(MAX_CULPRIT_CANDIDATES);
-        let spare = self.obs.iter().map(|o| views[o.camera] > MIN_VIEWS_LEFT && shared_views[o.camera] >= 2).collect();
+        let spare = self.obs.iter().map(|&(c, _)| views[c] > MIN_VIEWS_LEFT && shared_views[c] >= 2).collect();
         Some(Consistency { candidates, rms: rms.iter().map(|r| r.unwrap_or(0.0)).collect(), median, spare })
     }
 
     /// The mean squared corner residual (pixels^2) of the solve without observation `k`, from `s`; `None` when
     /// it cannot be evaluated.
-    fn mean_square_without(&mut self, k: usize, s: &State, settings: &LmSettings) -> Option<f64> {
-        let saved = std::mem::take(&mut self.obs[k].active);
-        self.obs[k].active = vec![false; saved.len()];
-        let corners = self.corners();
-        let trial =
-            LmSettings { corners, max_iterations: settings.max_iterations.min(CULPRIT_ITERATIONS), ..*settings };
-        let run = levenberg_marquardt(&*self, s.clone(), &trial);
-        self.obs[k].active = saved;
-        run.lin.map(|l| 2.0 * l.cost / corners.max(1) as f64)
+    fn mean_square_without(&mut self, k: usize, s: &State, max_iterations: usize) -> Option<f64> {
+        let saved = std::mem::take(&mut self.problem.observations_mut()[k].active);
+        self.problem.observations_mut()[k].active = vec![false; saved.len()];
+        let corners = self.problem.corners();
+        let run = self.problem.solve(s.clone(), max_iterations.min(CULPRIT_ITERATIONS));
+        self.problem.observations_mut()[k].active = saved;
+        let run = run.ok()?;
+        (!run.residuals.is_empty()).then(|| 2.0 * run.final_cost / corners.max(1) as f64)
     }
 
-    fn apply(&self, s: &State, dg: &DVector<f64>, dfr: &[Vector6<f64>]) -> State {
-        let mut out = s.clone();
-        for (c, (_, layout)) in self.cams.iter().enumerate() {
-            let nf = layout.num_free();
-            let d = DVector::from_iterator(nf, (0..nf).map(|k| dg[self.intr_off[c] + k]));
-            let dp = &layout.map * d;
-            for (p, v) in out.params[c].iter_mut().zip(dp.iter()) {
-                *p += v;
-            }
-            if let Some(off) = self.extr_off[c] {
-                out.extr[c] = s.extr[c].moved(&dg.as_slice()[off..off + 6]);
-            }
-        }
-        for (f, d) in out.frames.iter_mut().zip(dfr) {
-            *f = f.moved(d.as_slice());
-        }
-        out
-    }
-}
-
-impl ArrowProblem for Joint<'_> {
-    type State = State;
-    type Lin = ArrowSystem;
-
-    fn linearise(&self, s: &State) -> Option<ArrowSystem> {
-        Joint::linearise(self, s)
-    }
-
-    fn system(lin: &ArrowSystem) -> &ArrowSystem {
-        lin
-    }
-
-    fn apply(&self, s: &State, step: &Step) -> State {
-        Joint::apply(self, s, &step.global, &step.local)
-    }
-
-    fn step_is_small(&self, s: &State, step: &Step) -> bool {
-        let all_g = s.params.iter().flatten().map(|p| p.abs()).fold(0.0, f64::max);
-        step.global.iter().all(|d| d.abs() <= STEP_TOLERANCE * (1.0 + all_g))
-            && step.local.iter().all(|d| d.iter().all(|v| v.abs() <= STEP_TOLERANCE))
+    /// Leaves observation `k` out of the solve.
+    fn leave_out(&mut self, k: usize) {
+        self.problem.observations_mut()[k].active.iter_mut().for_each(|a| *a = false);
     }
 }
 
@@ -583,7 +394,7 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
     let mut frame_index: BTreeMap<String, usize> = BTreeMap::new();
     let mut frame_ids: Vec<String> = Vec::new();
     // Per camera: frame index -> (view index, cam_from_board).
-    let mut seen: Vec<BTreeMap<usize, (usize, Rt)>> = vec![BTreeMap::new(); cameras.len()];
+    let mut seen: Vec<BTreeMap<usize, (usize, Transform)>> = vec![BTreeMap::new(); cameras.len()];
     for (ci, (c, cal)) in cameras.iter().zip(&monos).enumerate() {
         for (vi, (v, r)) in c.views.iter().zip(&cal.views).enumerate() {
             let (true, Some(pose)) = (r.used, r.cam_from_board.as_ref()) else { continue };
@@ -592,22 +403,22 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
             if f == next {
                 frame_ids.push(v.frame.clone());
             }
-            seen[ci].insert(f, (vi, Rt::from_iso(pose)));
+            seen[ci].insert(f, (vi, Transform::from_isometry(pose)));
         }
     }
 
     // 2. Pairwise relative poses.
     let n = cameras.len();
-    let mut edges: BTreeMap<(usize, usize), (usize, Rt, usize)> = BTreeMap::new();
+    let mut edges: BTreeMap<(usize, usize), (usize, Transform, usize)> = BTreeMap::new();
     for i in 0..n {
         for j in i + 1..n {
-            let est: Vec<Rt> = seen[i]
+            let est: Vec<Transform> = seen[i]
                 .iter()
                 .filter_map(|(f, (_, pi))| {
                     let (_, pj) = seen[j].get(f)?;
                     // cam_j_from_cam_i = cam_j_from_board * board_from_cam_i
                     let rot = pj.rot * pi.rot.transpose();
-                    Some(Rt { rot, t: pj.t - rot * pi.t })
+                    Some(Transform { rot, t: pj.t - rot * pi.t })
                 })
                 .collect();
             if !est.is_empty() {
@@ -618,19 +429,19 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
     }
 
     // 3. Spanning tree from camera 0, best-connected edges first.
-    let mut cam_from_rig: Vec<Option<Rt>> = vec![None; n];
-    cam_from_rig[0] = Some(Rt::identity());
+    let mut cam_from_rig: Vec<Option<Transform>> = vec![None; n];
+    cam_from_rig[0] = Some(Transform::identity());
     let mut tree = Vec::new();
     loop {
-        let mut best: Option<(usize, usize, usize, Rt)> = None;
+        let mut best: Option<(usize, usize, usize, Transform)> = None;
         for (&(i, j), &(count, rel, _)) in &edges {
             // rel = cam_j_from_cam_i
             let cand = match (cam_from_rig[i], cam_from_rig[j]) {
-                (Some(ei), None) => Some((i, j, Rt { rot: rel.rot * ei.rot, t: rel.rot * ei.t + rel.t })),
+                (Some(ei), None) => Some((i, j, Transform { rot: rel.rot * ei.rot, t: rel.rot * ei.t + rel.t })),
                 (None, Some(ej)) => {
                     let inv_rot = rel.rot.transpose();
                     let inv_t = -(inv_rot * rel.t);
-                    Some((j, i, Rt { rot: inv_rot * ej.rot, t: inv_rot * ej.t + inv_t }))
+                    Some((j, i, Transform { rot: inv_rot * ej.rot, t: inv_rot * ej.t + inv_t }))
                 }
                 _ => None,
             };
@@ -651,7 +462,7 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
             (0..n).filter(|&i| cam_from_rig[i].is_some()).map(|i| cameras[i].name.as_str()).collect();
         return Err(Error::RigDisconnected { disconnected: missing.join(", "), connected: reached.join(", ") });
     }
-    let extr: Vec<Rt> = cam_from_rig.into_iter().map(|e| e.unwrap_or_else(Rt::identity)).collect();
+    let extr: Vec<Transform> = cam_from_rig.into_iter().map(|e| e.unwrap_or_else(Transform::identity)).collect();
 
     // Frame starts: from the first camera that saw it.
     let mut frames0 = Vec::with_capacity(frame_ids.len());
@@ -667,25 +478,17 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
         let e = &extr[c];
         // rig_from_board = rig_from_cam * cam_from_board
         let rot = e.rot.transpose() * p.rot;
-        frames0.push(Rt { rot, t: e.rot.transpose() * (p.t - e.t) });
+        frames0.push(Transform { rot, t: e.rot.transpose() * (p.t - e.t) });
     }
 
     // 4. Joint solve.
-    let mut cams = Vec::with_capacity(n);
-    let mut intr_off = Vec::with_capacity(n);
-    let mut m = 0;
+    let mut blocks = Vec::with_capacity(n);
     for c in cameras {
         let layout = ParamLayout::new(c.options.model, &c.options.fixed, c.options.aspect)?;
-        intr_off.push(m);
-        m += layout.num_free();
-        cams.push((c.options.model.model(), layout));
+        blocks.push(CameraBlock { model: c.options.model.model(), layout });
     }
-    let mut extr_off = vec![None; n];
-    for e in extr_off.iter_mut().skip(1) {
-        *e = Some(m);
-        m += 6;
-    }
-    let mut obs = Vec::new();
+    let mut observations = Vec::new();
+    let mut obs_index = Vec::new();
     for (ci, s) in seen.iter().enumerate() {
         for (&f, &(vi, _)) in s {
             let v = &cameras[ci].views[vi].view;
@@ -696,54 +499,54 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
                     *a = false;
                 }
             }
-            obs.push(RigObs { camera: ci, frame: f, object: &v.object, image: &v.image, active });
+            let chain = if ci == 0 { vec![Link::Frame(f)] } else { vec![Link::Global(ci - 1), Link::Frame(f)] };
+            observations.push(Observation { camera: ci, chain, object: &v.object, image: &v.image, active });
+            obs_index.push((ci, f));
         }
     }
-    let mut joint = Joint { cams, intr_off, extr_off, m, obs, frames: frame_ids.len(), loss: options.loss };
-    let mut state = State { params: monos.iter().map(|c| c.camera.params.clone()).collect(), extr, frames: frames0 };
-    let corners = joint.corners().max(1) as f64;
-    let mut settings = LmSettings {
-        max_iterations: options.max_iterations,
-        function_tolerance: FUNCTION_TOLERANCE,
-        zero_cost_px2: ZERO_COST_PX2,
-        corners: joint.corners(),
+    let problem = Problem::new(blocks, observations, n - 1, frame_ids.len(), options.loss)?;
+    let mut joint = Joint { problem, obs: obs_index, cameras: n, frames: frame_ids.len() };
+    let mut state = State {
+        params: monos.iter().map(|c| c.camera.params.clone()).collect(),
+        globals: extr[1..].to_vec(),
+        frames: frames0,
     };
+    let corners = joint.problem.corners().max(1) as f64;
     // Solve; while a camera's view of a frame disagrees with the other cameras' views of it, leave it out (worst
     // first) and solve again.
     let mut inconsistent = Vec::new();
     let mut kept_inconsistent = None;
     let mut first_initial_cost = None;
-    let (current, iterations, converged, reason) = loop {
-        let run = levenberg_marquardt(&joint, state, &settings);
-        let Some(current) = run.lin else {
+    let solution = loop {
+        let run = joint.problem.solve(state, options.max_iterations)?;
+        if run.residuals.is_empty() {
             return Err(Error::Degenerate(
                 "a corner does not project at the start of the rig solve (inconsistent cameras?)".into(),
             ));
-        };
+        }
         first_initial_cost.get_or_insert(run.initial_cost);
-        state = run.state;
-        let done = (current, run.iterations, run.converged, run.reason);
-        let Some(check) = joint.consistency(&state) else { break done };
+        state = run.state.clone();
+        let Some(check) = joint.consistency(&state) else { break run };
         // The culprit is the view whose removal leaves the most consistent solve (a camera with few views can
         // bend towards a bad view of its own, so that the largest residuals are then in other cameras' views).
         let Some((k, _)) = check
             .candidates
             .iter()
-            .filter_map(|&k| joint.mean_square_without(k, &state, &settings).map(|c| (k, c)))
+            .filter_map(|&k| joint.mean_square_without(k, &state, options.max_iterations).map(|c| (k, c)))
             .min_by(|a, b| a.1.total_cmp(&b.1))
         else {
-            break done;
+            break run;
         };
-        let (o, rms_px, median_px) = (&joint.obs[k], check.rms[k], check.median);
-        let view = RigInconsistentView { frame: frame_ids[o.frame].clone(), camera: o.camera, rms_px, median_px };
+        let ((camera, frame), rms_px, median_px) = (joint.obs[k], check.rms[k], check.median);
+        let view = RigInconsistentView { frame: frame_ids[frame].clone(), camera, rms_px, median_px };
         if !check.spare[k] || inconsistent.len() >= joint.obs.len() / MAX_INCONSISTENT_FRACTION {
             kept_inconsistent = Some(view);
-            break done;
+            break run;
         }
-        joint.obs[k].active.iter_mut().for_each(|a| *a = false);
+        joint.leave_out(k);
         inconsistent.push(view);
-        settings.corners = joint.corners();
     };
+    let (iterations, converged, reason) = (solution.iterations, solution.converged, solution.reason.clone());
     let initial_cost = first_initial_cost.unwrap_or(f64::INFINITY);
     let kept_inconsistent = kept_inconsistent.map(|v| {
         format!(
@@ -756,18 +559,17 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
     });
 
     // Covariance of the reduced unknowns: pseudo-inverse of the undamped Schur complement.
-    let cov = current.covariance(NULL_EIGENVALUE_FRACTION).global.ok_or_else(|| {
+    let cov = solution.cov_global.clone().ok_or_else(|| {
         Error::Degenerate("a frame's board pose is not determined by its corners (singular block)".into())
     })?;
-    let n_unknowns = joint.m + 6 * joint.frames;
-    let dof = (2 * joint.corners()).saturating_sub(n_unknowns);
-    let sigma2 = if dof > 0 { 2.0 * current.cost / dof as f64 } else { 0.0 };
+    let dof = (2 * joint.problem.corners()).saturating_sub(joint.problem.num_unknowns());
+    let sigma2 = if dof > 0 { 2.0 * solution.final_cost / dof as f64 } else { 0.0 };
 
     // Residual figures.
-    let res: Vec<Vec<Option<Vector2<f64>>>> = joint.obs.iter().map(|o| joint.residuals(&state, o)).collect();
+    let res = &solution.residuals;
     let mut per_cam = vec![(0.0, 0usize, 0usize); n];
     let mut per_frame_cam: BTreeMap<(usize, usize), (f64, usize)> = BTreeMap::new();
-    for (o, r) in joint.obs.iter().zip(&res) {
+    for ((o, &(camera, frame)), r) in joint.problem.observations().iter().zip(&joint.obs).zip(res) {
         let mut s2 = 0.0;
         let mut k = 0;
         for (r, &on) in r.iter().zip(&o.active) {
@@ -780,32 +582,31 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
             // Left out (inconsistent with the other cameras).
             continue;
         }
-        per_cam[o.camera].0 += s2;
-        per_cam[o.camera].1 += k;
-        per_cam[o.camera].2 += 1;
-        per_frame_cam.insert((o.frame, o.camera), (s2, k));
+        per_cam[camera].0 += s2;
+        per_cam[camera].1 += k;
+        per_cam[camera].2 += 1;
+        per_frame_cam.insert((frame, camera), (s2, k));
     }
     let total: (f64, usize) = per_cam.iter().fold((0.0, 0), |a, c| (a.0 + c.0, a.1 + c.1));
     let rms = |s: f64, k: usize| if k > 0 { (s / k as f64).sqrt() } else { f64::NAN };
 
     let mut results = Vec::with_capacity(n);
     for (ci, (c, mono)) in cameras.iter().zip(monos).enumerate() {
-        let (_, layout) = &joint.cams[ci];
-        let nf = layout.num_free();
-        let off = joint.intr_off[ci];
-        let block = DMatrix::from_fn(nf, nf, |i, j| cov[(off + i, off + j)]);
-        let full = &layout.map * block * layout.map.transpose() * sigma2;
+        let full = joint.problem.camera_covariance(&cov, ci) * sigma2;
         let std: Vec<f64> = (0..full.nrows()).map(|i| full[(i, i)].max(0.0).sqrt()).collect();
-        let cam_from_rig_std = match joint.extr_off[ci] {
-            Some(o) => std::array::from_fn(|d| (cov[(o + d, o + d)] * sigma2).max(0.0).sqrt()),
-            None => [0.0; 6],
+        let cam_from_rig_std = match ci {
+            0 => [0.0; 6],
+            _ => {
+                let g = joint.problem.global_covariance(&cov, ci - 1);
+                std::array::from_fn(|d| (g[(d, d)] * sigma2).max(0.0).sqrt())
+            }
         };
         let camera = Camera::new(c.options.model, state.params[ci].clone(), c.options.width, c.options.height)?;
         results.push(RigCameraResult {
             name: c.name.clone(),
             camera,
             std,
-            cam_from_rig: state.extr[ci].to_iso(),
+            cam_from_rig: if ci == 0 { Isometry3::identity() } else { state.globals[ci - 1].to_isometry() },
             cam_from_rig_std,
             rms_px: rms(per_cam[ci].0, per_cam[ci].1),
             frames_used: per_cam[ci].2,
@@ -836,7 +637,7 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
         .enumerate()
         .map(|(fi, ((id, f), cams))| RigFrame {
             id,
-            rig_from_board: f.to_iso(),
+            rig_from_board: f.to_isometry(),
             cameras: cams.into_iter().filter(|&c| per_frame_cam.contains_key(&(fi, c))).collect(),
         })
         .collect();
@@ -873,18 +674,22 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Rotation3;
 
     #[test]
     fn robust_average_rejects_an_outlier() {
         let truth = Rotation3::from_euler_angles(0.1, -0.2, 0.3).into_inner();
         let t = Vector3::new(-0.1, 0.002, 0.01);
-        let mut est: Vec<Rt> = (0..9)
+        let mut est: Vec<Transform> = (0..9)
             .map(|i| {
                 let s = 1e-4 * (i as f64 - 4.0);
-                Rt { rot: Rotation3::new(Vector3::new(s, -s, 0.5 * s)).into_inner() * truth, t: t + Vector3::repeat(s) }
+                Transform {
+                    rot: Rotation3::new(Vector3::new(s, -s, 0.5 * s)).into_inner() * truth,
+                    t: t + Vector3::repeat(s),
+                }
             })
             .collect();
-        est.push(Rt { rot: Rotation3::new(Vector3::new(0.3, 0.0, 0.0)).into_inner() * truth, t: t * 3.0 });
+        est.push(Transform { rot: Rotation3::new(Vector3::new(0.3, 0.0, 0.0)).into_inner() * truth, t: t * 3.0 });
         let (avg, rejected) = robust_average(&est);
         assert_eq!(rejected, 1);
         assert!(rotation_distance(&avg.rot, &truth) < 1e-6);

@@ -2,7 +2,7 @@
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector2, Vector3, Vector6};
 
-use super::lm::{Obs, Pose, Problem};
+use super::observation::{CameraBlock, Link, Observation, Problem, State};
 use super::*;
 use crate::board::Board;
 use crate::synth::{generate_poses, rng::Rng};
@@ -88,55 +88,50 @@ fn noise_free_round_trip_recovers_every_model() {
 #[test]
 fn gradient_matches_numeric_differences() {
     // The solver's first step from a perturbed start must point downhill: the Gauss-Newton gradient of every
-    // parameter and pose coordinate equals central differences of the cost.
+    // parameter and pose coordinate equals central differences of the cost, for every model of these tests and
+    // every loss (the observation model's own test covers every chain shape).
     for cam in cameras() {
-        let v = views(&cam, &Board { cols: 6, rows: 5, square: 0.04 }, 3, 3, 0.3);
-        let layout = ParamLayout::new(cam.model, &[], None).unwrap();
-        let active: Vec<Vec<bool>> = v.iter().map(|v| vec![true; v.image.len()]).collect();
-        let obs: Vec<Obs> =
-            v.iter().zip(&active).map(|(v, a)| Obs { object: &v.object, image: &v.image, active: a }).collect();
+        let b = Board { cols: 6, rows: 5, square: 0.04 };
+        let v = views(&cam, &b, 3, 3, 0.3);
+        let poses: Vec<Transform> =
+            generate_poses(&cam, &b, 3, 50.0, 3).unwrap().iter().map(Transform::from_isometry).collect();
         for loss in [Loss::Squared, Loss::Huber(0.2), Loss::Cauchy(0.3)] {
-            let problem = Problem { model: cam.model.model(), views: obs.clone(), layout: &layout, loss };
-            let poses: Vec<Pose> = generate_poses(&cam, &Board { cols: 6, rows: 5, square: 0.04 }, 3, 50.0, 3)
-                .unwrap()
+            let observations = v
                 .iter()
-                .map(|p| Pose { rot: p.rotation.to_rotation_matrix().into_inner(), t: p.translation.vector })
+                .enumerate()
+                .map(|(f, v)| Observation {
+                    camera: 0,
+                    chain: vec![Link::Frame(f)],
+                    object: &v.object,
+                    image: &v.image,
+                    active: vec![true; v.image.len()],
+                })
                 .collect();
-            let (g_cam, g_pose) = problem.gradient(&cam.params, &poses).unwrap();
-            for k in 0..cam.params.len() {
-                let h = 1e-6 * (1.0 + cam.params[k].abs());
-                let mut a = cam.params.clone();
-                let mut b = cam.params.clone();
-                a[k] += h;
-                b[k] -= h;
-                let num =
-                    (problem.total_cost(&a, &poses).unwrap() - problem.total_cost(&b, &poses).unwrap()) / (2.0 * h);
+            let block =
+                CameraBlock { model: cam.model.model(), layout: ParamLayout::new(cam.model, &[], None).unwrap() };
+            let problem = Problem::new(vec![block], observations, 0, v.len(), loss).unwrap();
+            let state = State { params: vec![cam.params.clone()], globals: Vec::new(), frames: poses.clone() };
+            let sys = problem.normal_equations(&state).unwrap();
+            let n = cam.params.len();
+            for col in 0..n + 6 * poses.len() {
+                let h = if col < n { 1e-6 * (1.0 + cam.params[col].abs()) } else { 1e-7 };
+                let at = |h: f64| {
+                    let mut g = nalgebra::DVector::zeros(n);
+                    let mut l = vec![Vector6::zeros(); poses.len()];
+                    if col < n {
+                        g[col] = h;
+                    } else {
+                        l[(col - n) / 6][(col - n) % 6] = h;
+                    }
+                    problem.total_cost(&problem.moved(&state, &g, &l)).unwrap()
+                };
+                let num = (at(h) - at(-h)) / (2.0 * h);
+                let ana = if col < n { sys.g[col] } else { sys.gp[(col - n) / 6][(col - n) % 6] };
                 assert!(
-                    (num - g_cam[k]).abs() <= 1e-5 * (1.0 + num.abs()),
-                    "{:?} {loss:?} param {k}: {} vs {num}",
-                    cam.model,
-                    g_cam[k]
+                    (num - ana).abs() <= 1e-5 * (1.0 + num.abs()),
+                    "{:?} {loss:?} column {col}: {ana} vs {num}",
+                    cam.model
                 );
-            }
-            for (i, gp) in g_pose.iter().enumerate() {
-                for d in 0..6 {
-                    let h = 1e-7;
-                    let mut e = Vector6::zeros();
-                    e[d] = h;
-                    let mut pa = poses.clone();
-                    let mut pb = poses.clone();
-                    pa[i] = poses[i].moved(&e);
-                    pb[i] = poses[i].moved(&-e);
-                    let num = (problem.total_cost(&cam.params, &pa).unwrap()
-                        - problem.total_cost(&cam.params, &pb).unwrap())
-                        / (2.0 * h);
-                    assert!(
-                        (num - gp[d]).abs() <= 1e-5 * (1.0 + num.abs()),
-                        "{:?} view {i} pose {d}: {} vs {num}",
-                        cam.model,
-                        gp[d]
-                    );
-                }
             }
         }
     }
