@@ -418,21 +418,19 @@ impl<'a> Problem<'a> {
         let n = s.params[o.camera].len();
         let unknown = o.chain.iter().filter(|l| !matches!(l, Link::Known(_))).count();
         let cols = n + 6 * unknown;
-        match cols {
-            6 => self.linearise_obs_m::<6>(s, k),
-            12 => self.linearise_obs_m::<12>(s, k),
-            13 => self.linearise_obs_m::<13>(s, k),
-            14 => self.linearise_obs_m::<14>(s, k),
-            15 => self.linearise_obs_m::<15>(s, k),
-            18 => self.linearise_obs_m::<18>(s, k),
-            20 => self.linearise_obs_m::<20>(s, k),
-            21 => self.linearise_obs_m::<21>(s, k),
-            24 => self.linearise_obs_m::<24>(s, k),
-            c if c <= 32 => self.linearise_obs_m::<32>(s, k),
-            c if c <= 48 => self.linearise_obs_m::<48>(s, k),
-            c if c <= MAX_COLUMNS => self.linearise_obs_m::<MAX_COLUMNS>(s, k),
-            _ => None,
+        macro_rules! sizes {
+            ($($m:literal)*) => {
+                match cols {
+                    $($m => self.linearise_obs_m::<$m>(s, k),)*
+                    c if c <= 32 => self.linearise_obs_m::<32>(s, k),
+                    c if c <= 48 => self.linearise_obs_m::<48>(s, k),
+                    c if c <= MAX_COLUMNS => self.linearise_obs_m::<MAX_COLUMNS>(s, k),
+                    _ => None,
+                }
+            };
         }
+        // Every size of the registry's models with and without a frame, and rig cameras (a global and a frame).
+        sizes!(4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24)
     }
 
     /// Linearises observation `k` with rows of `M >= cols` entries (the loops over fixed sizes unroll and
@@ -444,13 +442,27 @@ impl<'a> Problem<'a> {
         let n = params.len();
         // The unknown links: prefix rotation A_i (None for the identity), the link's rotation, the suffix
         // transform S_(i+1) (None when the link is next to the target).
+        // The links, camera side first, and for each unknown one its slot; the prefix rotation `A_i` of each
+        // unknown link (None for the identity).
         let links: Vec<Transform> = o.chain.iter().map(|l| self.link(s, l)).collect();
-        let mut unknowns: Vec<(Option<Matrix3<f64>>, Matrix3<f64>, Option<Transform>)> = Vec::new();
+        let slot: Vec<Option<usize>> = o
+            .chain
+            .iter()
+            .scan(0, |next, l| {
+                Some(match l {
+                    Link::Known(_) => None,
+                    _ => {
+                        *next += 1;
+                        Some(*next - 1)
+                    }
+                })
+            })
+            .collect();
+        let mut prefixes: Vec<Option<Matrix3<f64>>> = Vec::new();
         let mut prefix: Option<Transform> = None;
-        for (i, (l, t)) in o.chain.iter().zip(&links).enumerate() {
-            if !matches!(l, Link::Known(_)) {
-                let suffix = links[i + 1..].iter().copied().reduce(|a, b| a.compose(&b));
-                unknowns.push((prefix.map(|p| p.rot), t.rot, suffix));
+        for (t, sl) in links.iter().zip(&slot) {
+            if sl.is_some() {
+                prefixes.push(prefix.map(|p| p.rot));
             }
             prefix = Some(match prefix {
                 None => *t,
@@ -458,7 +470,8 @@ impl<'a> Problem<'a> {
             });
         }
         let cam_from_target = prefix.unwrap_or_else(Transform::identity);
-        let cols = n + 6 * unknowns.len();
+        let unknowns = prefixes.len();
+        let cols = n + 6 * unknowns;
         debug_assert!(cols <= M);
         let mut h = [[0.0f64; M]; M];
         let mut g = [0.0f64; M];
@@ -467,30 +480,33 @@ impl<'a> Problem<'a> {
         let mut j1 = [0.0f64; M];
         let mut cost = 0.0;
         let mut res = Vec::with_capacity(o.image.len());
-        let mut qs = vec![Vector3::zeros(); unknowns.len()];
+        let mut qs = vec![Vector3::zeros(); unknowns];
         for ((x, meas), &on) in o.object.iter().zip(o.image).zip(&o.active) {
             if !on {
                 res.push(model.project(params, &cam_from_target.apply(x), None).map(|px| px - meas));
                 continue;
             }
-            let px = model.project(params, &cam_from_target.apply(x), Some(&mut jac))?;
+            // From the target to the camera: q_i = R_i p_(i+1), p_i = q_i + t_i.
+            let mut p = *x;
+            for (t, sl) in links.iter().zip(&slot).rev() {
+                let q = t.rot * p;
+                if let Some(u) = sl {
+                    qs[*u] = q;
+                }
+                p = q + t.t;
+            }
+            let px = model.project(params, &p, Some(&mut jac))?;
             let r = px - meas;
             res.push(Some(r));
             let (rho, w) = self.loss.eval(r.norm_squared());
             cost += rho;
-            for ((_, rot, suffix), q) in unknowns.iter().zip(qs.iter_mut()) {
-                *q = match suffix {
-                    Some(sfx) => rot * sfx.apply(x),
-                    None => rot * x,
-                };
-            }
             let d = &jac.d_point;
             for (row, j) in [&mut j0, &mut j1].into_iter().enumerate() {
                 for (c, jc) in j.iter_mut().enumerate().take(n) {
                     *jc = jac.d_params[(row, c)];
                 }
                 let dr = Vector3::new(d[(row, 0)], d[(row, 1)], d[(row, 2)]);
-                for (u, ((a, _, _), q)) in unknowns.iter().zip(&qs).enumerate() {
+                for (u, (a, q)) in prefixes.iter().zip(&qs).enumerate() {
                     let a_dr = match a {
                         Some(a) => a.transpose() * dr,
                         None => dr,
