@@ -91,6 +91,15 @@ pub enum Error {
     /// Data from which the requested parameters cannot be determined (for example every view fronto-parallel).
     #[error("degenerate calibration data: {0}")]
     Degenerate(String),
+    /// A solve that ran but whose result the data do not determine (some parameters only in combination, an
+    /// unobservable focal length): the reason, and what the solver reached, for diagnosis (not a calibration).
+    #[error("degenerate calibration data: {reason}")]
+    DegenerateSolve {
+        /// Why the result is not determined, and what to do about it.
+        reason: String,
+        /// Where the solver stopped.
+        partial: Box<PartialSolve>,
+    },
     /// A parameter name that the camera model does not have.
     #[error("model {model} has no parameter '{name}' (its parameters: {known})")]
     UnknownParam {
@@ -127,7 +136,33 @@ pub enum Error {
     Rectification(String),
 }
 
+/// What a degenerate solve reached ([`Error::DegenerateSolve`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PartialSolve {
+    /// The camera model's name.
+    pub model: String,
+    /// Its parameter names, model order.
+    pub param_names: Vec<String>,
+    /// The parameters where the solver stopped.
+    pub params: Vec<f64>,
+    /// The parameters the data do not determine.
+    pub undetermined: Vec<String>,
+    /// RMS reprojection error there, pixels.
+    pub rms_px: f64,
+    /// Iterations done.
+    pub iterations: usize,
+}
+
 impl Error {
+    /// The reason, when this is degenerate data ([`Error::Degenerate`] before a solve, [`Error::DegenerateSolve`]
+    /// after one).
+    pub fn degenerate_reason(&self) -> Option<&str> {
+        match self {
+            Error::Degenerate(r) | Error::DegenerateSolve { reason: r, .. } => Some(r),
+            _ => None,
+        }
+    }
+
     /// An I/O error on a path.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::Io { path: path.into(), source }

@@ -3,14 +3,18 @@
 //! [`calibrate`] takes views ([`CalibView`]: planar board points and their measured pixels) and
 //! [`CalibOptions`], and returns a [`Calibration`]: the camera, parameter standard deviations and covariance,
 //! per-view poses, residuals and outlier flags. The steps, one file each:
-//! 1. [`homography`]: a normalised-DLT homography per view. A view whose corners do not fit any plane's image
+//! 1. `homography`: a normalised-DLT homography per view. A view whose corners do not fit any plane's image
 //!    (corners in the wrong order) is set aside as an outlier, with the reason.
-//! 2. [`zhang`]: the closed-form intrinsics (with skew, or with the constraints asked for) and the board poses;
-//!    degenerate views (all fronto-parallel) stop here with [`Error::Degenerate`].
-//! 3. [`distortion`]: the linear start of `k1 k2` with the camera and poses of step 2 (Zhang 1998 eq. 13).
-//! 4. [`lm`]: Levenberg-Marquardt with the pose blocks eliminated by a Schur complement, fixed and tied
-//!    parameters ([`params`]) and an optional robust [`Loss`].
-//! 5. [`outliers`]: views and corners whose residuals stand out are flagged; by default outlier views are set
+//! 2. `zhang`: the closed-form intrinsics (with skew, or with the constraints asked for) and the board poses;
+//!    degenerate views (all fronto-parallel) stop here with [`Error::Degenerate`]; data that leave parameters
+//!    undetermined after the solve stop with [`Error::DegenerateSolve`], which carries where the solver stopped.
+//! 3. `distortion`: the linear start of `k1 k2` with the camera and poses of step 2 (Zhang 1998 eq. 13), one
+//!    Gauss-Newton step of the observation model with the poses known.
+//! 4. [`observation`]: Levenberg-Marquardt over the observation model configured for one camera (every view's
+//!    chain is its board pose, `[Frame(view)]`), the pose blocks eliminated by a Schur complement, fixed and
+//!    tied parameters ([`params`]) and an optional robust [`Loss`]. The rig solver ([`rig`]) is another
+//!    configuration of the same model, and so is hand-eye calibration.
+//! 5. `outliers`: views and corners whose residuals stand out are flagged; by default outlier views are set
 //!    aside and the solve is repeated (reported as `used: false` with the reason), outlier corners are only
 //!    flagged. Nothing is dropped without a trace in the result.
 //! 6. Covariance: the inverse of the undamped normal equations (Schur complement) times the residual variance
@@ -21,17 +25,17 @@
 
 pub mod corner_files;
 pub mod detections;
-pub mod distortion;
-pub mod homography;
+mod distortion;
+mod homography;
 pub mod loss;
 pub mod observation;
-pub mod outliers;
+mod outliers;
 pub mod params;
 pub mod report;
 pub mod rig;
 mod schur;
 pub mod truth;
-pub mod zhang;
+mod zhang;
 
 #[cfg(test)]
 mod tests;
@@ -42,12 +46,13 @@ use nalgebra::{DMatrix, Isometry3, Matrix3, Vector2, Vector3};
 
 pub use detections::{views_from_detections, DetectedViews};
 pub use loss::Loss;
+pub use outliers::{CORNER_OUTLIER_MIN_PX, CORNER_OUTLIER_SIGMAS, VIEW_OUTLIER_FACTOR, VIEW_OUTLIER_MIN_PX};
 pub use params::{FixedParam, ParamLayout};
 pub use report::CalibReport;
-pub use zhang::{ZhangConstraints, ZhangIntrinsics};
+pub use zhang::{ZhangConstraints, ZhangIntrinsics, MIN_CONDITION};
 
 use crate::camera::{Camera, ModelKind};
-use crate::error::{Error, Result};
+use crate::error::{Error, PartialSolve, Result};
 use crate::transform::Transform;
 use observation::{CameraBlock, Link, Observation, Problem, State};
 
@@ -551,11 +556,23 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
     let weighted = 2.0 * solution.final_cost;
     let sigma2 = if dof > 0 { weighted / dof as f64 } else { 0.0 };
     let n = names.len();
+    let partial = |reason: String, undetermined: Vec<String>| Error::DegenerateSolve {
+        reason,
+        partial: Box::new(PartialSolve {
+            model: model.name().to_string(),
+            param_names: names.iter().map(|n| n.to_string()).collect(),
+            params: params.clone(),
+            undetermined,
+            rms_px,
+            iterations: solution.iterations,
+        }),
+    };
     let Some(cov_free) = &solution.cov_global else {
-        return Err(Error::Degenerate(
+        return Err(partial(
             "the normal equations are singular at the solution: some parameters are not determined by the views \
              (fix them, or add views tilted in different directions)"
                 .into(),
+            Vec::new(),
         ));
     };
     let covariance = &layout.map * cov_free * layout.map.transpose() * sigma2;
@@ -569,10 +586,13 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
             (0..dir.len()).filter(|&j| dir[j].abs() > NULL_PARTICIPATION).map(|j| free_names[j]).collect();
         let list = involved.iter().map(|&i| names[i]).collect::<Vec<_>>().join(" ");
         if involved.iter().any(|&i| PINHOLE_PARAMS.contains(&names[i])) {
-            return Err(Error::Degenerate(format!(
-                "the views do not determine the parameters {list} (only a combination of them): fix some of them, \
-                 or add views tilted by 20 to 50 degrees about different axes"
-            )));
+            return Err(partial(
+                format!(
+                    "the views do not determine the parameters {list} (only a combination of them): fix some of \
+                     them, or add views tilted by 20 to 50 degrees about different axes"
+                ),
+                involved.iter().map(|&i| names[i].to_string()).collect(),
+            ));
         }
         for &i in &involved {
             std[i] = f64::NAN;
@@ -587,11 +607,14 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
         if let Some(i) = names.iter().position(|m| *m == name) {
             let rel = std[i] / params[i].abs().max(f64::MIN_POSITIVE);
             if rel > MAX_FOCAL_REL_STD {
-                return Err(Error::Degenerate(format!(
-                    "the focal length is not observable from these views ({name} = {:.1} +- {:.1} px): tilt the \
-                     board by 20 to 50 degrees about different axes and vary its distance",
-                    params[i], std[i]
-                )));
+                return Err(partial(
+                    format!(
+                        "the focal length is not observable from these views ({name} = {:.1} +- {:.1} px): tilt the \
+                         board by 20 to 50 degrees about different axes and vary its distance",
+                        params[i], std[i]
+                    ),
+                    vec![name.to_string()],
+                ));
             }
         }
     }

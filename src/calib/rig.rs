@@ -15,11 +15,10 @@
 //!    by the Schur complement (as in the mono solver), the rest (intrinsics and extrinsics) is solved densely.
 //!    A frame seen by only one camera still constrains that camera's intrinsics.
 //!
-//! Residual of corner `k` of frame `f` in camera `c`: `project(params_c, E_c (F_f X_k)) - x` with
-//! `E_c = cam_from_rig`, `F_f = rig_from_board`. Updates are local: `R <- exp([dw]x) R`, `t <- t + dt` for both
-//! kinds of pose. With `a = R_f X`, `q = R_c (a + t_f)` and `D = d pixel / d point_in_cam`, row `j` of the
-//! Jacobian is `q x D_j` (extrinsic rotation), `D_j` (extrinsic translation), `a x (R_c^T D_j)` (frame
-//! rotation), `R_c^T D_j` (frame translation).
+//! The joint solve is a configuration of the observation model ([`super::observation`]): camera `c`'s view of
+//! frame `f` has the chain `[Global(cam_c_from_rig), Frame(rig_from_board_f)]` (camera 0's is `[Frame]`: it
+//! defines the rig frame), so the residual, its Jacobian, the tolerances and the Levenberg-Marquardt driver are
+//! the mono solver's.
 //!
 //! The joint solve uses the corners and views that each camera's mono calibration used (its outlier views and
 //! dropped corners stay out) and [`RigOptions::loss`] (plain least squares by default; Huber or Cauchy weights

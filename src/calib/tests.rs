@@ -223,9 +223,36 @@ fn fronto_parallel_views_are_degenerate() {
     for noise in [0.0, 0.2] {
         let v = fronto_parallel(cam, 6, noise);
         match calibrate(&v, &CalibOptions::new(cam.model, 640, 480)) {
-            Err(Error::Degenerate(msg)) => assert!(msg.contains("fronto-parallel") || msg.contains("focal"), "{msg}"),
-            other => panic!("noise {noise}: expected Degenerate, got {other:?}"),
+            Err(e) if e.degenerate_reason().is_some() => {
+                let msg = e.degenerate_reason().unwrap_or_default();
+                assert!(msg.contains("fronto-parallel") || msg.contains("focal"), "{msg}");
+                if let Error::DegenerateSolve { partial, .. } = &e {
+                    // The partial result says where the solver stopped and what it could not determine.
+                    assert_eq!(partial.params.len(), cam.params.len());
+                    assert!(!partial.undetermined.is_empty() && partial.rms_px.is_finite(), "{partial:?}");
+                }
+            }
+            other => panic!("noise {noise}: expected a degenerate-data error, got {other:?}"),
         }
+    }
+}
+
+#[test]
+fn an_unobservable_focal_length_returns_the_partial_result() {
+    // Views that determine the principal point poorly and the focal length not at all: a distant, nearly
+    // fronto-parallel board with the closed form given as a start.
+    let cam = &cameras()[2];
+    let v = fronto_parallel(cam, 6, 0.2);
+    let mut opts = CalibOptions::new(cam.model, 640, 480);
+    opts.initial = Some(cam.params.clone());
+    match calibrate(&v, &opts) {
+        Err(Error::DegenerateSolve { reason, partial }) => {
+            assert!(reason.contains("focal") || reason.contains("determine"), "{reason}");
+            assert_eq!(partial.param_names.len(), cam.params.len());
+            assert!(!partial.undetermined.is_empty(), "{partial:?}");
+            assert!(partial.rms_px < 1.0, "{partial:?}");
+        }
+        other => panic!("expected DegenerateSolve, got {other:?}"),
     }
 }
 
