@@ -18,8 +18,20 @@
 //!   rms_px: 0.39
 //! ```
 //! Written with `serde-saphyr` (pure Rust, maintained, budgets against alias bombs; `serde_yaml` is archived).
-//! [`save`] writes atomically; [`load`] checks the version, the models and that every parameter is present and
-//! finite, naming the file in its errors.
+//! [`CalibrationFile::save`] writes atomically; [`CalibrationFile::load`] checks the version, the models and that
+//! every parameter is present and finite. Errors are [`Error::CalibFile`] holding a typed [`CalibFileError`] and,
+//! when there is one, the file's path.
+//!
+//! A consumer (a pose estimator, a rectifier) needs only this module and [`crate::camera`]:
+//! ```no_run
+//! # fn main() -> rigcal::Result<()> {
+//! use rigcal::calibfile::CalibrationFile;
+//! let cam = CalibrationFile::load("rig.yaml")?.camera("cam0")?;
+//! let px = cam.project(&nalgebra::Vector3::new(0.1, -0.05, 1.0));
+//! # let _ = px; Ok(())
+//! # }
+//! ```
+//! Files are made from calibrations by [`crate::pipeline`] (this module knows nothing of the solvers).
 
 use std::path::Path;
 use std::time::{SystemTime, UNIX_EPOCH};
@@ -29,7 +41,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::board::Board;
 use crate::camera::{Camera, ModelKind};
-use crate::error::{Error, Result};
+use crate::error::{CalibFileError, Error, Result};
 use crate::fsutil::write_atomic;
 use crate::rectify::{Layout, PixelRect, StereoRectification};
 use crate::synth::truth::ParamMap;
@@ -134,20 +146,20 @@ impl RectificationEntry {
         }
     }
 
-    fn validate(&self, cameras: &[CameraEntry]) -> Result<()> {
-        let pair = format!("rectification {}-{}", self.cam0, self.cam1);
+    fn check(&self, cameras: &[CameraEntry]) -> std::result::Result<(), CalibFileError> {
+        let (cam0, cam1) = (self.cam0.clone(), self.cam1.clone());
         for n in [&self.cam0, &self.cam1] {
             if !cameras.iter().any(|c| &c.name == n) {
-                return Err(Error::InvalidArgument(format!("{pair}: no camera is named '{n}'")));
+                return Err(CalibFileError::RectificationCamera { cam0, cam1, name: n.clone() });
             }
         }
         let values = self.r1.iter().flatten().chain(self.r2.iter().flatten()).chain(self.p1.iter().flatten());
         let values = values.chain(self.p2.iter().flatten()).chain(self.q.iter().flatten());
         if !values.chain(std::iter::once(&self.alpha)).all(|v| v.is_finite()) {
-            return Err(Error::InvalidArgument(format!("{pair}: a matrix entry is not finite")));
+            return Err(CalibFileError::RectificationNotFinite { cam0, cam1 });
         }
         if self.image_size[0] == 0 || self.image_size[1] == 0 {
-            return Err(Error::InvalidArgument(format!("{pair}: image size has no pixels")));
+            return Err(CalibFileError::RectificationEmpty { cam0, cam1 });
         }
         Ok(())
     }
@@ -220,27 +232,44 @@ impl CameraEntry {
         }
     }
 
-    /// The camera; errors name the camera.
+    /// The camera; errors ([`Error::CalibFile`]) name the camera.
     pub fn camera(&self) -> Result<Camera> {
-        let bad = |r: String| Error::InvalidArgument(format!("camera {}: {r}", self.name));
-        let model = ModelKind::from_name(&self.model).map_err(|e| bad(e.to_string()))?;
+        Ok(self.build()?)
+    }
+
+    fn build(&self) -> std::result::Result<Camera, CalibFileError> {
+        let camera = self.name.clone();
+        let model = ModelKind::from_name(&self.model).map_err(|e| match e {
+            Error::UnknownModel { known, .. } => {
+                CalibFileError::UnknownModel { camera: camera.clone(), model: self.model.clone(), known }
+            }
+            other => CalibFileError::InvalidCamera { camera: camera.clone(), source: Box::new(other) },
+        })?;
         let names = model.param_names();
         if let Some((n, _)) = self.params.0.iter().find(|(n, _)| !names.contains(&n.as_str())) {
-            return Err(bad(format!(
-                "model {} has no parameter '{n}' (its parameters: {})",
-                self.model,
-                names.join(" ")
-            )));
+            return Err(CalibFileError::UnknownParam {
+                camera,
+                model: self.model.clone(),
+                name: n.clone(),
+                known: names.join(" "),
+            });
         }
         let params = names
             .iter()
-            .map(|n| self.params.get(n).ok_or_else(|| bad(format!("parameter {n} of model {} is missing", self.model))))
-            .collect::<Result<Vec<f64>>>()?;
-        let [w, h] = self.image_size;
-        if w == 0 || h == 0 {
-            return Err(bad(format!("image size {w}x{h} has no pixels")));
+            .map(|n| {
+                self.params.get(n).ok_or_else(|| CalibFileError::MissingParam {
+                    camera: camera.clone(),
+                    model: self.model.clone(),
+                    name: n.to_string(),
+                })
+            })
+            .collect::<std::result::Result<Vec<f64>, _>>()?;
+        let [width, height] = self.image_size;
+        if width == 0 || height == 0 {
+            return Err(CalibFileError::EmptyImage { camera, width, height });
         }
-        Camera::new(model, params, w, h).map_err(|e| bad(e.to_string()))
+        Camera::new(model, params, width, height)
+            .map_err(|e| CalibFileError::InvalidCamera { camera, source: Box::new(e) })
     }
 }
 
@@ -252,100 +281,107 @@ impl ProvenanceBoard {
 }
 
 impl CalibrationFile {
-    /// The file of a mono calibration: one camera named `name`, with standard deviations and provenance.
-    pub fn from_calibration(cal: &crate::calib::Calibration, name: &str, board: Option<&Board>) -> Self {
-        CalibrationFile {
-            rigcal_calibration: SCHEMA_VERSION,
-            cameras: vec![CameraEntry::new(name, &cal.camera, Some(&cal.std), None)],
-            provenance: Provenance {
-                rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
-                date: utc_now(),
-                board: board.map(ProvenanceBoard::from_board),
-                views_used: cal.views_used(),
-                views_total: cal.views.len(),
-                rms_px: cal.rms_px,
-            },
-            rectification: Vec::new(),
+    /// Reads and checks a calibration file (errors name the file).
+    pub fn load(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+        if meta.len() > MAX_FILE_BYTES {
+            return Err(CalibFileError::TooLarge { bytes: meta.len(), limit: MAX_FILE_BYTES }.in_file(path));
         }
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        CalibrationFile::from_yaml(&text, path)
+    }
+
+    /// Checks the file and writes it atomically (nothing is written when a check fails).
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
+        let path = path.as_ref();
+        self.check().map_err(|e| e.in_file(path))?;
+        let text = self.yaml().map_err(|e| e.in_file(path))?;
+        write_atomic(path, text.as_bytes())
     }
 
     /// Checks the version and every camera.
     pub fn validate(&self) -> Result<()> {
+        Ok(self.check()?)
+    }
+
+    fn check(&self) -> std::result::Result<(), CalibFileError> {
         if self.rigcal_calibration != SCHEMA_VERSION {
-            return Err(Error::InvalidArgument(format!(
-                "schema version {} is not supported (this rigcal reads version {SCHEMA_VERSION})",
-                self.rigcal_calibration
-            )));
+            return Err(CalibFileError::UnsupportedSchema {
+                found: self.rigcal_calibration,
+                supported: SCHEMA_VERSION,
+            });
         }
         if self.cameras.is_empty() {
-            return Err(Error::InvalidArgument("no cameras".into()));
+            return Err(CalibFileError::NoCameras);
         }
         for (i, c) in self.cameras.iter().enumerate() {
-            c.camera()?;
+            c.build()?;
             if self.cameras[..i].iter().any(|o| o.name == c.name) {
-                return Err(Error::InvalidArgument(format!("two cameras are named '{}'", c.name)));
+                return Err(CalibFileError::DuplicateCamera(c.name.clone()));
             }
             if let Some(r) = &c.cam_from_rig {
                 if !r.r.iter().flatten().chain(&r.t).all(|v| v.is_finite()) {
-                    return Err(Error::InvalidArgument(format!("camera {}: cam_from_rig is not finite", c.name)));
+                    return Err(CalibFileError::NonFinitePose(c.name.clone()));
                 }
             }
         }
         for r in &self.rectification {
-            r.validate(&self.cameras)?;
+            r.check(&self.cameras)?;
         }
         Ok(())
     }
 
-    /// The camera named `name`.
+    /// The entry of the camera named `name` ([`CalibFileError::MissingCamera`] when there is none).
+    pub fn entry(&self, name: &str) -> Result<&CameraEntry> {
+        self.cameras.iter().find(|c| c.name == name).ok_or_else(|| {
+            CalibFileError::MissingCamera {
+                name: name.to_string(),
+                known: self.cameras.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", "),
+            }
+            .into()
+        })
+    }
+
+    /// The camera named `name`, ready to project and unproject.
     pub fn camera(&self, name: &str) -> Result<Camera> {
-        self.cameras
-            .iter()
-            .find(|c| c.name == name)
-            .ok_or_else(|| {
-                Error::InvalidArgument(format!(
-                    "no camera '{name}' (cameras: {})",
-                    self.cameras.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
-                ))
-            })?
-            .camera()
+        self.entry(name)?.camera()
+    }
+
+    /// The pose of the camera named `name` in the rig ([`CalibFileError::MissingPose`] when the file has none).
+    pub fn cam_from_rig(&self, name: &str) -> Result<Isometry3<f64>> {
+        let entry = self.entry(name)?;
+        let pose = entry.cam_from_rig.as_ref().ok_or_else(|| CalibFileError::MissingPose(name.to_string()))?;
+        Ok(pose.to_isometry())
     }
 
     /// The YAML text, headed by a comment.
     pub fn to_yaml(&self) -> Result<String> {
-        let body = serde_saphyr::to_string(self)
-            .map_err(|e| Error::InvalidArgument(format!("cannot write the calibration file: {e}")))?;
+        Ok(self.yaml()?)
+    }
+
+    fn yaml(&self) -> std::result::Result<String, CalibFileError> {
+        let body = serde_saphyr::to_string(self).map_err(|e| CalibFileError::Serialize(e.to_string()))?;
         Ok(format!("# rigcal calibration file (docs/file-format.md)\n{body}"))
     }
 
     /// Parses YAML text; `path` names the file in errors.
     pub fn from_yaml(text: &str, path: &Path) -> Result<Self> {
-        let file: CalibrationFile = serde_saphyr::from_str(text).map_err(|e| Error::Parse {
-            path: path.to_path_buf(),
-            reason: format!("not a rigcal calibration file: {e}"),
-        })?;
-        file.validate().map_err(|e| Error::Parse { path: path.to_path_buf(), reason: e.to_string() })?;
+        let file: CalibrationFile =
+            serde_saphyr::from_str(text).map_err(|e| CalibFileError::Syntax(e.to_string()).in_file(path))?;
+        file.check().map_err(|e| e.in_file(path))?;
         Ok(file)
     }
 }
 
-/// Reads and checks a calibration file.
+/// Reads and checks a calibration file: [`CalibrationFile::load`], kept for existing callers.
 pub fn load(path: &Path) -> Result<CalibrationFile> {
-    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
-    if meta.len() > MAX_FILE_BYTES {
-        return Err(Error::Parse {
-            path: path.to_path_buf(),
-            reason: format!("{} bytes is larger than the limit of {MAX_FILE_BYTES}", meta.len()),
-        });
-    }
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    CalibrationFile::from_yaml(&text, path)
+    CalibrationFile::load(path)
 }
 
-/// Checks and writes a calibration file atomically.
+/// Checks and writes a calibration file atomically: [`CalibrationFile::save`], kept for existing callers.
 pub fn save(path: &Path, file: &CalibrationFile) -> Result<()> {
-    file.validate().map_err(|e| Error::InvalidArgument(format!("{}: {e}", path.display())))?;
-    write_atomic(path, file.to_yaml()?.as_bytes())
+    file.save(path)
 }
 
 /// The current UTC time as `YYYY-MM-DDTHH:MM:SSZ`.

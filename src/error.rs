@@ -125,6 +125,223 @@ pub enum Error {
     /// A stereo pair that cannot be rectified (baseline too short, no common field of view, ...).
     #[error("stereo rectification: {0}")]
     Rectification(String),
+    /// A calibration file that cannot be read, checked or used; `path` names the file when there is one.
+    #[error("{}{source}", path_prefix(path.as_deref()))]
+    CalibFile {
+        /// The file, when the error comes from reading or writing one.
+        path: Option<PathBuf>,
+        /// What is wrong.
+        #[source]
+        source: CalibFileError,
+    },
+    /// A detection JSON (`rigcal detect --json`, `bench/opencv_detect.py`) that cannot be used.
+    #[error("{}: {source}", path.display())]
+    DetectionsFile {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        #[source]
+        source: DetectionsFileError,
+    },
+    /// A fixed-parameter specification (`NAME` or `NAME=VALUE`) that cannot be read.
+    #[error("--fix {spec}: {reason}")]
+    FixedParam {
+        /// What was given.
+        spec: String,
+        /// What is wrong.
+        reason: FixedParamError,
+    },
+    /// Two images of one camera that give the same frame id.
+    #[error("camera {camera}: {first} and {second} both give the frame id '{frame}' (see --match)")]
+    DuplicateFrame {
+        /// The camera's name.
+        camera: String,
+        /// The first image.
+        first: String,
+        /// The second image.
+        second: String,
+        /// Their frame id.
+        frame: String,
+    },
+    /// An output file whose folder does not exist.
+    #[error("{}: the folder {} does not exist", path.display(), folder.display())]
+    OutputFolder {
+        /// The output file.
+        path: PathBuf,
+        /// Its folder.
+        folder: PathBuf,
+    },
+}
+
+fn path_prefix(path: Option<&std::path::Path>) -> String {
+    path.map(|p| format!("{}: ", p.display())).unwrap_or_default()
+}
+
+/// What is wrong with a calibration file (`docs/file-format.md`), inside [`Error::CalibFile`].
+#[derive(Debug, thiserror::Error)]
+pub enum CalibFileError {
+    /// Larger than the limit.
+    #[error("{bytes} bytes is larger than the limit of {limit}")]
+    TooLarge {
+        /// The file's size.
+        bytes: u64,
+        /// The limit.
+        limit: u64,
+    },
+    /// Not YAML of the calibration file's form.
+    #[error("not a rigcal calibration file: {0}")]
+    Syntax(String),
+    /// A schema version this rigcal does not read.
+    #[error("schema version {found} is not supported (this rigcal reads version {supported})")]
+    UnsupportedSchema {
+        /// The file's version.
+        found: u32,
+        /// The version this rigcal reads.
+        supported: u32,
+    },
+    /// A file without cameras.
+    #[error("no cameras")]
+    NoCameras,
+    /// Two cameras with one name.
+    #[error("two cameras are named '{0}'")]
+    DuplicateCamera(String),
+    /// No camera of the name asked for.
+    #[error("no camera '{name}' (cameras: {known})")]
+    MissingCamera {
+        /// The name asked for.
+        name: String,
+        /// The file's camera names, comma-separated.
+        known: String,
+    },
+    /// A camera whose model is not in the registry.
+    #[error("camera {camera}: unknown camera model '{model}' (known: {known})")]
+    UnknownModel {
+        /// The camera's name.
+        camera: String,
+        /// The model given.
+        model: String,
+        /// The registry's names.
+        known: String,
+    },
+    /// A parameter the camera's model does not have.
+    #[error("camera {camera}: model {model} has no parameter '{name}' (its parameters: {known})")]
+    UnknownParam {
+        /// The camera's name.
+        camera: String,
+        /// The model's name.
+        model: String,
+        /// The parameter given.
+        name: String,
+        /// The model's parameter names.
+        known: String,
+    },
+    /// A parameter of the model that the camera lacks.
+    #[error("camera {camera}: parameter {name} of model {model} is missing")]
+    MissingParam {
+        /// The camera's name.
+        camera: String,
+        /// The model's name.
+        model: String,
+        /// The missing parameter.
+        name: String,
+    },
+    /// An image size without pixels.
+    #[error("camera {camera}: image size {width}x{height} has no pixels")]
+    EmptyImage {
+        /// The camera's name.
+        camera: String,
+        /// Width, pixels.
+        width: u32,
+        /// Height, pixels.
+        height: u32,
+    },
+    /// A camera the model refuses (a parameter that is not finite, ...).
+    #[error("camera {camera}: {source}")]
+    InvalidCamera {
+        /// The camera's name.
+        camera: String,
+        /// Why.
+        #[source]
+        source: Box<Error>,
+    },
+    /// A `cam_from_rig` with an entry that is not finite.
+    #[error("camera {0}: cam_from_rig is not finite")]
+    NonFinitePose(String),
+    /// A camera asked for without a `cam_from_rig`.
+    #[error("camera {0} has no cam_from_rig")]
+    MissingPose(String),
+    /// A rectification that names a camera the file does not have.
+    #[error("rectification {cam0}-{cam1}: no camera is named '{name}'")]
+    RectificationCamera {
+        /// The pair's first camera.
+        cam0: String,
+        /// The pair's second camera.
+        cam1: String,
+        /// The unknown name.
+        name: String,
+    },
+    /// A rectification with an entry that is not finite.
+    #[error("rectification {cam0}-{cam1}: a matrix entry is not finite")]
+    RectificationNotFinite {
+        /// The pair's first camera.
+        cam0: String,
+        /// The pair's second camera.
+        cam1: String,
+    },
+    /// A rectification whose image has no pixels.
+    #[error("rectification {cam0}-{cam1}: image size has no pixels")]
+    RectificationEmpty {
+        /// The pair's first camera.
+        cam0: String,
+        /// The pair's second camera.
+        cam1: String,
+    },
+    /// The YAML writer failed.
+    #[error("cannot write the calibration file: {0}")]
+    Serialize(String),
+}
+
+impl From<CalibFileError> for Error {
+    fn from(source: CalibFileError) -> Self {
+        Error::CalibFile { path: None, source }
+    }
+}
+
+impl CalibFileError {
+    /// This error, naming the file.
+    pub fn in_file(self, path: &std::path::Path) -> Error {
+        Error::CalibFile { path: Some(path.to_path_buf()), source: self }
+    }
+}
+
+/// What is wrong with a detection JSON, inside [`Error::DetectionsFile`].
+#[derive(Debug, thiserror::Error)]
+pub enum DetectionsFileError {
+    /// Not JSON of the detection report's form.
+    #[error("not a detection JSON: {0}")]
+    Syntax(String),
+    /// Detections of another board than the one asked for.
+    #[error("detections of a {found} board, not {expected}")]
+    OtherBoard {
+        /// The file's board.
+        found: String,
+        /// The board asked for.
+        expected: String,
+    },
+}
+
+/// What is wrong with a fixed-parameter specification, inside [`Error::FixedParam`].
+#[derive(Debug, thiserror::Error)]
+pub enum FixedParamError {
+    /// No parameter name.
+    #[error("no parameter name")]
+    NoName,
+    /// A value that is not a number.
+    #[error("'{0}' is not a number")]
+    NotANumber(String),
+    /// A value that is not finite.
+    #[error("the value must be finite")]
+    NotFinite,
 }
 
 impl Error {

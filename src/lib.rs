@@ -2,7 +2,10 @@
 //!
 //! ## Entry points
 //! - [`calib`]: mono calibration ([`calib::calibrate`]: Zhang's closed form, then Levenberg-Marquardt).
-//! - [`calibfile`]: the calibration file (YAML), [`calibfile::load`] and [`calibfile::save`] for every consumer.
+//! - [`pipeline`]: what the `rigcal` commands do, as a library: inputs, mono and rig calibration with their
+//!   reports and files, rectified images ([`pipeline::mono::run`], [`pipeline::rig::run`]).
+//! - [`calibfile`]: the calibration file (YAML) for every consumer:
+//!   `CalibrationFile::load(path)?.camera("cam0")?` ([`calibfile::CalibrationFile::load`]).
 //! - [`camera`]: the model registry ([`camera::MODELS`]) and [`camera::Camera`] (project, unproject, Jacobians).
 //! - [`board`]: checkerboard geometry ([`board::Board`]).
 //! - [`detect`]: the checkerboard corner detector ([`detect::detect_board`], [`detect::detect_files`]).
@@ -28,6 +31,7 @@ pub mod error;
 pub mod fsutil;
 pub mod imageio;
 pub mod imgproc;
+pub mod pipeline;
 pub mod rectify;
 pub mod synth;
 pub mod transform;

@@ -86,7 +86,7 @@ fn bad_files_are_refused_with_the_file_named() {
         let path = fixture(name);
         let err = load(&path).unwrap_err();
         let msg = err.to_string();
-        assert!(matches!(err, Error::Parse { .. }), "{name}: {msg}");
+        assert!(matches!(err, Error::CalibFile { .. }), "{name}: {msg}");
         assert!(msg.contains(name) && msg.contains(needle), "{name}: {msg}");
     }
 }

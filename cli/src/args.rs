@@ -50,3 +50,14 @@ pub fn parse_loss(s: &str) -> Result<Loss> {
     loss.check()?;
     Ok(loss)
 }
+
+/// Starts the worker threads of `--threads` (default: all cores).
+pub fn start_threads(threads: Option<usize>) -> Result<()> {
+    if let Some(t) = threads {
+        if t == 0 {
+            bail!("--threads must be at least 1");
+        }
+        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("cannot start the worker threads")?;
+    }
+    Ok(())
+}

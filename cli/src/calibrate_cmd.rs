@@ -6,11 +6,11 @@ use std::process::ExitCode;
 use anyhow::{bail, Context, Result};
 use clap::Parser;
 use rigcal::board::{Board, BoardSize};
-use rigcal::calib::report::ReportView;
-use rigcal::calib::{calibrate, views_from_detections, CalibOptions, CalibReport, Calibration, FixedParam};
-use rigcal::calibfile::{self, CalibrationFile};
+use rigcal::calib::{Calibration, FixedParam};
 use rigcal::camera::ModelKind;
-use rigcal::detect::{detect_files, DetectOptions, DetectionReport};
+use rigcal::detect::DetectOptions;
+use rigcal::pipeline::inputs::check_output_folders;
+use rigcal::pipeline::mono::{self, parse_fixed, MonoPlan, MonoSource};
 
 /// Calibrate one camera from images of a checkerboard, or from given corners.
 ///
@@ -85,91 +85,10 @@ pub struct Args {
     quiet: bool,
 }
 
-/// `println!` that ignores a closed stdout (`rigcal calibrate ... | head` must not panic).
-macro_rules! out {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stdout(), $($arg)*);
-    }};
-}
-
-fn parse_fixed(items: &[String]) -> Result<Vec<FixedParam>> {
-    items
-        .iter()
-        .filter(|s| !s.trim().is_empty())
-        .map(|s| match s.split_once('=') {
-            Some((n, v)) => {
-                let v: f64 = v.trim().parse().with_context(|| format!("--fix {s}: '{v}' is not a number"))?;
-                if !v.is_finite() {
-                    bail!("--fix {s}: the value must be finite");
-                }
-                Ok(FixedParam::at(n.trim(), v))
-            }
-            None => Ok(FixedParam::new(s.trim())),
-        })
-        .collect()
-}
-
-/// The fields of a detection JSON that calibration needs (`rigcal detect --json`, `bench/opencv_detect.py`).
-#[derive(serde::Deserialize)]
-struct DetectionsFile {
-    board: BoardSize,
-    images: Vec<DetectedImage>,
-}
-
-#[derive(serde::Deserialize)]
-struct DetectedImage {
-    file: String,
-    #[serde(default)]
-    width: usize,
-    #[serde(default)]
-    height: usize,
-    found: bool,
-    #[serde(default)]
-    corners: Vec<[f64; 2]>,
-    #[serde(default)]
-    note: Option<String>,
-    #[serde(default)]
-    error: Option<String>,
-}
-
-impl DetectionsFile {
-    fn into_report(self) -> DetectionReport {
-        DetectionReport {
-            board: self.board,
-            images: self
-                .images
-                .into_iter()
-                .map(|i| rigcal::detect::ImageDetection {
-                    file: i.file,
-                    width: i.width,
-                    height: i.height,
-                    found: i.found,
-                    corners: i.corners,
-                    ms: 0.0,
-                    load_ms: 0.0,
-                    note: i.note,
-                    error: i.error,
-                })
-                .collect(),
-        }
-    }
-}
-
 pub fn run(args: Args) -> Result<ExitCode> {
-    if let Some(t) = args.threads {
-        if t == 0 {
-            bail!("--threads must be at least 1");
-        }
-        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("cannot start the worker threads")?;
-    }
+    crate::args::start_threads(args.threads)?;
     // Output folders must exist before any work (and before either file is written).
-    for p in std::iter::once(&args.out).chain(args.report.as_ref()) {
-        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        if !dir.is_dir() {
-            bail!("{}: the folder {} does not exist", p.display(), dir.display());
-        }
-    }
+    check_output_folders(std::iter::once(args.out.as_path()).chain(args.report.as_deref()))?;
     let model = ModelKind::from_name(&args.model)?;
     let loss = args.loss.as_deref().map(crate::args::parse_loss).transpose()?;
     let mut fixed = parse_fixed(&args.fix)?;
@@ -178,92 +97,52 @@ pub fn run(args: Args) -> Result<ExitCode> {
         fixed.push(FixedParam::new("cx"));
         fixed.push(FixedParam::new("cy"));
     }
-    // The views.
-    let (views, missing, (w, h), board) = if !args.corners.is_empty() {
+    let size = args.size.as_deref().map(|s| crate::args::parse_size(s, 1)).transpose()?;
+    let source = if !args.corners.is_empty() {
         if !args.inputs.is_empty() {
             bail!("give either images or --corners, not both");
         }
         let Some(mp) = &args.model_points else { bail!("--corners needs --model-points") };
-        let (w, h) = crate::args::parse_size(args.size.as_deref().context("--corners needs --size WIDTHxHEIGHT")?, 1)?;
-        let views = rigcal::calib::corner_files::load_corner_views(&args.corners, mp)?;
-        (views, Vec::new(), (w, h), None)
+        if size.is_none() {
+            bail!("--corners needs --size WIDTHxHEIGHT");
+        }
+        MonoSource::Corners { files: args.corners.clone(), model_points: mp.clone() }
     } else {
-        let size = args.board.context("--board COLSxROWS is needed with images (or give --corners)")?;
+        let board_size = args.board.context("--board COLSxROWS is needed with images (or give --corners)")?;
         let square = args.square.context("--square METRES is needed with images")?;
-        let board = Board::new(size, square)?;
-        let report = match &args.detections {
+        let board = Board::new(board_size, square)?;
+        match &args.detections {
             Some(p) => {
                 if !args.inputs.is_empty() {
                     bail!("give either images or --detections, not both");
                 }
-                let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
-                let det: DetectionsFile =
-                    serde_json::from_str(&text).with_context(|| format!("{}: not a detection JSON", p.display()))?;
-                let det = det.into_report();
-                if det.board != size {
-                    bail!("{}: detections of a {} board, not {size}", p.display(), det.board);
-                }
-                det
+                MonoSource::Detections { path: p.clone(), board }
             }
             None => {
                 if args.inputs.is_empty() {
                     bail!("give image files or folders (or --corners, or --detections)");
                 }
-                detect_files(
-                    &args.inputs,
-                    size,
-                    &crate::args::refine_options(DetectOptions::precise(), args.refine_radius)?,
-                    &|_| {},
-                )?
+                let detect = crate::args::refine_options(DetectOptions::precise(), args.refine_radius)?;
+                MonoSource::Images { inputs: args.inputs.clone(), board, detect }
             }
-        };
-        let d = views_from_detections(&report, &board)?;
-        let (views, missing, wh) = (d.views, d.missing, (d.width, d.height));
-        let wh = match &args.size {
-            Some(s) => crate::args::parse_size(s, 1)?,
-            None => wh,
-        };
-        (views, missing, wh, Some(board))
-    };
-    let mut opts = CalibOptions::new(model, w, h);
-    opts.fixed = fixed;
-    opts.aspect = args.fix_aspect;
-    if let Some(l) = loss {
-        opts.loss = l;
-    }
-    opts.drop_outlier_views = !args.keep_outlier_views;
-    opts.drop_outlier_corners = args.drop_outlier_corners;
-    let cal = calibrate(&views, &opts)?;
-    let file = CalibrationFile::from_calibration(&cal, &args.name, board.as_ref());
-    let mut file = file;
-    file.provenance.views_total += missing.len();
-    // The report first: a calibration file is only written once its report is.
-    if let Some(path) = &args.report {
-        let mut report = CalibReport::new(&cal, &args.name);
-        for (f, note) in &missing {
-            report.views.push(ReportView {
-                file: f.clone(),
-                used: false,
-                outlier: false,
-                note: Some(note.clone()),
-                rms_px: None,
-                max_px: None,
-                corners: 0,
-                cam_from_board: None,
-                pose_std: None,
-                residuals: Vec::new(),
-                outlier_corners: Vec::new(),
-                dropped_corners: Vec::new(),
-            });
         }
-        report.views_total += missing.len();
-        let text = serde_json::to_string_pretty(&report)?;
-        rigcal::fsutil::write_atomic(path, text.as_bytes())?;
+    };
+    let mut plan = MonoPlan::new(source, model);
+    plan.size = size;
+    plan.fixed = fixed;
+    plan.aspect = args.fix_aspect;
+    if let Some(l) = loss {
+        plan.loss = l;
     }
-    calibfile::save(&args.out, &file)?;
-    print_summary(&cal, &missing, &args.out, args.report.as_deref(), args.quiet);
+    plan.drop_outlier_views = !args.keep_outlier_views;
+    plan.drop_outlier_corners = args.drop_outlier_corners;
+    plan.name = args.name.clone();
+    let outcome = mono::run(&plan)?;
+    // The report first: a calibration file is only written once its report is.
+    outcome.write(&args.out, args.report.as_deref())?;
+    print_summary(&outcome.calibration, &outcome.missing, &args.out, args.report.as_deref(), args.quiet);
     if let Some(t) = &args.truth {
-        print_truth(&cal, t)?;
+        print_truth(&outcome.calibration, t)?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use rigcal::board::BoardSize;
@@ -44,12 +44,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
-    if let Some(t) = args.threads {
-        if t == 0 {
-            bail!("--threads must be at least 1");
-        }
-        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("cannot start the worker threads")?;
-    }
+    crate::args::start_threads(args.threads)?;
     let files = rigcal::imageio::collect_image_files(&args.inputs)?;
     let bar = if args.quiet || files.len() < 2 {
         ProgressBar::hidden()
@@ -71,8 +66,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         crate::synth_cmd::print_truth_errors(&report, truth)?;
     }
     if let Some(path) = &args.json {
-        let text = serde_json::to_string_pretty(&report)?;
-        rigcal::fsutil::write_atomic(path, text.as_bytes())?;
+        rigcal::pipeline::detections::write_detections(path, &report)?;
     }
     let readable = report.images.iter().filter(|i| i.error.is_none()).count();
     if readable == 0 {
@@ -86,14 +80,14 @@ fn print_summary(report: &DetectionReport) {
         if let Some(e) = &img.error {
             eprintln!("skipped {e}");
         } else if !img.found {
-            println!("{}: not found ({})", img.file, img.note.as_deref().unwrap_or("no board"));
+            out!("{}: not found ({})", img.file, img.note.as_deref().unwrap_or("no board"));
         }
     }
     let n = report.images.len();
     let mut ms: Vec<f64> = report.images.iter().filter(|i| i.error.is_none()).map(|i| i.ms).collect();
     ms.sort_by(f64::total_cmp);
     let median = if ms.is_empty() { 0.0 } else { ms[ms.len() / 2] };
-    println!(
+    out!(
         "board {} found in {}/{} images ({} unreadable), median {:.1} ms per image",
         report.board,
         report.found_count(),

@@ -1,6 +1,15 @@
 //! `rigcal`: camera calibration from folders of checkerboard images. Thin: parse, build a checked plan, call the
 //! library, print.
 
+/// `println!` that ignores a closed stdout (`rigcal models | head -1` must not panic): every command prints
+/// through it.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 mod args;
 mod calibrate_cmd;
 mod detect_cmd;
@@ -49,7 +58,7 @@ fn main() -> ExitCode {
         Command::Stereo(a) => rig_cmd::run_stereo(a),
         Command::Models => {
             for m in rigcal::camera::MODELS {
-                println!("{:<20} {:<55} {}", m.name, m.params.join(" "), m.description);
+                out!("{:<20} {:<55} {}", m.name, m.params.join(" "), m.description);
             }
             Ok(ExitCode::SUCCESS)
         }

@@ -2,21 +2,17 @@
 //! across cameras by file name (or by the number in it).
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, ValueEnum};
-use nalgebra::Isometry3;
 use rigcal::board::{Board, BoardSize};
-use rigcal::calib::rig::{self, calibrate_rig, RigCalibration, RigCameraInput, RigOptions, RigView};
-use rigcal::calib::CalibOptions;
-use rigcal::calibfile::{self, CalibrationFile, CameraEntry, Provenance, ProvenanceBoard, RectificationEntry};
+use rigcal::calib::rig;
+use rigcal::calib::Loss;
 use rigcal::camera::ModelKind;
-use rigcal::detect::{detect_files, DetectOptions};
-use rigcal::rectify::{median_p95, rig_pair_epipolar, StereoRectification};
-use rigcal::synth::truth::ParamMap;
-use rigcal::transform::RigidFile;
+use rigcal::detect::DetectOptions;
+use rigcal::pipeline::{self, inputs::check_output_folders, rig::RigCameraPlan, rig::RigOutcome, rig::RigPlan};
 
 /// How the frames of different cameras are matched.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -93,340 +89,17 @@ pub struct StereoArgs {
     common: Common,
 }
 
-/// `println!` that ignores a closed stdout.
-macro_rules! out {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stdout(), $($arg)*);
-    }};
-}
-
-/// Whether `name` matches `pattern` (only `*` is special).
-fn wildcard(pattern: &str, name: &str) -> bool {
-    let parts: Vec<&str> = pattern.split('*').collect();
-    let (first, last) = (parts[0], parts[parts.len() - 1]);
-    if parts.len() == 1 {
-        return pattern == name;
-    }
-    if !name.starts_with(first) || !name[first.len()..].ends_with(last) || name.len() < first.len() + last.len() {
-        return false;
-    }
-    let mut rest = &name[first.len()..name.len() - last.len()];
-    for p in &parts[1..parts.len() - 1] {
-        match rest.find(p) {
-            Some(i) => rest = &rest[i + p.len()..],
-            None => return false,
+impl From<FrameMatch> for rig::FrameMatch {
+    fn from(m: FrameMatch) -> Self {
+        match m {
+            FrameMatch::Name => rig::FrameMatch::Name,
+            FrameMatch::Number => rig::FrameMatch::Number,
         }
     }
-    true
 }
 
-/// The image files of an input: a folder, a file, or a pattern with `*` in its file name.
-fn input_files(input: &str) -> Result<Vec<PathBuf>> {
-    let path = Path::new(input);
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
-    if !name.contains('*') {
-        return Ok(vec![path.to_path_buf()]);
-    }
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .with_context(|| format!("cannot read the folder {}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.is_file() && p.file_name().and_then(|n| n.to_str()).is_some_and(|n| wildcard(name, n)))
-        .collect();
-    if files.is_empty() {
-        bail!("{input}: no file matches");
-    }
-    files.sort();
-    Ok(files)
-}
-
-/// The frame id of an image file.
-fn frame_id(file: &str, how: FrameMatch) -> Result<String> {
-    let how = match how {
-        FrameMatch::Name => rig::FrameMatch::Name,
-        FrameMatch::Number => rig::FrameMatch::Number,
-    };
-    Ok(rig::frame_id(file, how)?)
-}
-
-/// A camera's views from its images; also the number of images and the list of images without a board.
-fn camera_input(
-    name: &str,
-    input: &str,
-    board: &Board,
-    model: ModelKind,
-    common: &Common,
-) -> Result<(RigCameraInput, usize, Vec<String>)> {
-    let files = input_files(input)?;
-    let det = crate::args::refine_options(DetectOptions::precise(), common.refine_radius)?;
-    let report = detect_files(&files, board.size(), &det, &|_| {}).with_context(|| format!("camera {name}"))?;
-    let detected =
-        rigcal::calib::views_from_detections(&report, board).with_context(|| format!("camera {name} ({input})"))?;
-    let missing = detected.missing.into_iter().map(|(file, _)| file).collect();
-    let (w, h) = (detected.width, detected.height);
-    let mut ids: BTreeMap<String, String> = BTreeMap::new();
-    let mut views = Vec::with_capacity(detected.views.len());
-    for view in detected.views {
-        let id = frame_id(&view.name, common.frame_match)?;
-        if let Some(other) = ids.insert(id.clone(), view.name.clone()) {
-            bail!("camera {name}: {other} and {} both give the frame id '{id}' (see --match)", view.name);
-        }
-        views.push(RigView { frame: id, view });
-    }
-    let mut options = CalibOptions::new(model, w, h);
-    if let Some(loss) = common.loss.as_deref() {
-        options.loss = crate::args::parse_loss(loss)?;
-    }
-    let input = RigCameraInput { name: name.to_string(), options, views };
-    Ok((input, report.images.len(), missing))
-}
-
-/// `{R, t}` in the report.
-#[derive(serde::Serialize)]
-struct ReportPose {
-    #[serde(rename = "R")]
-    r: [[f64; 3]; 3],
-    t: [f64; 3],
-}
-
-impl From<&Isometry3<f64>> for ReportPose {
-    fn from(iso: &Isometry3<f64>) -> Self {
-        let f = RigidFile::from(iso);
-        ReportPose { r: f.r, t: f.t }
-    }
-}
-
-#[derive(serde::Serialize)]
-struct ReportCamera {
-    name: String,
-    model: String,
-    width: u32,
-    height: u32,
-    params: ParamMap,
-    std: ParamMap,
-    cam_from_rig: ReportPose,
-    /// Rotation about the camera's axes (radians), translation (metres).
-    cam_from_rig_std: ReportStd,
-    rms_px: f64,
-    mono_rms_px: f64,
-    frames_used: usize,
-    corners_used: usize,
-    images: usize,
-    boards_not_found: Vec<String>,
-    views: Vec<ReportView>,
-}
-
-#[derive(serde::Serialize)]
-struct ReportStd {
-    rotation_rad: [f64; 3],
-    translation_m: [f64; 3],
-}
-
-#[derive(serde::Serialize)]
-struct ReportView {
-    file: String,
-    frame: String,
-    used: bool,
-    note: Option<String>,
-    mono_rms_px: Option<f64>,
-}
-
-#[derive(serde::Serialize)]
-struct ReportPair {
-    a: String,
-    b: String,
-    common_frames: usize,
-    rms_px: f64,
-    baseline_m: f64,
-    b_from_a: ReportPose,
-    rejected_estimates: usize,
-    /// Median of the rectified row differences of corresponding corners, pixels (null when not rectified).
-    epipolar_median_px: Option<f64>,
-    /// 95th percentile of the same.
-    epipolar_p95_px: Option<f64>,
-    /// Corners in those figures.
-    epipolar_corners: usize,
-}
-
-#[derive(serde::Serialize)]
-struct ReportInconsistent {
-    frame: String,
-    camera: String,
-    rms_px: f64,
-    median_px: f64,
-}
-
-#[derive(serde::Serialize)]
-struct ReportSolver {
-    loss: String,
-    iterations: usize,
-    converged: bool,
-    reason: String,
-    initial_rms_px: f64,
-    ms: f64,
-}
-
-#[derive(serde::Serialize)]
-struct RigReport {
-    rigcal_version: String,
-    rms_px: f64,
-    sigma_px: f64,
-    cameras: Vec<ReportCamera>,
-    pairs: Vec<ReportPair>,
-    /// Spanning-tree edges used for the start, camera names.
-    tree: Vec<[String; 2]>,
-    frames: usize,
-    /// Camera views of frames left out of the joint solve (they disagree with the other cameras' views).
-    inconsistent_views: Vec<ReportInconsistent>,
-    solver: ReportSolver,
-    warnings: Vec<String>,
-}
-
-fn param_map(names: &[&str], values: &[f64]) -> ParamMap {
-    ParamMap(names.iter().zip(values).map(|(n, v)| (n.to_string(), *v)).collect())
-}
-
-/// The rectification of every pair with common frames and its epipolar errors (`None` when it cannot be
-/// rectified; the reason goes to the warnings).
-struct PairRectification {
-    rect: Option<StereoRectification>,
-    epipolar: Option<(f64, f64)>,
-    corners: usize,
-}
-
-fn rectify_pairs(cal: &mut RigCalibration, inputs: &[RigCameraInput], alpha: f64) -> Vec<PairRectification> {
-    let mut out = Vec::new();
-    let mut warnings = Vec::new();
-    for p in &cal.pairs {
-        match rig_pair_epipolar(cal, inputs, p.a, p.b, alpha) {
-            Ok((rect, errors)) => {
-                out.push(PairRectification { rect: Some(rect), epipolar: median_p95(&errors), corners: errors.len() })
-            }
-            Err(e) => {
-                warnings.push(format!("pair {}-{}: {e}", cal.cameras[p.a].name, cal.cameras[p.b].name));
-                out.push(PairRectification { rect: None, epipolar: None, corners: 0 });
-            }
-        }
-    }
-    cal.warnings.extend(warnings);
-    out
-}
-
-fn build_report(
-    cal: &RigCalibration,
-    inputs: &[RigCameraInput],
-    counts: &[(usize, Vec<String>)],
-    rects: &[PairRectification],
-) -> RigReport {
-    let names: Vec<String> = cal.cameras.iter().map(|c| c.name.clone()).collect();
-    RigReport {
-        rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
-        rms_px: cal.rms_px,
-        sigma_px: cal.sigma_px,
-        cameras: cal
-            .cameras
-            .iter()
-            .zip(inputs)
-            .zip(counts)
-            .enumerate()
-            .map(|(ci, ((c, inp), (images, missing)))| {
-                let pn = c.camera.model.param_names();
-                let s = &c.cam_from_rig_std;
-                ReportCamera {
-                    name: c.name.clone(),
-                    model: c.camera.model.name().to_string(),
-                    width: c.camera.width,
-                    height: c.camera.height,
-                    params: param_map(pn, &c.camera.params),
-                    std: param_map(pn, &c.std),
-                    cam_from_rig: (&c.cam_from_rig).into(),
-                    cam_from_rig_std: ReportStd { rotation_rad: [s[0], s[1], s[2]], translation_m: [s[3], s[4], s[5]] },
-                    rms_px: c.rms_px,
-                    mono_rms_px: c.mono.rms_px,
-                    frames_used: c.frames_used,
-                    corners_used: c.corners_used,
-                    images: *images,
-                    boards_not_found: missing.clone(),
-                    views: inp
-                        .views
-                        .iter()
-                        .zip(&c.mono.views)
-                        .map(|(v, r)| {
-                            let left_out = cal.inconsistent_views.iter().find(|x| x.camera == ci && x.frame == v.frame);
-                            ReportView {
-                                file: v.view.name.clone(),
-                                frame: v.frame.clone(),
-                                used: r.used && left_out.is_none(),
-                                note: match left_out {
-                                    Some(x) => Some(format!(
-                                        "left out of the joint solve: disagrees with the other cameras' views of \
-                                         frame {} (RMS {:.3} px)",
-                                        x.frame, x.rms_px
-                                    )),
-                                    None => r.note.clone(),
-                                },
-                                mono_rms_px: r.rms_px,
-                            }
-                        })
-                        .collect(),
-                }
-            })
-            .collect(),
-        pairs: cal
-            .pairs
-            .iter()
-            .zip(rects)
-            .map(|(p, r)| ReportPair {
-                a: names[p.a].clone(),
-                b: names[p.b].clone(),
-                common_frames: p.common_frames,
-                rms_px: p.rms_px,
-                baseline_m: p.b_from_a.translation.vector.norm(),
-                b_from_a: (&p.b_from_a).into(),
-                rejected_estimates: p.rejected_estimates,
-                epipolar_median_px: r.epipolar.map(|e| e.0),
-                epipolar_p95_px: r.epipolar.map(|e| e.1),
-                epipolar_corners: r.corners,
-            })
-            .collect(),
-        tree: cal.tree.iter().map(|&(a, b)| [names[a].clone(), names[b].clone()]).collect(),
-        frames: cal.frames.len(),
-        inconsistent_views: cal
-            .inconsistent_views
-            .iter()
-            .map(|v| ReportInconsistent {
-                frame: v.frame.clone(),
-                camera: names[v.camera].clone(),
-                rms_px: v.rms_px,
-                median_px: v.median_px,
-            })
-            .collect(),
-        solver: ReportSolver {
-            loss: cal.loss.name(),
-            iterations: cal.iterations,
-            converged: cal.converged,
-            reason: cal.reason.clone(),
-            initial_rms_px: cal.initial_rms_px,
-            ms: cal.ms,
-        },
-        warnings: cal.warnings.clone(),
-    }
-}
-
-fn run_cameras(cameras: &[(String, String)], common: &Common) -> Result<ExitCode> {
-    if let Some(t) = common.threads {
-        if t == 0 {
-            bail!("--threads must be at least 1");
-        }
-        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("cannot start the worker threads")?;
-    }
-    for p in std::iter::once(&common.out).chain(common.report.as_ref()) {
-        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        if !dir.is_dir() {
-            bail!("{}: the folder {} does not exist", p.display(), dir.display());
-        }
-    }
+/// The checked plan of the flags: every camera with its model.
+fn plan(cameras: &[(String, String)], common: &Common) -> Result<RigPlan> {
     let model = ModelKind::from_name(&common.model)?;
     let mut models: BTreeMap<String, ModelKind> = BTreeMap::new();
     for item in &common.camera_model {
@@ -439,66 +112,37 @@ fn run_cameras(cameras: &[(String, String)], common: &Common) -> Result<ExitCode
         }
         models.insert(name.to_string(), ModelKind::from_name(m).with_context(|| format!("--camera-model '{item}'"))?);
     }
-    let board = Board::new(common.board, common.square)?;
-    let mut inputs = Vec::new();
-    let mut counts = Vec::new();
-    for (name, input) in cameras {
-        let model = models.get(name).copied().unwrap_or(model);
-        let (inp, images, missing) = camera_input(name, input, &board, model, common)?;
-        inputs.push(inp);
-        counts.push((images, missing));
-    }
-    // Frame names that match nowhere are the usual mistake: say so before the graph error.
-    let shared = inputs[1..].iter().any(|c| c.views.iter().any(|v| inputs[0].views.iter().any(|w| w.frame == v.frame)));
-    if !shared && common.frame_match == FrameMatch::Name {
-        out!(
-            "note: no file name of {} recurs in another camera; frames are matched by file name (without \
-             extension): for left01.jpg / right01.jpg use --match number",
-            inputs[0].name
-        );
-    }
-    if !(0.0..=1.0).contains(&common.alpha) {
-        bail!("--alpha {} is not in [0, 1]", common.alpha);
-    }
-    let mut rig_options = RigOptions::default();
-    if let Some(loss) = common.loss.as_deref() {
-        rig_options.loss = crate::args::parse_loss(loss)?;
-    }
-    let mut cal = calibrate_rig(&inputs, &rig_options)?;
-    let rects = rectify_pairs(&mut cal, &inputs, common.alpha);
-    let file = CalibrationFile {
-        rigcal_calibration: calibfile::SCHEMA_VERSION,
-        cameras: cal
-            .cameras
+    let plan = RigPlan {
+        cameras: cameras
             .iter()
-            .map(|c| CameraEntry::new(&c.name, &c.camera, Some(&c.std), Some(&c.cam_from_rig)))
-            .collect(),
-        provenance: Provenance {
-            rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
-            date: calibfile::utc_now(),
-            board: Some(ProvenanceBoard::from_board(&board)),
-            views_used: cal.cameras.iter().map(|c| c.frames_used).sum(),
-            views_total: counts.iter().map(|c| c.0).sum(),
-            rms_px: cal.rms_px,
-        },
-        rectification: cal
-            .pairs
-            .iter()
-            .zip(&rects)
-            .filter_map(|(p, r)| {
-                r.rect
-                    .as_ref()
-                    .map(|rect| RectificationEntry::new(&cal.cameras[p.a].name, &cal.cameras[p.b].name, rect))
+            .map(|(name, input)| RigCameraPlan {
+                name: name.clone(),
+                input: input.clone(),
+                model: models.get(name).copied().unwrap_or(model),
             })
             .collect(),
+        board: Board::new(common.board, common.square)?,
+        frame_match: common.frame_match.into(),
+        detect: crate::args::refine_options(DetectOptions::precise(), common.refine_radius)?,
+        loss: common.loss.as_deref().map(crate::args::parse_loss).transpose()?.unwrap_or(Loss::Squared),
+        alpha: common.alpha,
     };
-    if let Some(path) = &common.report {
-        let report = build_report(&cal, &inputs, &counts, &rects);
-        let text = serde_json::to_string_pretty(&report)?;
-        rigcal::fsutil::write_atomic(path, text.as_bytes())?;
+    plan.check()?;
+    Ok(plan)
+}
+
+fn run_cameras(cameras: &[(String, String)], common: &Common) -> Result<ExitCode> {
+    crate::args::start_threads(common.threads)?;
+    check_output_folders(std::iter::once(common.out.as_path()).chain(common.report.as_deref()))?;
+    let plan = plan(cameras, common)?;
+    let inputs = pipeline::rig::detect(&plan)?;
+    // Frame names that match nowhere are the usual mistake: say so before the graph error.
+    for n in &inputs.notices {
+        out!("note: {n}");
     }
-    calibfile::save(&common.out, &file)?;
-    print_summary(&cal, &counts, &rects);
+    let outcome = pipeline::rig::calibrate(&plan, inputs)?;
+    outcome.write(&common.out, common.report.as_deref())?;
+    print_summary(&outcome);
     match &common.report {
         Some(r) => out!("wrote {} and {}", common.out.display(), r.display()),
         None => out!("wrote {}", common.out.display()),
@@ -506,7 +150,8 @@ fn run_cameras(cameras: &[(String, String)], common: &Common) -> Result<ExitCode
     Ok(ExitCode::SUCCESS)
 }
 
-fn print_summary(cal: &RigCalibration, counts: &[(usize, Vec<String>)], rects: &[PairRectification]) {
+fn print_summary(outcome: &RigOutcome) {
+    let (cal, rects) = (&outcome.calibration, &outcome.pairs);
     out!(
         "calibrated a rig of {} cameras from {} frames in {:.1} ms: RMS {:.4} px ({} iterations, {})",
         cal.cameras.len(),
@@ -516,7 +161,8 @@ fn print_summary(cal: &RigCalibration, counts: &[(usize, Vec<String>)], rects: &
         cal.iterations,
         cal.reason
     );
-    for (c, (images, missing)) in cal.cameras.iter().zip(counts) {
+    for (c, counts) in cal.cameras.iter().zip(&outcome.images) {
+        let (images, missing) = (counts.images, &counts.boards_not_found);
         let t = c.cam_from_rig.translation.vector;
         let s = &c.cam_from_rig_std;
         out!(
@@ -586,22 +232,4 @@ pub fn run_rig(args: RigArgs) -> Result<ExitCode> {
 /// `rigcal stereo`.
 pub fn run_stereo(args: StereoArgs) -> Result<ExitCode> {
     run_cameras(&[("left".into(), args.left.clone()), ("right".into(), args.right.clone())], &args.common)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn wildcards_and_frame_ids() {
-        assert!(wildcard("left*.jpg", "left01.jpg"));
-        assert!(!wildcard("left*.jpg", "right01.jpg"));
-        assert!(wildcard("*", "x"));
-        assert!(wildcard("a*b*c", "aXbYc"));
-        assert!(!wildcard("ab*ba", "aba"));
-        assert_eq!(frame_id("images/left07.jpg", FrameMatch::Number).unwrap(), "7");
-        assert_eq!(frame_id("right7.png", FrameMatch::Number).unwrap(), "7");
-        assert_eq!(frame_id("cam0/0007.png", FrameMatch::Name).unwrap(), "0007");
-        assert!(frame_id("left.png", FrameMatch::Number).is_err());
-    }
 }

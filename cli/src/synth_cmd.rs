@@ -9,8 +9,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rigcal::board::{Board, BoardSize};
 use rigcal::camera::{Camera, ModelKind};
 use rigcal::detect::DetectionReport;
+use rigcal::pipeline::synth::{default_params, read_transforms};
 use rigcal::synth::{self, OutputFormat, RigCamera, SynthPlan, ViewSpec};
-use rigcal::transform::RigidFile;
 
 /// Render synthetic checkerboard views with exact ground truth.
 ///
@@ -90,30 +90,6 @@ pub struct Args {
     quiet: bool,
 }
 
-/// How far a file's R may be from a rotation (|R^T R - I|): rounded numbers are fine, and are re-orthonormalised.
-const ROTATION_TOL: f64 = 1e-3;
-
-/// Reads a JSON list of transforms in file form (`{"R": rows, "t": [x, y, z]}`).
-fn read_transforms(path: &Path) -> Result<Vec<nalgebra::Isometry3<f64>>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let list: Vec<RigidFile> = serde_json::from_str(&text).with_context(|| {
-        format!("{}: expected a JSON list of {{\"R\": 3x3 rows, \"t\": [x, y, z]}}", path.display())
-    })?;
-    if list.is_empty() {
-        bail!("{}: the list of transforms is empty", path.display());
-    }
-    for (i, t) in list.iter().enumerate() {
-        if t.r.iter().flatten().chain(&t.t).any(|v| !v.is_finite()) {
-            bail!("{}: transform {i} holds a value that is not a finite number", path.display());
-        }
-        let m = nalgebra::Matrix3::from_fn(|a, b| t.r[a][b]);
-        if (m.transpose() * m - nalgebra::Matrix3::identity()).norm() > ROTATION_TOL || m.determinant() < 0.0 {
-            bail!("{}: transform {i} has an R that is not a rotation matrix", path.display());
-        }
-    }
-    Ok(list.iter().map(RigidFile::to_isometry).collect())
-}
-
 /// Builds the checked plan from the flags.
 fn plan(args: &Args) -> Result<SynthPlan> {
     let mut plan = SynthPlan::default_mono();
@@ -124,24 +100,7 @@ fn plan(args: &Args) -> Result<SynthPlan> {
             .split(',')
             .map(|v| v.trim().parse::<f64>().with_context(|| format!("--params: '{v}' is not a number")))
             .collect::<Result<Vec<_>>>()?,
-        None if model == ModelKind::KannalaBrandt => {
-            // The fisheye of ../shared/data/ros-fisheye-8x6 (OpenCV fisheye fit, 800x503), scaled to the size.
-            let (sx, sy) = (w as f64 / 800.0, h as f64 / 503.0);
-            vec![290.11 * sx, 289.29 * sx, 400.01 * sx, 274.07 * sy, -0.0321, -0.0181, 0.0011, 0.0013]
-        }
-        None => {
-            let d = &plan.cameras[0].camera;
-            let (sx, sy) = (w as f64 / d.width as f64, h as f64 / d.height as f64);
-            let mut p = vec![0.0; model.num_params()];
-            p[0] = d.params[0] * sx;
-            p[1] = d.params[1] * sx;
-            p[2] = d.params[2] * sx;
-            p[3] = d.params[3] * sy;
-            for (name, v) in model.param_names().iter().zip(p.iter_mut()).skip(4) {
-                *v = d.param(name).unwrap_or(0.0);
-            }
-            p
-        }
+        None => default_params(model, w, h),
     };
     let camera = Camera::new(model, params, w, h)?;
     let rig = match &args.rig {
@@ -185,7 +144,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let progress = |done: usize, _total: usize| bar.set_position(done as u64);
     let summary = synth::render_set_with_progress(&plan, &args.out, &progress)?;
     bar.finish_and_clear();
-    println!(
+    out!(
         "rendered {} views x {} camera(s) into {} ({} images show every corner); ground truth in {}",
         summary.views,
         summary.cameras,
@@ -200,7 +159,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
 pub fn print_truth_errors(report: &DetectionReport, truth_path: &Path) -> Result<()> {
     let truth = synth::load_truth(truth_path)?;
     let stats = rigcal::detect::compare_with_truth(report, &truth, truth_path)?;
-    println!(
+    out!(
         "against {}: {} of {} images with a full board matched, {} corners: median {:.4} px, mean {:.4}, 95th percentile {:.4}, max {:.4}",
         truth_path.display(),
         stats.images_matched,
@@ -212,7 +171,7 @@ pub fn print_truth_errors(report: &DetectionReport, truth_path: &Path) -> Result
         stats.max
     );
     if stats.misordered > 0 {
-        println!("{} image(s) had their corners in a different order than the ground truth", stats.misordered);
+        out!("{} image(s) had their corners in a different order than the ground truth", stats.misordered);
     }
     Ok(())
 }

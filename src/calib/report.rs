@@ -127,6 +127,26 @@ pub struct ReportSolver {
     pub loss: String,
 }
 
+impl ReportView {
+    /// The entry of an input that gave no view (an image where no board was found): unused, with `note`.
+    pub fn not_used(file: &str, note: &str) -> Self {
+        ReportView {
+            file: file.to_string(),
+            used: false,
+            outlier: false,
+            note: Some(note.to_string()),
+            rms_px: None,
+            max_px: None,
+            corners: 0,
+            cam_from_board: None,
+            pose_std: None,
+            residuals: Vec::new(),
+            outlier_corners: Vec::new(),
+            dropped_corners: Vec::new(),
+        }
+    }
+}
+
 impl CalibReport {
     /// The report of a calibration, its camera named `name`.
     pub fn new(cal: &Calibration, name: &str) -> Self {

@@ -1,0 +1,57 @@
+//! Calibration files made from calibrations (the format and its checks are [`crate::calibfile`]).
+
+use crate::board::Board;
+use crate::calib::rig::RigCalibration;
+use crate::calib::Calibration;
+use crate::calibfile::{utc_now, CalibrationFile, CameraEntry, Provenance, ProvenanceBoard, RectificationEntry};
+use crate::rectify::StereoRectification;
+
+/// Provenance stamped now by this version of rigcal.
+fn provenance(board: Option<&Board>, views_used: usize, views_total: usize, rms_px: f64) -> Provenance {
+    Provenance {
+        rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
+        date: utc_now(),
+        board: board.map(ProvenanceBoard::from_board),
+        views_used,
+        views_total,
+        rms_px,
+    }
+}
+
+/// The file of a mono calibration: one camera named `name`, with standard deviations and provenance;
+/// `views_without_board` images that gave no view count among the views given.
+pub fn mono_file(cal: &Calibration, name: &str, board: Option<&Board>, views_without_board: usize) -> CalibrationFile {
+    CalibrationFile {
+        rigcal_calibration: crate::calibfile::SCHEMA_VERSION,
+        cameras: vec![CameraEntry::new(name, &cal.camera, Some(&cal.std), None)],
+        provenance: provenance(board, cal.views_used(), cal.views.len() + views_without_board, cal.rms_px),
+        rectification: Vec::new(),
+    }
+}
+
+/// The file of a rig calibration: every camera with its standard deviations and `cam_from_rig`, the pairs'
+/// rectifications (`rects[i]` of `cal.pairs[i]`, `None` for a pair not rectified) and `images` images given.
+pub fn rig_file(
+    cal: &RigCalibration,
+    board: &Board,
+    images: usize,
+    rects: &[Option<&StereoRectification>],
+) -> CalibrationFile {
+    CalibrationFile {
+        rigcal_calibration: crate::calibfile::SCHEMA_VERSION,
+        cameras: cal
+            .cameras
+            .iter()
+            .map(|c| CameraEntry::new(&c.name, &c.camera, Some(&c.std), Some(&c.cam_from_rig)))
+            .collect(),
+        provenance: provenance(Some(board), cal.cameras.iter().map(|c| c.frames_used).sum(), images, cal.rms_px),
+        rectification: cal
+            .pairs
+            .iter()
+            .zip(rects)
+            .filter_map(|(p, r)| {
+                r.map(|rect| RectificationEntry::new(&cal.cameras[p.a].name, &cal.cameras[p.b].name, rect))
+            })
+            .collect(),
+    }
+}

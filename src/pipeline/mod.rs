@@ -1,0 +1,59 @@
+//! The calibration pipeline as a library: what the `rigcal` commands do between parsing their flags and printing.
+//!
+//! - [`inputs`]: image inputs (folders, files, `*` patterns), frame ids of a rig's images, output folders.
+//! - [`detections`]: the lenient reader of detection JSON files (`rigcal detect --json`, `bench/opencv_detect.py`).
+//! - [`mono`]: one camera from images, a detection JSON or corner files ([`mono::MonoPlan`] -> [`mono::run`]),
+//!   with its report and calibration file ([`mono::MonoOutcome::write`]).
+//! - [`rig`]: a rig of cameras from folders of images ([`rig::RigPlan`] -> [`rig::run`]), every pair rectified
+//!   with its epipolar errors, the rig report ([`rig::RigReport`]) and the rig calibration file.
+//! - [`files`]: calibration files made from calibrations (the file format itself is [`crate::calibfile`]).
+//! - [`rectify`]: rectified images of a pair of a calibration file's cameras ([`rectify::RectifyPlan`]).
+//! - [`synth`]: inputs of the renderer (transform lists, the default camera of a model and size).
+//!
+//! Every function returns the library's typed [`crate::Error`]; outputs are written atomically, the report
+//! before the calibration file, so that an error leaves no partial output.
+//!
+//! ```no_run
+//! # fn main() -> rigcal::Result<()> {
+//! use rigcal::board::Board;
+//! use rigcal::camera::ModelKind;
+//! use rigcal::detect::DetectOptions;
+//! use rigcal::pipeline::mono::{self, MonoPlan, MonoSource};
+//! let board = Board::new("9x6".parse()?, 0.03)?;
+//! let source = MonoSource::Images { inputs: vec!["calib_sets/default".into()], board, detect: DetectOptions::precise() };
+//! let outcome = mono::run(&MonoPlan::new(source, ModelKind::PinholeRadtan5))?;
+//! outcome.write("camera.yaml".as_ref(), Some("report.json".as_ref()))?;
+//! println!("RMS {:.4} px", outcome.calibration.rms_px);
+//! # Ok(())
+//! # }
+//! ```
+
+pub mod detections;
+pub mod files;
+pub mod inputs;
+pub mod mono;
+pub mod rectify;
+pub mod rig;
+pub mod synth;
+
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::calibfile::CalibrationFile;
+use crate::error::{Error, Result};
+use crate::fsutil::write_atomic;
+
+/// Writes a JSON report (when `report` is given) and then the calibration file, each atomically: the file is
+/// only written once its report is, and a failed check of the file leaves neither.
+pub fn write_outputs<R: Serialize>(file: &CalibrationFile, out: &Path, report: Option<(&Path, &R)>) -> Result<()> {
+    file.validate().map_err(|e| match e {
+        Error::CalibFile { path: None, source } => source.in_file(out),
+        other => other,
+    })?;
+    if let Some((path, report)) = report {
+        let text = serde_json::to_string_pretty(report).map_err(|e| Error::io(path, std::io::Error::other(e)))?;
+        write_atomic(path, text.as_bytes())?;
+    }
+    file.save(out)
+}
