@@ -5,21 +5,12 @@ use std::path::{Path, PathBuf};
 use std::process::Output;
 
 mod common;
-use common::{rigcal, text};
+use common::{assert_no_panic, fixture, rigcal, text};
 
 use nalgebra::{Point3, Vector2};
 use rigcal::board::Board;
 use rigcal::camera::{Camera, ModelKind};
 use rigcal::synth::generate_poses;
-
-fn fixture(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/calib").join(p)
-}
-
-fn assert_no_panic(o: &Output) {
-    let t = text(o);
-    assert!(!t.contains("panicked") && !t.contains("RUST_BACKTRACE"), "panic: {t}");
-}
 
 fn camera() -> Camera {
     Camera::new(
@@ -88,14 +79,14 @@ fn corner_files_calibrate_and_the_report_has_its_stable_fields() {
 
 #[test]
 fn bad_corner_files_name_the_file_and_line() {
-    let model = fixture("corners/model.txt");
+    let model = fixture("calib/corners/model.txt");
     for (file, needle) in [
         ("missing_number.txt", "line 2: 5 numbers"),
         ("nan.txt", "line 2: 'NaN' is not a finite number"),
         ("not_a_number.txt", "line 2: '3x1' is not a number"),
         ("wrong_count.txt", "4 points, but the model file"),
     ] {
-        let path = fixture(&format!("corners/{file}"));
+        let path = fixture(&format!("calib/corners/{file}"));
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("camera.yaml");
         let o = rigcal(&[

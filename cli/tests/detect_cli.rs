@@ -5,16 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::Output;
 
 mod common;
-use common::{rigcal, text};
-
-fn fixture(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures").join(p)
-}
-
-fn assert_no_panic(o: &Output) {
-    let t = text(o);
-    assert!(!t.contains("panicked") && !t.contains("RUST_BACKTRACE"), "panic: {t}");
-}
+use common::{assert_no_panic, default_set, fixture, rigcal, text};
 
 #[test]
 fn each_bad_file_is_named_with_its_reason() {
@@ -71,7 +62,7 @@ fn bad_board_specs_are_refused() {
 #[test]
 fn a_bad_file_among_good_ones_is_skipped_and_reported() {
     let dir = tempfile::tempdir().unwrap();
-    let good = Path::new(env!("CARGO_MANIFEST_DIR")).join("../calib_sets/default");
+    let good = default_set("");
     let mut n_good = 0;
     for e in std::fs::read_dir(&good).unwrap() {
         let p = e.unwrap().path();
@@ -97,7 +88,7 @@ fn a_bad_file_among_good_ones_is_skipped_and_reported() {
 
 #[test]
 fn json_output_follows_the_documented_schema() {
-    let good = Path::new(env!("CARGO_MANIFEST_DIR")).join("../calib_sets/default/view_000.png");
+    let good = default_set("view_000.png");
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("d.json");
     let o = rigcal(&["detect", good.to_str().unwrap(), "--board", "9x6", "--json", out.to_str().unwrap()]);
@@ -128,7 +119,7 @@ fn unwritable_json_path_fails_without_leaving_a_file() {
 
 #[test]
 fn precise_flag_gives_the_corners_calibrate_detects() {
-    let good = Path::new(env!("CARGO_MANIFEST_DIR")).join("../calib_sets/default/view_000.png");
+    let good = default_set("view_000.png");
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("d.json");
     let o = rigcal(&["detect", good.to_str().unwrap(), "--board", "9x6", "--precise", "--json", out.to_str().unwrap()]);

@@ -2,16 +2,13 @@
 //! figures; bad input.
 
 mod common;
-use common::{rigcal, text};
+use common::{render_rig, rigcal, text};
 
 #[test]
 fn rendered_pair_is_rectified() {
     let dir = tempfile::tempdir().unwrap();
-    let set = dir.path().join("set");
+    let set = render_rig(dir.path(), 5, 3, 2);
     let s = set.to_str().unwrap();
-    let o =
-        rigcal(&["synth", "-o", s, "--cameras", "2", "--views", "5", "--seed", "3", "--subsamples", "2", "--quiet"]);
-    assert!(o.status.success(), "{}", text(&o));
     let rig = dir.path().join("rig.yaml");
     let report = dir.path().join("report.json");
     let (c0, c1) = (format!("{s}/cam0"), format!("{s}/cam1"));

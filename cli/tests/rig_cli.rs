@@ -1,16 +1,13 @@
 //! `rigcal rig` and `rigcal stereo` as a user runs them: a rendered rig, the file and report, and bad input.
 
 mod common;
-use common::{rigcal, text};
+use common::{render_rig, rigcal, text};
 
 #[test]
 fn rendered_rig_calibrates_and_writes_file_and_report() {
     let dir = tempfile::tempdir().unwrap();
-    let set = dir.path().join("set");
+    let set = render_rig(dir.path(), 5, 3, 2);
     let s = set.to_str().unwrap();
-    let o =
-        rigcal(&["synth", "-o", s, "--cameras", "2", "--views", "5", "--seed", "3", "--subsamples", "2", "--quiet"]);
-    assert!(o.status.success(), "{}", text(&o));
     let out = dir.path().join("rig.yaml");
     let report = dir.path().join("report.json");
     let (c0, c1) = (format!("{s}/cam0"), format!("{s}/cam1"));
@@ -68,11 +65,8 @@ fn rendered_rig_calibrates_and_writes_file_and_report() {
 #[test]
 fn bad_rig_input_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let set = dir.path().join("set");
+    let set = render_rig(dir.path(), 4, 5, 1);
     let s = set.to_str().unwrap();
-    let o =
-        rigcal(&["synth", "-o", s, "--cameras", "2", "--views", "4", "--seed", "5", "--subsamples", "1", "--quiet"]);
-    assert!(o.status.success(), "{}", text(&o));
     let out = dir.path().join("rig.yaml");
     let o = rigcal(&[
         "rig",

@@ -89,7 +89,7 @@ mod tests {
         let path = dir.path().join("det.json");
         std::fs::write(
             &path,
-            r#"{"board": "3x2", "images": [{"file": "a.png", "width": 64, "height": 48, "found": true,
+            r#"{"board": {"cols": 3, "rows": 2}, "images": [{"file": "a.png", "width": 64, "height": 48, "found": true,
                 "corners": [[1,2],[3,4],[5,6],[7,8],[9,10],[11,12]]}, {"file": "b.png", "found": false}]}"#,
         )
         .unwrap();

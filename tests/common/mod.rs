@@ -18,35 +18,30 @@ pub fn data_dir(set: &str) -> Option<PathBuf> {
     }
 }
 
-/// The OpenCV stereo sample (`opencv-stereo-9x6`) as rig inputs: `left*` and `right*` detected with the precise
-/// preset, frames matched by the number in the file name. `None` (with a notice) when the data is absent.
+/// The OpenCV stereo sample (`opencv-stereo-9x6`) as rig inputs, made by the pipeline as `rigcal stereo
+/// 'images/left*' 'images/right*' --match number` makes them: detected with the precise preset, frames matched by
+/// the number in the file name. `None` (with a notice) when the data is absent.
 pub fn opencv_stereo_rig_inputs() -> Option<Vec<rigcal::calib::rig::RigCameraInput>> {
-    use rigcal::calib::rig::{frame_id, FrameMatch, RigCameraInput, RigView};
-    use rigcal::calib::{views_from_detections, CalibOptions};
-    use rigcal::detect::{detect_files, DetectOptions};
+    use rigcal::calib::rig::FrameMatch;
+    use rigcal::pipeline::rig::{detect, RigCameraPlan, RigPlan};
     let dir = data_dir("opencv-stereo-9x6")?;
-    let board = rigcal::board::Board::new("9x6".parse().unwrap(), 0.03).unwrap();
-    let mut inputs = Vec::new();
-    for side in ["left", "right"] {
-        let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join("images"))
-            .unwrap()
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with(side)))
-            .collect();
-        files.sort();
-        let report = detect_files(&files, board.size(), &DetectOptions::precise(), &|_| {}).unwrap();
-        let views: Vec<RigView> = views_from_detections(&report, &board)
-            .unwrap()
-            .views
-            .into_iter()
-            .map(|view| RigView { frame: frame_id(&view.name, FrameMatch::Number).unwrap(), view })
-            .collect();
-        assert_eq!(views.len(), 13, "{side}");
-        inputs.push(RigCameraInput {
-            name: side.into(),
-            options: CalibOptions::new(rigcal::camera::ModelKind::PinholeRadtan5, 640, 480),
-            views,
-        });
+    let camera = |side: &str| RigCameraPlan {
+        name: side.into(),
+        input: dir.join("images").join(format!("{side}*")).to_str().unwrap().to_string(),
+        model: rigcal::camera::ModelKind::PinholeRadtan5,
+    };
+    let plan = RigPlan {
+        cameras: vec![camera("left"), camera("right")],
+        board: rigcal::board::Board::new("9x6".parse().unwrap(), 0.03).unwrap(),
+        frame_match: FrameMatch::Number,
+        detect: rigcal::detect::DetectOptions::precise(),
+        loss: rigcal::calib::Loss::Squared,
+        alpha: 0.0,
+    };
+    let inputs = detect(&plan).unwrap();
+    for c in &inputs.cameras {
+        assert_eq!(c.views.len(), 13, "{}", c.name);
+        assert_eq!((c.options.width, c.options.height), (640, 480), "{}", c.name);
     }
-    Some(inputs)
+    Some(inputs.cameras)
 }
