@@ -1,8 +1,7 @@
 //! `rigcal calibrate` as a user runs it (issue 3): corner files, the report's stable fields, bad corner files
 //! named with their line, an unwritable output path leaving no file, and degenerate data explained.
 
-use std::path::{Path, PathBuf};
-use std::process::Output;
+use std::path::Path;
 
 mod common;
 use common::{assert_no_panic, fixture, rigcal, text};

@@ -1,9 +1,6 @@
 //! `rigcal detect` as a user runs it: bad inputs (issue 2, item 4) give a clear message naming the file and the
 //! reason, a non-zero exit where nothing usable remains, and no panic; one bad file in a folder is skipped.
 
-use std::path::{Path, PathBuf};
-use std::process::Output;
-
 mod common;
 use common::{assert_no_panic, default_set, fixture, rigcal, text};
 
@@ -127,7 +124,8 @@ fn precise_flag_gives_the_corners_calibrate_detects() {
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     let cli: Vec<[f64; 2]> = serde_json::from_value(r["images"][0]["corners"].clone()).unwrap();
     let opts = rigcal::detect::DetectOptions::precise();
-    let lib = rigcal::detect::detect_files(&[good.clone()], "9x6".parse().unwrap(), &opts, &|_| {}).unwrap();
+    let lib =
+        rigcal::detect::detect_files(std::slice::from_ref(&good), "9x6".parse().unwrap(), &opts, &|_| {}).unwrap();
     assert_eq!(cli.len(), 54);
     assert_eq!(cli, lib.images[0].corners, "rigcal detect --precise must reproduce DetectOptions::precise");
     let fast = rigcal::detect::detect_files(&[good], "9x6".parse().unwrap(), &Default::default(), &|_| {}).unwrap();
