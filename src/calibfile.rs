@@ -31,7 +31,7 @@
 //! # let _ = px; Ok(())
 //! # }
 //! ```
-//! Files are made from calibrations by [`crate::pipeline`] (this module knows nothing of the solvers).
+//! Files are made from calibrations by `rigcal::pipeline::files` (this module knows nothing of the solvers).
 
 use std::path::Path;
 use std::time::{SystemTime, UNIX_EPOCH};
