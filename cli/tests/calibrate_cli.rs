@@ -71,7 +71,7 @@ fn corner_files_calibrate_and_the_report_has_its_stable_fields() {
         assert!(v["rms_px"].as_f64().unwrap() < 1e-6);
         assert_eq!(v["residuals"].as_array().unwrap().len(), 54);
     }
-    let file = rigcal::calibfile::load(&out).unwrap();
+    let file = rigcal::calibfile::CalibrationFile::load(&out).unwrap();
     assert_eq!(file.cameras[0].name, "cam0");
     assert_eq!(file.provenance.views_used, 6);
 }

@@ -33,7 +33,7 @@ fn rendered_pair_is_rectified() {
     let median = r["pairs"][0]["epipolar_median_px"].as_f64().unwrap();
     let p95 = r["pairs"][0]["epipolar_p95_px"].as_f64().unwrap();
     assert!(median >= 0.0 && median <= p95 && p95 < 0.5, "{median} {p95}");
-    let file = rigcal::calibfile::load(&rig).unwrap();
+    let file = rigcal::calibfile::CalibrationFile::load(&rig).unwrap();
     assert_eq!(file.rectification.len(), 1);
     assert_eq!((file.rectification[0].cam0.as_str(), file.rectification[0].cam1.as_str()), ("left", "right"));
 

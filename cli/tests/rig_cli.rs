@@ -21,7 +21,7 @@ fn rendered_rig_calibrates_and_writes_file_and_report() {
     let o = stereo(out_s, &["--report", report_s]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("pair left-right"), "{}", text(&o));
-    let file = rigcal::calibfile::load(&out).unwrap();
+    let file = rigcal::calibfile::CalibrationFile::load(&out).unwrap();
     assert_eq!(file.cameras.len(), 2);
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     let truth: serde_json::Value =
