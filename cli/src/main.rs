@@ -1,6 +1,15 @@
 //! `rigcal`: camera calibration from folders of checkerboard images. Thin: parse, build a checked plan, call the
 //! library, print.
 
+/// `println!` that ignores a closed stdout (`rigcal models | head -1` must not panic): every command prints
+/// through it.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 mod args;
 mod calibrate_cmd;
 mod detect_cmd;
@@ -49,7 +58,7 @@ fn main() -> ExitCode {
         Command::Stereo(a) => rig_cmd::run_stereo(a),
         Command::Models => {
             for m in rigcal::camera::MODELS {
-                println!("{:<20} {:<55} {}", m.name, m.params.join(" "), m.description);
+                out!("{:<20} {:<55} {}", m.name, m.params.join(" "), m.description);
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -57,9 +66,15 @@ fn main() -> ExitCode {
     match result {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e}");
+            // A library error's message holds its cause's: print a cause only when it says more.
+            let mut shown = e.to_string();
+            eprintln!("error: {shown}");
             for cause in e.chain().skip(1) {
-                eprintln!("  caused by: {cause}");
+                let text = cause.to_string();
+                if !shown.contains(&text) {
+                    eprintln!("  caused by: {text}");
+                }
+                shown = text;
             }
             ExitCode::from(2)
         }

@@ -2,16 +2,13 @@
 //! figures; bad input.
 
 mod common;
-use common::{rigcal, text};
+use common::{render_rig, rigcal, text};
 
 #[test]
 fn rendered_pair_is_rectified() {
     let dir = tempfile::tempdir().unwrap();
-    let set = dir.path().join("set");
+    let set = render_rig(dir.path(), 5, 3, 2);
     let s = set.to_str().unwrap();
-    let o =
-        rigcal(&["synth", "-o", s, "--cameras", "2", "--views", "5", "--seed", "3", "--subsamples", "2", "--quiet"]);
-    assert!(o.status.success(), "{}", text(&o));
     let rig = dir.path().join("rig.yaml");
     let report = dir.path().join("report.json");
     let (c0, c1) = (format!("{s}/cam0"), format!("{s}/cam1"));
@@ -36,7 +33,7 @@ fn rendered_pair_is_rectified() {
     let median = r["pairs"][0]["epipolar_median_px"].as_f64().unwrap();
     let p95 = r["pairs"][0]["epipolar_p95_px"].as_f64().unwrap();
     assert!(median >= 0.0 && median <= p95 && p95 < 0.5, "{median} {p95}");
-    let file = rigcal::calibfile::load(&rig).unwrap();
+    let file = rigcal::calibfile::CalibrationFile::load(&rig).unwrap();
     assert_eq!(file.rectification.len(), 1);
     assert_eq!((file.rectification[0].cam0.as_str(), file.rectification[0].cam1.as_str()), ("left", "right"));
 
