@@ -122,6 +122,17 @@ pub enum Error {
         /// Names of the cameras reached from camera 0 (camera 0 first).
         connected: String,
     },
+    /// A camera whose model is not central (its rays have their own origins) given to an operation that needs one
+    /// centre of projection (rectification, maps to a pinhole).
+    #[error("{what} needs a central camera model: camera {camera} has model {model}, which is not central")]
+    NotCentral {
+        /// What could not be done.
+        what: &'static str,
+        /// The camera's name (or its role, such as "0" of a pair).
+        camera: String,
+        /// The camera's model.
+        model: &'static str,
+    },
     /// A stereo pair that cannot be rectified (baseline too short, no common field of view, ...).
     #[error("stereo rectification: {0}")]
     Rectification(String),

@@ -1,14 +1,11 @@
-//! Stereo rectification, maps and remap on the renderer's ground truth, and the real stereo sample's epipolar
-//! error.
+//! Stereo rectification, maps and remap on the renderer's ground truth. (The real stereo sample's epipolar error
+//! after a rig calibration is tested with the pipeline, which owns that step.)
 
 use nalgebra::{Isometry3, Matrix3, Point3, Vector2};
-use rigcal::calib::rig::{calibrate_rig, RigOptions};
 use rigcal::camera::{Camera, ModelKind};
 use rigcal::imageio::GreyImage;
-use rigcal::rectify::{median_p95, remap, remap_into, rig_pair_epipolar, stereo_rectify, Layout, UndistortMap};
+use rigcal::rectify::{remap, remap_into, stereo_rectify, Layout, UndistortMap};
 use rigcal::synth::{project_corners, simple_rig, RigCamera, SynthPlan, ViewSpec};
-
-mod common;
 
 /// Baseline of the test pair, metres.
 const BASELINE: f64 = 0.08;
@@ -22,9 +19,10 @@ const ROW_TOLERANCE_PX: f64 = 1e-6;
 const DEPTH_TOLERANCE: f64 = 1e-8;
 
 fn camera(model: ModelKind, d: f64) -> Camera {
-    let params = match model {
-        ModelKind::KannalaBrandt => vec![300.0 + d, 301.0 + d, 320.5, 239.0, 0.05, -0.01, 0.002, -0.0005],
-        _ => vec![520.0 + 3.0 * d, 519.0 + 3.0 * d, 318.6 + d, 241.3 - d, -0.28, 0.09, 0.0008, -0.0005, 0.0],
+    let params = if model == ModelKind::KannalaBrandt {
+        vec![300.0 + d, 301.0 + d, 320.5, 239.0, 0.05, -0.01, 0.002, -0.0005]
+    } else {
+        vec![520.0 + 3.0 * d, 519.0 + 3.0 * d, 318.6 + d, 241.3 - d, -0.28, 0.09, 0.0008, -0.0005, 0.0]
     };
     Camera::new(model, params, 640, 480).unwrap()
 }
@@ -232,31 +230,6 @@ fn rendered_pair_rectifies_through_the_maps() {
 /// Largest grey-level difference at a square's centre between a source and its rectified image (dark and bright
 /// squares differ by far more; resampling near an edge of a small square moves the value a little).
 const SQUARE_TOLERANCE_GREY: f64 = 12.0;
-
-/// OpenCV's rectified epipolar error on the stereo sample: median and 95th percentile, pixels (issue 4).
-const OPENCV_EPIPOLAR_MEDIAN_PX: f64 = 0.085;
-/// See [`OPENCV_EPIPOLAR_MEDIAN_PX`].
-const OPENCV_EPIPOLAR_P95_PX: f64 = 0.32;
-
-#[test]
-fn opencv_stereo_sample_epipolar_error() {
-    let Some(inputs) = common::opencv_stereo_rig_inputs() else {
-        return;
-    };
-    let cal = calibrate_rig(&inputs, &RigOptions::default()).unwrap();
-    let (rect, errors) = rig_pair_epipolar(&cal, &inputs, 0, 1, 0.0).unwrap();
-    let (median, p95) = median_p95(&errors).unwrap();
-    eprintln!(
-        "opencv-stereo-9x6: epipolar error median {median:.4} px, p95 {p95:.4} px over {} corners (OpenCV \
-         {OPENCV_EPIPOLAR_MEDIAN_PX} / {OPENCV_EPIPOLAR_P95_PX}); f {:.2}, valid {:?} {:?}",
-        errors.len(),
-        rect.p1[(0, 0)],
-        rect.valid1,
-        rect.valid2
-    );
-    assert_eq!(errors.len(), 13 * 54);
-    assert!(median <= OPENCV_EPIPOLAR_MEDIAN_PX && p95 <= OPENCV_EPIPOLAR_P95_PX, "{median} {p95}");
-}
 
 #[test]
 fn rectification_round_trips_through_the_calibration_file() {

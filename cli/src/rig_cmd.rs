@@ -14,7 +14,7 @@ use rigcal::calib::CalibOptions;
 use rigcal::calibfile::{self, CalibrationFile, CameraEntry, Provenance, ProvenanceBoard, RectificationEntry};
 use rigcal::camera::ModelKind;
 use rigcal::detect::{detect_files, DetectOptions};
-use rigcal::rectify::{median_p95, rig_pair_epipolar, StereoRectification};
+use rigcal::rectify::{stereo_rectify, StereoRectification};
 use rigcal::synth::truth::ParamMap;
 use rigcal::transform::RigidFile;
 
@@ -586,6 +586,55 @@ pub fn run_rig(args: RigArgs) -> Result<ExitCode> {
 /// `rigcal stereo`.
 pub fn run_stereo(args: StereoArgs) -> Result<ExitCode> {
     run_cameras(&[("left".into(), args.left.clone()), ("right".into(), args.right.clone())], &args.common)
+}
+
+// Moved here from rigcal::rectify (which must not import the rig solver) until the pipeline module owns them.
+
+/// The median and 95th percentile (nearest rank) of a list of values; `None` when empty.
+fn median_p95(values: &[f64]) -> Option<(f64, f64)> {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    let median = if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) };
+    let rank = ((P95 * n as f64).ceil() as usize).clamp(1, n);
+    Some((median, v[rank - 1]))
+}
+
+/// The percentile reported beside the median.
+const P95: f64 = 0.95;
+
+/// The rectification of cameras `a` and `b` of a calibrated rig and the epipolar errors (pixels, one per corner)
+/// of every frame both cameras saw (all the corners of their views, matched by frame id; `inputs` are the rig's
+/// inputs, in the calibration's camera order).
+fn rig_pair_epipolar(
+    cal: &RigCalibration,
+    inputs: &[RigCameraInput],
+    a: usize,
+    b: usize,
+    alpha: f64,
+) -> rigcal::Result<(StereoRectification, Vec<f64>)> {
+    let (Some(ca), Some(cb), Some(ia), Some(ib)) =
+        (cal.cameras.get(a), cal.cameras.get(b), inputs.get(a), inputs.get(b))
+    else {
+        return Err(rigcal::Error::InvalidArgument(format!("rig has no cameras {a} and {b}")));
+    };
+    let b_from_a = cb.cam_from_rig * ca.cam_from_rig.inverse();
+    let rect = stereo_rectify(&ca.camera, &cb.camera, &b_from_a, alpha, None)?;
+    let mut errors = Vec::new();
+    for va in &ia.views {
+        let Some(vb) = ib.views.iter().find(|v| v.frame == va.frame) else {
+            continue;
+        };
+        for (pa, pb) in va.view.image.iter().zip(&vb.view.image) {
+            if let Some(e) = rect.epipolar_error(&ca.camera, &cb.camera, pa, pb) {
+                errors.push(e);
+            }
+        }
+    }
+    Ok((rect, errors))
 }
 
 #[cfg(test)]

@@ -22,7 +22,7 @@ pub(crate) fn cameras() -> Vec<Camera> {
     ];
     // Every pinhole model of the registry is here.
     for m in crate::camera::MODELS.iter().filter(|m| m.name.starts_with("pinhole")) {
-        assert!(cams.iter().any(|c| c.model == m.kind), "no test camera for {}", m.name);
+        assert!(cams.iter().any(|c| c.model == m.kind()), "no test camera for {}", m.name);
     }
     cams
 }
@@ -66,7 +66,7 @@ fn noise_free_round_trip_recovers_every_model() {
             let mut worst = 0.0f64;
             for px in v.iter().flat_map(|w| w.image.iter()) {
                 let ray = cam.unproject(px).unwrap();
-                worst = worst.max((cal.camera.project(&ray).unwrap() - px).norm());
+                worst = worst.max((cal.camera.project(&ray.at(1.0)).unwrap() - px).norm());
             }
             eprintln!("pinhole-rational8: projections differ by at most {worst:.1e} px over the views' corners");
             assert!(worst < 1e-6, "rational8: projections differ by {worst} px");

@@ -50,7 +50,7 @@ pub fn compare(cal: &Calibration, truth: &Camera) -> TruthComparison {
         for i in (0..truth.width as usize).step_by(GRID_STEP) {
             let px = Vector2::new(i as f64, j as f64);
             let Some(ray) = truth.unproject(&px) else { continue };
-            let Some(p) = est.project(&ray) else { continue };
+            let Some(p) = est.project(&ray.at(1.0)) else { continue };
             let d = (p - px).norm();
             sum += d;
             max = max.max(d);

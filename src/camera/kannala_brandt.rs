@@ -15,7 +15,8 @@
 
 use nalgebra::{Matrix2x3, Vector2, Vector3};
 
-use super::{CameraModel, ProjectJacobians};
+use super::fast::{ray_f32, FastProjection};
+use super::{CameraModel, ProjectJacobians, Ray};
 
 /// The Kannala-Brandt model with four coefficients.
 #[derive(Debug)]
@@ -97,7 +98,7 @@ impl CameraModel for KannalaBrandt {
         Some(px)
     }
 
-    fn unproject(&self, params: &[f64], pixel: &Vector2<f64>) -> Option<Vector3<f64>> {
+    fn unproject(&self, params: &[f64], pixel: &Vector2<f64>) -> Option<Ray> {
         let (fx, fy, cx, cy) = (params[0], params[1], params[2], params[3]);
         if fx == 0.0 || fy == 0.0 {
             return None;
@@ -106,7 +107,7 @@ impl CameraModel for KannalaBrandt {
         let (x, y) = ((pixel.x - cx) / fx, (pixel.y - cy) / fy);
         let theta_d = (x * x + y * y).sqrt();
         if theta_d < AXIS_EPS {
-            return Some(Vector3::new(0.0, 0.0, 1.0));
+            return Some(Ray::central(Vector3::new(0.0, 0.0, 1.0)));
         }
         // Newton's method on distort(theta) = theta_d, from theta = theta_d.
         let mut theta = theta_d;
@@ -130,6 +131,114 @@ impl CameraModel for KannalaBrandt {
             return None;
         }
         let (sin, cos) = theta.sin_cos();
-        Some(Vector3::new(sin * x / theta_d, sin * y / theta_d, cos))
+        Some(Ray::central(Vector3::new(sin * x / theta_d, sin * y / theta_d, cos)))
     }
+}
+
+/// Angles of the Kannala-Brandt domain scan, between the axis and pi.
+const KB_DOMAIN_SCAN: usize = 4096;
+/// The fast Kannala-Brandt path decides rays up to this fraction of the first angle where the model stops being
+/// one-to-one (or pi), and rays at least this far off the axis (relative to their length).
+const KB_DOMAIN_MARGIN: f64 = 1e-3;
+
+/// The Kannala-Brandt model in `f32` for the map build: `theta = atan2(r, Z)`
+/// from a polynomial arctangent (error below 2e-7 rad), `theta_d = theta (1 + k1 theta^2 + ... + k4 theta^8)`.
+/// It decides rays whose angle is below the first angle where `d theta_d / d theta` stops being positive (found
+/// once by a fine scan, with a margin), where the model's own domain test passes too; rays near the axis or that
+/// angle are left to the model.
+struct FastKb {
+    f: [f32; 4],
+    k: [f32; 4],
+    theta_max: f32,
+}
+
+impl KannalaBrandt {
+    /// The fast `f32` map projection (registry row).
+    pub fn fast_f32(params: &[f64]) -> Option<Box<dyn FastProjection>> {
+        FastKb::of(params).map(|f| Box::new(f) as Box<dyn FastProjection>)
+    }
+}
+
+impl FastKb {
+    fn of(p: &[f64]) -> Option<Self> {
+        if p.len() != 8 {
+            return None;
+        }
+        let k = [p[4], p[5], p[6], p[7]];
+        let slope = |t: f64| {
+            let t2 = t * t;
+            1.0 + t2 * (3.0 * k[0] + t2 * (5.0 * k[1] + t2 * (7.0 * k[2] + t2 * 9.0 * k[3])))
+        };
+        let pi = std::f64::consts::PI;
+        let first_fold = (1..=KB_DOMAIN_SCAN).map(|i| pi * i as f64 / KB_DOMAIN_SCAN as f64).find(|&t| slope(t) <= 0.0);
+        // The scan's step is pi / 4096: the fold lies after the last positive sample.
+        let theta_max = first_fold.map_or(pi, |t| t - pi / KB_DOMAIN_SCAN as f64) * (1.0 - KB_DOMAIN_MARGIN);
+        Some(Self {
+            f: [p[0], p[1], p[2], p[3]].map(|v| v as f32),
+            k: k.map(|v| v as f32),
+            theta_max: theta_max as f32,
+        })
+    }
+}
+
+impl FastProjection for FastKb {
+    fn project_row(&self, base: &Vector3<f64>, step: &Vector3<f64>, mx: &mut [f32], my: &mut [f32]) -> bool {
+        project_row_kb(self, base, step, mx, my)
+    }
+
+    /// Every NaN is left to the model.
+    fn decided_none(&self, _ray: &Vector3<f64>) -> bool {
+        false
+    }
+}
+
+simd_dispatch!(
+    /// [`project_row_kb_body`], vectorised where the CPU allows.
+    fn project_row_kb(f: &FastKb, base: &Vector3<f64>, step: &Vector3<f64>, mx: &mut [f32], my: &mut [f32]) -> bool = project_row_kb_body
+);
+
+/// `atan(a)` for `a` in `[0, 1]`: an odd polynomial of degree 15 fitted to the arctangent (least squares on
+/// Chebyshev nodes; error below 5e-8 in exact arithmetic, 1.5e-7 in `f32`).
+#[inline(always)]
+fn atan_unit_f32(a: f32) -> f32 {
+    const C: [f32; 8] = [
+        9.999_994e-1,
+        -3.333_010_6e-1,
+        1.994_850_5e-1,
+        -1.391_578e-1,
+        9.656_195e-2,
+        -5.606_228e-2,
+        2.194_596e-2,
+        -4.073_121e-3,
+    ];
+    let t = a * a;
+    let p = C[0] + t * (C[1] + t * (C[2] + t * (C[3] + t * (C[4] + t * (C[5] + t * (C[6] + t * C[7]))))));
+    a * p
+}
+
+/// [`FastProjection::project_row`] for Kannala-Brandt: branch-free, so that the loop vectorises.
+#[inline(always)]
+fn project_row_kb_body(f: &FastKb, base: &Vector3<f64>, step: &Vector3<f64>, mx: &mut [f32], my: &mut [f32]) -> bool {
+    let [k1, k2, k3, k4] = f.k;
+    let [fx, fy, cx, cy] = f.f;
+    let margin = KB_DOMAIN_MARGIN as f32;
+    let mut undecided = false;
+    for (col, (ox, oy)) in mx.iter_mut().zip(my.iter_mut()).enumerate() {
+        let (rx, ry, rz) = ray_f32(base, step, col);
+        let r = (rx * rx + ry * ry).sqrt();
+        let az = rz.abs();
+        // theta = atan2(r, z) in [0, pi].
+        let (lo, hi) = (r.min(az), r.max(az));
+        let a = atan_unit_f32(lo / hi);
+        let a = if r > az { std::f32::consts::FRAC_PI_2 - a } else { a };
+        let theta = if rz < 0.0 { std::f32::consts::PI - a } else { a };
+        let t2 = theta * theta;
+        let theta_d = theta * (1.0 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4))));
+        let s = theta_d / r;
+        let ok = (theta < f.theta_max) & (r > margin * hi);
+        undecided |= !ok;
+        *ox = if ok { fx * (s * rx) + cx } else { f32::NAN };
+        *oy = if ok { fy * (s * ry) + cy } else { f32::NAN };
+    }
+    undecided
 }

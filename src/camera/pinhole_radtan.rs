@@ -17,7 +17,8 @@
 
 use nalgebra::{Matrix2, Vector2, Vector3};
 
-use super::{CameraModel, ProjectJacobians};
+use super::fast::{ray_f32, FastProjection};
+use super::{CameraModel, ProjectJacobians, Ray};
 
 /// Which coefficients a variant of the family has: indices into the full `[k1 k2 p1 p2 k3 k4 k5 k6]`.
 #[derive(Debug)]
@@ -49,6 +50,37 @@ impl PinholeRadtan {
     pub const RADTAN5: PinholeRadtan = PinholeRadtan { slots: &[K1, K2, P1, P2, K3] };
     /// k1 k2 p1 p2 k3 k4 k5 k6.
     pub const RATIONAL8: PinholeRadtan = PinholeRadtan { slots: &[K1, K2, P1, P2, K3, K4, K5, K6] };
+
+    /// The fast `f32` map projection of `pinhole-k1k2` (registry row).
+    pub fn fast_k1k2(params: &[f64]) -> Option<Box<dyn FastProjection>> {
+        Self::K1K2.fast_f32(params)
+    }
+    /// The fast `f32` map projection of `pinhole-radtan4` (registry row).
+    pub fn fast_radtan4(params: &[f64]) -> Option<Box<dyn FastProjection>> {
+        Self::RADTAN4.fast_f32(params)
+    }
+    /// The fast `f32` map projection of `pinhole-radtan5` (registry row).
+    pub fn fast_radtan5(params: &[f64]) -> Option<Box<dyn FastProjection>> {
+        Self::RADTAN5.fast_f32(params)
+    }
+    /// The fast `f32` map projection of `pinhole-rational8` (registry row): only without a denominator
+    /// (`k4 = k5 = k6 = 0`).
+    pub fn fast_rational8(params: &[f64]) -> Option<Box<dyn FastProjection>> {
+        Self::RATIONAL8.fast_f32(params)
+    }
+
+    /// The fast path of this variant: the polynomial distortion only (no rational denominator).
+    fn fast_f32(&self, params: &[f64]) -> Option<Box<dyn FastProjection>> {
+        if params.len() != 4 + self.slots.len() {
+            return None;
+        }
+        let d = self.coeffs(params);
+        if d[K4] != 0.0 || d[K5] != 0.0 || d[K6] != 0.0 {
+            return None;
+        }
+        let f = [params[0], params[1], params[2], params[3]];
+        Some(Box::new(FastRadtan { f, k: [d[K1], d[K2], d[K3], d[P1], d[P2]] }))
+    }
 
     fn coeffs(&self, params: &[f64]) -> [f64; 8] {
         let mut d = [0.0; 8];
@@ -179,7 +211,7 @@ impl CameraModel for PinholeRadtan {
         Some(px)
     }
 
-    fn unproject(&self, params: &[f64], pixel: &Vector2<f64>) -> Option<Vector3<f64>> {
+    fn unproject(&self, params: &[f64], pixel: &Vector2<f64>) -> Option<Ray> {
         let (fx, fy, cx, cy) = (params[0], params[1], params[2], params[3]);
         if fx == 0.0 || fy == 0.0 {
             return None;
@@ -214,6 +246,67 @@ impl CameraModel for PinholeRadtan {
         if !in_domain(&d, &distort(&d, q.x, q.y)) {
             return None;
         }
-        Some(Vector3::new(q.x, q.y, 1.0).normalize())
+        Some(Ray::central(Vector3::new(q.x, q.y, 1.0).normalize()))
     }
+}
+
+/// The pinhole models with polynomial radial and tangential distortion (no rational denominator), projected
+/// without Jacobians for the map build. Gives the same pixel as [`CameraModel::project`] where it decides, and
+/// defers to it near the edge of the model's one-to-one domain.
+struct FastRadtan {
+    f: [f64; 4],
+    /// k1 k2 k3 p1 p2.
+    k: [f64; 5],
+}
+
+impl FastProjection for FastRadtan {
+    /// Projects the rays `base + col * step` of one output row into `mx`, `my`. A pixel whose ray is behind the
+    /// camera gets NaN (no pinhole image); a pixel outside the radius where the radial slope's lower bound stays
+    /// positive (the model's own fast test) or where the distortion's Jacobian is not positive also gets NaN but
+    /// is left to the model: returns whether there is any such pixel. Straight-line code with selects only, so
+    /// that the loop vectorises.
+    fn project_row(&self, base: &Vector3<f64>, step: &Vector3<f64>, mx: &mut [f32], my: &mut [f32]) -> bool {
+        project_row(self, base, step, mx, my)
+    }
+
+    /// The pinhole models see nothing at or behind z = 0.
+    fn decided_none(&self, ray: &Vector3<f64>) -> bool {
+        ray.z <= 0.0
+    }
+}
+
+simd_dispatch!(
+    /// [`project_row_body`], vectorised where the CPU allows.
+    fn project_row(f: &FastRadtan, base: &Vector3<f64>, step: &Vector3<f64>, mx: &mut [f32], my: &mut [f32]) -> bool = project_row_body
+);
+
+/// [`FastRadtan::project_row`].
+#[inline(always)]
+fn project_row_body(f: &FastRadtan, base: &Vector3<f64>, step: &Vector3<f64>, mx: &mut [f32], my: &mut [f32]) -> bool {
+    let [k1, k2, k3, p1, p2] = f.k.map(|v| v as f32);
+    let [fx, fy, cx, cy] = f.f.map(|v| v as f32);
+    let (ak1, ak2, ak3) = (3.0 * k1.abs(), 5.0 * k2.abs(), 7.0 * k3.abs());
+    let mut undecided = false;
+    for (col, (ox, oy)) in mx.iter_mut().zip(my.iter_mut()).enumerate() {
+        let (rx, ry, rz) = ray_f32(base, step, col);
+        let iz = 1.0 / rz;
+        let (x, y) = (rx * iz, ry * iz);
+        let r2 = x * x + y * y;
+        let bound = 1.0 - r2 * (ak1 + r2 * (ak2 + r2 * ak3));
+        let r4 = r2 * r2;
+        let rad = 1.0 + k1 * r2 + k2 * r4 + k3 * r4 * r2;
+        let drad = k1 + 2.0 * k2 * r2 + 3.0 * k3 * r4;
+        let cross = 2.0 * x * y * drad + 2.0 * p1 * x + 2.0 * p2 * y;
+        let jxx = rad + 2.0 * x * x * drad + 2.0 * p1 * y + 6.0 * p2 * x;
+        let jyy = rad + 2.0 * y * y * drad + 6.0 * p1 * y + 2.0 * p2 * x;
+        let det = jxx * jyy - cross * cross;
+        let xd = x * rad + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+        let yd = y * rad + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+        let front = rz > 0.0;
+        let ok = front & (bound > 1e-4) & (det > 1e-4);
+        undecided |= front & !ok;
+        *ox = if ok { fx * xd + cx } else { f32::NAN };
+        *oy = if ok { fy * yd + cy } else { f32::NAN };
+    }
+    undecided
 }

@@ -15,7 +15,7 @@
 
 use nalgebra::{Matrix2x3, Matrix2xX, Vector2, Vector3};
 
-use super::{CameraModel, PinholeRadtan, ProjectJacobians};
+use super::{CameraModel, PinholeRadtan, PinholeStart, ProjectJacobians, Ray};
 
 /// Most parameters of a wrapped variant (the rational model has 12).
 const MAX_INNER_PARAMS: usize = 12;
@@ -29,6 +29,16 @@ pub struct PinholeSkew {
 impl PinholeSkew {
     /// `fx fy cx cy skew k1 k2`.
     pub const K1K2: PinholeSkew = PinholeSkew { inner: &PinholeRadtan::K1K2 };
+
+    /// The start of `pinhole-k1k2-skew` (registry row): the pinhole with its skew, `k1 = k2 = 0`.
+    pub fn start_k1k2(s: &PinholeStart) -> Option<Vec<f64>> {
+        Some(vec![s.fx, s.fy, s.cx, s.cy, s.skew, 0.0, 0.0])
+    }
+
+    /// The pinhole near the image centre (registry row): `fx fy cx cy skew`.
+    pub fn pinhole(p: &[f64]) -> PinholeStart {
+        PinholeStart { fx: p[0], fy: p[1], cx: p[2], cy: p[3], skew: p[SKEW] }
+    }
 
     /// The wrapped model's parameters (without the skew) in a stack buffer, and their count.
     fn inner_params(params: &[f64]) -> ([f64; MAX_INNER_PARAMS], usize) {
@@ -72,7 +82,7 @@ impl CameraModel for PinholeSkew {
         Some(Vector2::new(px.x + skew * yd, px.y))
     }
 
-    fn unproject(&self, params: &[f64], pixel: &Vector2<f64>) -> Option<Vector3<f64>> {
+    fn unproject(&self, params: &[f64], pixel: &Vector2<f64>) -> Option<Ray> {
         let (buf, n) = Self::inner_params(params);
         let (fy, cy, skew) = (params[1], params[3], params[SKEW]);
         if fy == 0.0 {

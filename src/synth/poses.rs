@@ -14,7 +14,7 @@ use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector2, V
 
 use super::rng::Rng;
 use crate::board::Board;
-use crate::camera::Camera;
+use crate::camera::{Camera, Ray};
 use crate::error::{Error, Result};
 
 /// Label of the pose streams in [`super::rng::derive_seed`].
@@ -112,7 +112,8 @@ struct Placer<'a> {
     /// Pixels per radian at the image centre.
     focal_px: f64,
     centre_px: Vector2<f64>,
-    centre_ray: Vector3<f64>,
+    /// The ray of the image centre.
+    centre_ray: Ray,
     board_centre: Vector3<f64>,
     /// The pattern's longer side, metres.
     board_extent: f64,
@@ -124,8 +125,9 @@ impl<'a> Placer<'a> {
         let no_centre = || Error::InvalidArgument("the camera model cannot unproject the image centre".to_string());
         let r0 = camera.unproject(&centre_px).ok_or_else(no_centre)?;
         let r1 = camera.unproject(&(centre_px + Vector2::new(1.0, 0.0))).ok_or_else(no_centre)?;
-        let angle = r0.cross(&r1).norm().atan2(r0.dot(&r1));
-        if !(angle.is_finite() && angle > 0.0 && r0.z > 0.0) {
+        let (d0, d1) = (r0.direction, r1.direction);
+        let angle = d0.cross(&d1).norm().atan2(d0.dot(&d1));
+        if !(angle.is_finite() && angle > 0.0 && d0.z > 0.0) {
             return Err(Error::InvalidArgument(
                 "the camera model gives no usable focal length at the image centre".into(),
             ));
@@ -164,7 +166,7 @@ impl<'a> Placer<'a> {
             let rot = UnitQuaternion::from_axis_angle(&axis, tilt)
                 * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll);
             let depth = self.focal_px * self.board_extent / (span * min_side);
-            let centre_in_cam = self.centre_ray * (depth / self.centre_ray.z);
+            let centre_in_cam = self.centre_ray.at_z(depth);
             let t0 = centre_in_cam - rot * self.board_centre;
             let pose0 = Isometry3::from_parts(Translation3::from(t0), rot);
             // Room around the board placed at the centre.
@@ -177,8 +179,8 @@ impl<'a> Placer<'a> {
             let mut dv = 0.9 * if oy < 0.0 { oy * room[2] } else { oy * room[3] };
             for _ in 0..4 {
                 let target = self.centre_px + Vector2::new(du, dv);
-                if let Some(ray) = self.camera.unproject(&target).filter(|r| r.z > 0.0) {
-                    let moved = ray * (depth / ray.z);
+                if let Some(ray) = self.camera.unproject(&target).filter(|r| r.direction.z > 0.0) {
+                    let moved = ray.at_z(depth);
                     let pose = Isometry3::from_parts(Translation3::from(t0 + (moved - centre_in_cam)), rot);
                     if faces_camera(&pose, &self.board_centre)
                         && corners_in_view(self.camera, self.board, &pose, o.margin_squares)

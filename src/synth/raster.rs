@@ -393,8 +393,10 @@ struct RayCaster<'a> {
     camera: &'a Camera,
     /// board_from_cam rotation.
     rot: Matrix3<f64>,
-    /// The camera centre in the board frame.
+    /// The camera frame's origin in the board frame.
     origin: Vector3<f64>,
+    /// Whether every ray starts at that origin (then the rays' origins, zero, are not added).
+    central: bool,
 }
 
 impl<'a> RayCaster<'a> {
@@ -404,6 +406,7 @@ impl<'a> RayCaster<'a> {
             camera,
             rot: board_from_cam.rotation.to_rotation_matrix().into_inner(),
             origin: board_from_cam.translation.vector,
+            central: camera.is_central(),
         }
     }
 
@@ -412,16 +415,18 @@ impl<'a> RayCaster<'a> {
     #[inline]
     fn hit(&self, u: f64, v: f64) -> [f64; 2] {
         const MISS: [f64; 2] = [f64::NAN, f64::NAN];
-        let Some(ray_in_cam) = self.camera.unproject(&Vector2::new(u, v)) else {
+        let Some(ray) = self.camera.unproject(&Vector2::new(u, v)) else {
             return MISS;
         };
-        let dir = self.rot * ray_in_cam;
-        let lambda = -self.origin.z / dir.z;
+        let dir = self.rot * ray.direction;
+        // The ray's start in the board frame (the camera centre for a central model).
+        let start = if self.central { self.origin } else { self.origin + self.rot * ray.origin };
+        let lambda = -start.z / dir.z;
         if !(lambda > 0.0 && lambda.is_finite()) {
             return MISS;
         }
-        let x = self.origin.x + lambda * dir.x;
-        let y = self.origin.y + lambda * dir.y;
+        let x = start.x + lambda * dir.x;
+        let y = start.y + lambda * dir.y;
         if x.is_finite() && y.is_finite() {
             [x, y]
         } else {

@@ -12,15 +12,15 @@
 //! `file` is relative to the folder of the ground-truth file, with `/` separators. Corners are the true
 //! projections of the inner corners in board order; `null` marks a corner that does not project.
 
-use std::fmt;
 use std::path::Path;
 
 pub use crate::fsutil::write_atomic;
 
 use nalgebra::Isometry3;
-use serde::de::{MapAccess, Visitor};
-use serde::ser::SerializeMap;
-use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use serde::{Deserialize, Serialize};
+
+/// Moved to the camera module; kept here until the merge.
+pub use crate::camera::ParamMap;
 
 use crate::board::Board;
 use crate::camera::{Camera, ModelKind};
@@ -130,47 +130,6 @@ pub struct TruthImage {
     pub corners: Vec<Option<[f64; 2]>>,
     /// Whether every corner projects inside the image.
     pub all_corners_visible: bool,
-}
-
-/// Named parameters that keep their order (a JSON object in the file).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct ParamMap(pub Vec<(String, f64)>);
-
-impl ParamMap {
-    /// The named parameter's value.
-    pub fn get(&self, name: &str) -> Option<f64> {
-        self.0.iter().find(|(n, _)| n == name).map(|(_, v)| *v)
-    }
-}
-
-impl Serialize for ParamMap {
-    fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
-        let mut map = s.serialize_map(Some(self.0.len()))?;
-        for (k, v) in &self.0 {
-            map.serialize_entry(k, v)?;
-        }
-        map.end()
-    }
-}
-
-impl<'de> Deserialize<'de> for ParamMap {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
-        struct V;
-        impl<'de> Visitor<'de> for V {
-            type Value = ParamMap;
-            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str("an object of parameter names and numbers")
-            }
-            fn visit_map<A: MapAccess<'de>>(self, mut m: A) -> std::result::Result<ParamMap, A::Error> {
-                let mut out = Vec::new();
-                while let Some((k, v)) = m.next_entry::<String, f64>()? {
-                    out.push((k, v));
-                }
-                Ok(ParamMap(out))
-            }
-        }
-        d.deserialize_map(V)
-    }
 }
 
 impl TruthCamera {
