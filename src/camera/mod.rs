@@ -14,12 +14,14 @@
 //! pixel is (0, 0). `project` maps a point in the camera frame to a pixel; `unproject` maps a pixel to a [`Ray`]
 //! (origin and unit direction; the origin is zero for a central model).
 
+mod double_sphere;
 mod fast;
 mod kannala_brandt;
 mod param_map;
 mod pinhole_radtan;
 mod pinhole_skew;
 
+pub use double_sphere::DoubleSphere;
 pub use fast::FastProjection;
 pub use kannala_brandt::KannalaBrandt;
 pub use param_map::ParamMap;
@@ -134,6 +136,21 @@ pub const MODELS: &[ModelInfo] = &[
         pinhole: pinhole_of_first_four,
         linear_start: &["k1", "k2"],
         fast_f32: Some(KannalaBrandt::fast_f32),
+    },
+    ModelInfo {
+        name: "double-sphere",
+        params: &["fx", "fy", "cx", "cy", "xi", "alpha"],
+        description: "double sphere, wide-angle and fisheye lenses (Usenko, Demmel, Cremers 2018)",
+        model: &DoubleSphere,
+        central: true,
+        examples: &[
+            ModelExample { params: &[156.82, 156.75, 254.93, 256.9, -0.175, 0.5907], width: 512, height: 512 },
+            ModelExample { params: &[380.0, 381.0, 320.0, 240.0, 0.2, 0.4], width: 640, height: 480 },
+        ],
+        start: DoubleSphere::start,
+        pinhole: DoubleSphere::pinhole,
+        linear_start: &[],
+        fast_f32: None,
     },
 ];
 
