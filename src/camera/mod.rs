@@ -486,4 +486,6 @@ impl Camera {
 }
 
 #[cfg(test)]
+pub(crate) mod testing;
+#[cfg(test)]
 mod tests;

@@ -336,3 +336,20 @@ fn points_beyond_the_distortion_fold_do_not_project() {
     assert!(cam.project(&Vector3::new(0.9, 0.0, 1.0)).is_none());
     assert!(cam.project(&Vector3::new(0.0, 0.0, -1.0)).is_none());
 }
+
+#[test]
+fn a_non_central_model_gives_rays_with_their_origin() {
+    use super::testing::{OFFSET, OFFSET_PINHOLE};
+    let ex = OFFSET_PINHOLE.examples[0];
+    let cam = Camera::new(OFFSET_PINHOLE.kind(), ex.params.to_vec(), ex.width, ex.height).unwrap();
+    assert!(!cam.is_central() && ModelKind::from_name(OFFSET_PINHOLE.name).is_err());
+    let px = Vector2::new(100.0, 400.0);
+    let ray = cam.unproject(&px).unwrap();
+    assert_eq!(ray.origin, Vector3::from(OFFSET));
+    for t in [0.3, 2.0] {
+        assert!((cam.project(&ray.at(t)).unwrap() - px).norm() < 1e-9);
+    }
+    // The same direction from the camera's origin is another pixel.
+    assert!((cam.project(&(ray.direction * 0.3)).unwrap() - px).norm() > 1.0);
+    assert!((ray.at_z(1.5).z - 1.5).abs() < 1e-15);
+}

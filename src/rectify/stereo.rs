@@ -316,3 +316,36 @@ impl StereoRectification {
         UndistortMap::new(camera, &self.k(), r, self.width, self.height)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::Translation3;
+
+    use super::*;
+    use crate::camera::testing::OFFSET_PINHOLE;
+    use crate::camera::ModelKind;
+
+    #[test]
+    fn a_camera_that_is_not_central_is_refused_by_name() {
+        let ex = OFFSET_PINHOLE.examples[0];
+        let odd = Camera::new(OFFSET_PINHOLE.kind(), ex.params.to_vec(), ex.width, ex.height).unwrap();
+        let central = Camera::new(ModelKind::PinholeK1k2, ex.params.to_vec(), ex.width, ex.height).unwrap();
+        let cam1_from_cam0 = Isometry3::from_parts(Translation3::new(-0.1, 0.0, 0.0), Default::default());
+        let not_central = |e: Error, which: &str| match e {
+            Error::NotCentral { camera, model, .. } => {
+                assert_eq!((camera.as_str(), model), (which, OFFSET_PINHOLE.name));
+            }
+            other => panic!("expected NotCentral, got {other}"),
+        };
+        not_central(stereo_rectify(&central, &odd, &cam1_from_cam0, 0.0, None).unwrap_err(), "1");
+        not_central(stereo_rectify(&odd, &central, &cam1_from_cam0, 0.0, None).unwrap_err(), "0");
+        let msg = stereo_rectify(&odd, &central, &cam1_from_cam0, 0.0, None).unwrap_err().to_string();
+        assert!(msg.contains("test-offset-pinhole") && msg.contains("not central"), "{msg}");
+        // The central pair rectifies; its maps and points refuse the other camera.
+        let rect = stereo_rectify(&central, &central, &cam1_from_cam0, 0.0, None).unwrap();
+        not_central(rect.map(&odd, 1).unwrap_err(), "1");
+        not_central(UndistortMap::new(&odd, &rect.k(), &rect.r1, 64, 48).unwrap_err(), "source");
+        assert!(rect.rectify_point(&odd, 0, &Vector2::new(320.0, 240.0)).is_none());
+        assert!(rect.rectify_point(&central, 0, &Vector2::new(320.0, 240.0)).is_some());
+    }
+}

@@ -373,3 +373,27 @@ fn plan_check_names_bad_settings() {
         assert!(e.to_string().contains(needle), "expected '{needle}' in: {e}");
     }
 }
+
+#[test]
+fn a_non_central_camera_renders_from_its_rays_origins() {
+    // The offset pinhole is the central pinhole of a camera frame shifted by OFFSET: both must render the same
+    // image (the rays' origins are used, not the camera's origin).
+    use crate::camera::testing::{OFFSET, OFFSET_PINHOLE};
+    let ex = OFFSET_PINHOLE.examples[0];
+    let odd = Camera::new(OFFSET_PINHOLE.kind(), ex.params.to_vec(), ex.width, ex.height).unwrap();
+    let central = Camera::new(ModelKind::PinholeK1k2, ex.params.to_vec(), ex.width, ex.height).unwrap();
+    let board = Board { cols: 7, rows: 5, square: 0.04 };
+    let look = Appearance::default();
+    let pose = Isometry3::from_parts(
+        Translation3::new(-0.12, -0.08, 0.5),
+        UnitQuaternion::from_euler_angles(0.2, -0.15, 0.05),
+    );
+    let shifted = Translation3::from(-Vector3::from(OFFSET)) * pose;
+    let a = render_view_f64(&odd, &pose, &board, &look, 2);
+    let b = render_view_f64(&central, &shifted, &board, &look, 2);
+    let worst = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    assert!(worst < 1e-6, "largest difference {worst}");
+    // And the shift matters: the central camera at the unshifted pose sees another image.
+    let c = render_view_f64(&central, &pose, &board, &look, 2);
+    assert!(a.iter().zip(&c).any(|(x, y)| (x - y).abs() > 10.0));
+}
