@@ -26,6 +26,7 @@
 
 use nalgebra::{Matrix2x3, RowVector3, Vector2, Vector3};
 
+use super::dual::{values, Dual};
 use super::{CameraModel, PinholeStart, ProjectJacobians, Ray};
 
 /// The double sphere model.
@@ -130,6 +131,18 @@ impl CameraModel for DoubleSphere {
         let dir = dir / n;
         // The point must be in the projection's domain (the other root of the sphere intersection is not).
         (dir.z > -w2(xi, alpha)).then(|| Ray::central(dir))
+    }
+
+    fn project_dual(&self, params: &[Dual], p: &[Dual; 3]) -> Option<[Dual; 2]> {
+        self.project(&values(params), &Vector3::new(p[0].re, p[1].re, p[2].re), None)?;
+        let (fx, fy, cx, cy, xi, alpha) = (params[0], params[1], params[2], params[3], params[XI], params[ALPHA]);
+        let [x, y, z] = *p;
+        let r2 = x * x + y * y;
+        let d1 = (r2 + z * z).sqrt();
+        let k = xi * d1 + z;
+        let d2 = (r2 + k * k).sqrt();
+        let den = alpha * d2 + (1.0 - alpha) * k;
+        Some([fx * x / den + cx, fy * y / den + cy])
     }
 }
 

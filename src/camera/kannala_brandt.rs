@@ -15,6 +15,7 @@
 
 use nalgebra::{Matrix2x3, Vector2, Vector3};
 
+use super::dual::{values, Dual};
 use super::fast::{ray_f32, FastProjection};
 use super::{CameraModel, ProjectJacobians, Ray};
 
@@ -132,6 +133,21 @@ impl CameraModel for KannalaBrandt {
         }
         let (sin, cos) = theta.sin_cos();
         Some(Ray::central(Vector3::new(sin * x / theta_d, sin * y / theta_d, cos)))
+    }
+
+    /// Off the optical axis only (where `r` has a derivative).
+    fn project_dual(&self, params: &[Dual], p: &[Dual; 3]) -> Option<[Dual; 2]> {
+        self.project(&values(params), &Vector3::new(p[0].re, p[1].re, p[2].re), None)?;
+        let (fx, fy, cx, cy) = (params[0], params[1], params[2], params[3]);
+        let [x, y, z] = *p;
+        let r = (x * x + y * y).sqrt();
+        if r.re <= AXIS_EPS * z.re.abs() {
+            return None;
+        }
+        let theta = r.atan2(z);
+        let t2 = theta * theta;
+        let theta_d = theta * (1.0 + t2 * (params[4] + t2 * (params[5] + t2 * (params[6] + t2 * params[7]))));
+        Some([fx * (theta_d * x / r) + cx, fy * (theta_d * y / r) + cy])
     }
 }
 

@@ -15,6 +15,7 @@
 //! (origin and unit direction; the origin is zero for a central model).
 
 mod double_sphere;
+pub mod dual;
 mod fast;
 mod kannala_brandt;
 mod param_map;
@@ -427,6 +428,12 @@ pub trait CameraModel: Sync {
     /// The ray in the camera frame whose points project to `pixel` (unit direction; origin zero for a central
     /// model); `None` where the model has no inverse.
     fn unproject(&self, params: &[f64], pixel: &Vector2<f64>) -> Option<Ray>;
+    /// The projection over dual numbers (forward-mode derivatives), where the model provides one: `None` by
+    /// default, and outside the valid domain of [`CameraModel::project`] (decided on the values). The generic
+    /// tests check the analytic Jacobians against it.
+    fn project_dual(&self, _params: &[dual::Dual], _point_in_cam: &[dual::Dual; 3]) -> Option<[dual::Dual; 2]> {
+        None
+    }
 }
 
 /// A camera: a model, its parameters and its image size.

@@ -17,6 +17,7 @@
 
 use nalgebra::{Matrix2, Vector2, Vector3};
 
+use super::dual::{values, Dual};
 use super::fast::{ray_f32, FastProjection};
 use super::{CameraModel, ProjectJacobians, Ray};
 
@@ -247,6 +248,24 @@ impl CameraModel for PinholeRadtan {
             return None;
         }
         Some(Ray::central(Vector3::new(q.x, q.y, 1.0).normalize()))
+    }
+
+    fn project_dual(&self, params: &[Dual], p: &[Dual; 3]) -> Option<[Dual; 2]> {
+        self.project(&values(params), &Vector3::new(p[0].re, p[1].re, p[2].re), None)?;
+        let (fx, fy, cx, cy) = (params[0], params[1], params[2], params[3]);
+        let mut d = [Dual::c(0.0); 8];
+        for (i, &slot) in self.slots.iter().enumerate() {
+            d[slot] = params[4 + i];
+        }
+        let (x, y) = (p[0] / p[2], p[1] / p[2]);
+        let r2 = x * x + y * y;
+        let (r4, r6) = (r2 * r2, r2 * r2 * r2);
+        let num = 1.0 + d[K1] * r2 + d[K2] * r4 + d[K3] * r6;
+        let den = 1.0 + d[K4] * r2 + d[K5] * r4 + d[K6] * r6;
+        let rad = num / den;
+        let xd = x * rad + 2.0 * d[P1] * x * y + d[P2] * (r2 + 2.0 * x * x);
+        let yd = y * rad + d[P1] * (r2 + 2.0 * y * y) + 2.0 * d[P2] * x * y;
+        Some([fx * xd + cx, fy * yd + cy])
     }
 }
 

@@ -15,6 +15,7 @@
 
 use nalgebra::{Matrix2x3, Matrix2xX, Vector2, Vector3};
 
+use super::dual::Dual;
 use super::{CameraModel, PinholeRadtan, PinholeStart, ProjectJacobians, Ray};
 
 /// Most parameters of a wrapped variant (the rational model has 12).
@@ -90,5 +91,15 @@ impl CameraModel for PinholeSkew {
         }
         let yd = (pixel.y - cy) / fy;
         self.inner.unproject(&buf[..n], &Vector2::new(pixel.x - skew * yd, pixel.y))
+    }
+
+    fn project_dual(&self, params: &[Dual], p: &[Dual; 3]) -> Option<[Dual; 2]> {
+        let n = params.len() - 1;
+        let mut inner = [Dual::c(0.0); MAX_INNER_PARAMS];
+        inner[..4].copy_from_slice(&params[..4]);
+        inner[4..n].copy_from_slice(&params[5..n + 1]);
+        let [u, v] = self.inner.project_dual(&inner[..n], p)?;
+        let (fy, cy, skew) = (params[1], params[3], params[SKEW]);
+        Some([u + skew * ((v - cy) / fy), v])
     }
 }

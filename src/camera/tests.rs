@@ -143,6 +143,42 @@ fn jacobians_match_central_differences() {
     }
 }
 
+#[test]
+fn jacobians_match_dual_numbers() {
+    use super::dual::Dual;
+    let mut checked = std::collections::BTreeSet::new();
+    for cam in example_cameras() {
+        let model = cam.model.model();
+        let n = cam.params.len();
+        for p in test_points(&cam) {
+            let (px, jac) = cam.project_with_jacobians(&p).expect("projects");
+            // One direction at a time: the point's coordinates, then the parameters.
+            for k in 0..3 + n {
+                let seed = |i: usize, v: f64| if i == k { Dual::var(v) } else { Dual::c(v) };
+                let params: Vec<Dual> = cam.params.iter().enumerate().map(|(i, &v)| seed(3 + i, v)).collect();
+                let point = [seed(0, p.x), seed(1, p.y), seed(2, p.z)];
+                let Some(out) = model.project_dual(&params, &point) else { continue };
+                checked.insert(cam.model.name());
+                for r in 0..2 {
+                    assert!((out[r].re - px[r]).abs() < 1e-9 * (1.0 + px[r].abs()), "{:?}: value", cam.model);
+                    let an = if k < 3 { jac.d_point[(r, k)] } else { jac.d_params[(r, k - 3)] };
+                    let what = if k < 3 { ["X", "Y", "Z"][k] } else { cam.model.param_names()[k - 3] };
+                    assert!(
+                        (an - out[r].eps).abs() < 1e-9 * (1.0 + an.abs()),
+                        "{:?}: d pixel {r} / d {what} at {p:?}: analytic {an} vs dual {}",
+                        cam.model,
+                        out[r].eps
+                    );
+                }
+            }
+        }
+    }
+    // Every model of the registry has its Jacobians cross-checked this way.
+    for kind in ModelKind::all() {
+        assert!(checked.contains(kind.name()), "model {} has no dual-number projection", kind.name());
+    }
+}
+
 /// The pinhole seen near the optical axis: the pixel of the axis and the derivatives of the pixel with respect to
 /// `(X / Z, Y / Z)` there, by central differences.
 fn pinhole_by_differences(cam: &Camera) -> PinholeStart {
