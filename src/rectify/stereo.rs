@@ -1,39 +1,6 @@
-//! Stereo rectification (Bouguet-style) of a pair of cameras of any central model of the registry.
-//!
-//! Conventions (`docs/conventions.md`): pixel centres at integers, the top-left pixel's centre at (0, 0);
-//! transforms named `a_from_b`. The rectified frame of a pair is named `rect`: [`StereoRectification::r1`] is the
-//! rotation `rect_from_cam0`, [`StereoRectification::r2`] the rotation `rect_from_cam1` (OpenCV's R1, R2).
-//!
-//! ## The rectification
-//! Given `cam1_from_cam0 = (R, t)` with `R = exp([w]x)`:
-//! 1. both cameras are turned by half of the relative rotation into a common middle frame:
-//!    `mid_from_cam0 = exp([w/2]x)`, `mid_from_cam1 = exp([-w/2]x)`;
-//! 2. the baseline `b` (camera 1's centre seen from camera 0, in the middle frame) is turned onto the nearest of
-//!    `+-x` (horizontal pair) or `+-y` (vertical pair) by the smallest rotation `W`;
-//! 3. `R1 = W mid_from_cam0`, `R2 = W mid_from_cam1`. Then the two rectified cameras differ by a translation
-//!    along one axis only and corresponding points have equal rows (horizontal pair) or columns (vertical pair).
-//!
-//! Both rectified cameras share one pinhole `K = [[f, 0, cx], [0, f, cy], [0, 0, 1]]` (square pixels, equal
-//! principal points, as OpenCV's `CALIB_ZERO_DISPARITY`): `P1 = K [I | 0]`, `P2 = K [I | -|b| e]` with `e` the
-//! baseline axis, and `Q` maps `(u, v, d, 1)` to homogeneous coordinates of the point in camera 0's rectified
-//! frame, `d = u0 - u1` (horizontal) or `v0 - v1` (vertical).
-//!
-//! ## The `alpha` control (exact definition)
-//! Each camera's image border (pixel centres `0..W-1`, `0..H-1`, [`BORDER_SAMPLES`] points per side) is
-//! unprojected, rotated into `rect` and put on the plane `z = 1`. Its *outer* rectangle is the bounding box of
-//! those points; its *inner* rectangle is bounded by the innermost point of each side (largest `x` of the left
-//! side, smallest `x` of the right side, likewise for top and bottom). Over the two cameras, `I` is the
-//! intersection of the inner rectangles and `O` the union of the outer ones. With an output of `Wo x Ho` pixels:
-//! - `alpha = 0`: `f0 = max(Wo / width(I), Ho / height(I))`, centred on `I`'s centre: every output pixel of
-//!   both images sees a source pixel (only valid pixels);
-//! - `alpha = 1`: `f1 = min(Wo / width(O), Ho / height(O))`, centred on `O`'s centre: every source pixel of both
-//!   images is in the output (all source pixels);
-//! - in between, `f = (1 - alpha) f0 + alpha f1` and the centre `m = (1 - alpha) centre(I) + alpha centre(O)`;
-//!   then `cx = (Wo - 1) / 2 - f m.x`, `cy = (Ho - 1) / 2 - f m.y`.
-//!
-//! The valid-region rectangles are each camera's inner rectangle in output pixels, clipped to the image.
-//!
-//! Rectification needs one centre of projection per camera: a camera whose model is not central is refused with
+//! Stereo rectification (Bouguet-style) of a pair of cameras of any central model of the registry. The
+//! definitions (the rectification, the `alpha` control, the valid regions) are in the module documentation of
+//! [`crate::rectify`] and in `docs/rectify.md`; a camera whose model is not central is refused with
 //! [`Error::NotCentral`].
 
 use nalgebra::{Isometry3, Matrix3, Matrix3x4, Matrix4, Rotation3, UnitQuaternion, Vector2, Vector3, Vector4};
