@@ -20,7 +20,7 @@ fn camera_of(path: &Path, name: &str) -> rigcal::Result<Camera> {
 
 /// The unit direction of a pixel's ray.
 fn direction(cam: &Camera, px: &Vector2<f64>) -> Vector3<f64> {
-    cam.unproject(px).expect("the pixel unprojects").normalize()
+    cam.unproject(px).expect("the pixel unprojects").direction.normalize()
 }
 
 #[test]

@@ -100,7 +100,10 @@ fn rig_of_the_stereo_sample_with_report_and_file() {
     let pair = &outcome.report.pairs[0];
     assert_eq!((pair.a.as_str(), pair.b.as_str(), pair.common_frames), ("left", "right", 13));
     assert!((pair.baseline_m - 0.0998).abs() < 1e-3, "{}", pair.baseline_m);
-    assert!(pair.epipolar_median_px.unwrap() < 0.1 && pair.epipolar_corners == 13 * 54);
+    // The rectified epipolar error against OpenCV's on the same sample (median 0.085 px, p95 0.32 px; issue 4).
+    let (median, p95) = (pair.epipolar_median_px.unwrap(), pair.epipolar_p95_px.unwrap());
+    eprintln!("opencv-stereo-9x6: epipolar error median {median:.4} px, p95 {p95:.4} px (OpenCV 0.085 / 0.32)");
+    assert!(median <= 0.085 && p95 <= 0.32 && pair.epipolar_corners == 13 * 54, "{median} {p95}");
     assert_eq!(outcome.file.rectification.len(), 1);
     assert_eq!(outcome.file.provenance.views_total, 26);
     // The report's JSON names are the contract of docs/rig.md.
