@@ -9,6 +9,8 @@
 //! - [`synth`]: the renderer of synthetic views with exact ground truth ([`synth::render_set`]).
 //! - [`rectify`]: stereo rectification ([`rectify::stereo_rectify`]), undistortion maps ([`rectify::UndistortMap`])
 //!   and bilinear [`rectify::remap`], for any camera model.
+//! - [`evaluate`]: detections and calibrations compared with ground truth (rendered sets).
+//! - [`stats`]: median and percentiles, one definition for the crate.
 //! - [`imageio`]: image loading with checks (any bit depth and format to grey `f32`).
 //!
 //! ## Conventions
@@ -25,10 +27,12 @@ pub mod calibfile;
 pub mod camera;
 pub mod detect;
 pub mod error;
+pub mod evaluate;
 pub mod fsutil;
 pub mod imageio;
 pub mod imgproc;
 pub mod rectify;
+pub mod stats;
 pub mod synth;
 pub mod transform;
 

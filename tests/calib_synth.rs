@@ -4,8 +4,9 @@
 use std::path::Path;
 
 use rigcal::board::Board;
-use rigcal::calib::{calibrate, truth, views_from_detections, CalibOptions};
+use rigcal::calib::{calibrate, views_from_detections, CalibOptions};
 use rigcal::detect::{detect_files, DetectOptions};
+use rigcal::evaluate::calibration as truth;
 use rigcal::synth::load_truth;
 
 #[test]

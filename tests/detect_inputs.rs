@@ -86,7 +86,7 @@ fn dark_and_low_contrast_boards_are_found() {
             &|_| {},
         )
         .unwrap();
-        let stats = rigcal::detect::compare_with_truth(&report, &truth, &dir.path().join(synth::TRUTH_FILE)).unwrap();
+        let stats = rigcal::evaluate::compare_with_truth(&report, &truth, &dir.path().join(synth::TRUTH_FILE)).unwrap();
         assert_eq!(stats.images_matched, 4, "dark {dark} light {light}: found {}", stats.images_matched);
         assert!(stats.median < 0.1, "dark {dark} light {light}: median {:.3}", stats.median);
     }

@@ -6,7 +6,8 @@ use std::path::Path;
 
 use rigcal::board::Board;
 use rigcal::camera::{Camera, ModelKind};
-use rigcal::detect::{compare_with_truth, detect_files, DetectOptions, TruthStats};
+use rigcal::detect::{detect_files, DetectOptions};
+use rigcal::evaluate::{compare_with_truth, TruthStats};
 use rigcal::synth::{self, SynthPlan, ViewSpec};
 
 fn render(dir: &Path, board: (u32, u32), views: usize, blur: f64, noise: f64, seed: u64, camera: Option<Camera>) {

@@ -271,7 +271,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
 fn print_truth(cal: &Calibration, path: &Path) -> Result<()> {
     let truth = rigcal::synth::load_truth(path)?;
     let cam = truth.cameras.first().context("the ground truth has no camera")?.camera()?;
-    let c = rigcal::calib::truth::compare(cal, &cam);
+    let c = rigcal::evaluate::calibration::compare(cal, &cam);
     out!(
         "against {}: mean projection error {:.4} px over the image (max {:.4} px, {} pixels)",
         path.display(),

@@ -199,7 +199,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
 /// Prints the corner errors of detections against a rendered set's ground truth (`rigcal detect --truth`).
 pub fn print_truth_errors(report: &DetectionReport, truth_path: &Path) -> Result<()> {
     let truth = synth::load_truth(truth_path)?;
-    let stats = rigcal::detect::compare_with_truth(report, &truth, truth_path)?;
+    let stats = rigcal::evaluate::compare_with_truth(report, &truth, truth_path)?;
     println!(
         "against {}: {} of {} images with a full board matched, {} corners: median {:.4} px, mean {:.4}, 95th percentile {:.4}, max {:.4}",
         truth_path.display(),

@@ -30,7 +30,6 @@ pub mod params;
 pub mod report;
 pub mod rig;
 mod schur;
-pub mod truth;
 pub mod zhang;
 
 #[cfg(test)]

@@ -14,14 +14,12 @@
 //! Time is bounded: a fixed number of seeds is tried, and a second scale only when the first found part of a board.
 
 pub mod candidates;
-pub mod evaluate;
 pub mod filter;
 pub mod grid;
 pub mod order;
 pub mod refine;
 mod report;
 
-pub use evaluate::{compare_with_truth, TruthStats};
 pub use report::{detect_files, detect_path, DetectionReport, ImageDetection};
 
 use nalgebra::Vector2;

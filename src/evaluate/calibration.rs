@@ -9,7 +9,7 @@
 
 use nalgebra::Vector2;
 
-use super::Calibration;
+use crate::calib::Calibration;
 use crate::camera::Camera;
 
 /// Spacing of the pixel grid, pixels.

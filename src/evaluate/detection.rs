@@ -2,8 +2,8 @@
 
 use std::path::{Path, PathBuf};
 
-use super::DetectionReport;
 use crate::board::BoardSize;
+use crate::detect::DetectionReport;
 use crate::error::{Error, Result};
 use crate::synth::GroundTruth;
 
@@ -40,15 +40,6 @@ fn symmetric_orders(size: BoardSize) -> Vec<Vec<usize>> {
         out.push((0..c * r).map(|k| (c - 1 - k % c) * c + k / c).collect());
     }
     out
-}
-
-fn percentile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let pos = q * (sorted.len() - 1) as f64;
-    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
-    sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64)
 }
 
 /// Matches each detected image to its ground-truth image (by path relative to the truth file's folder, or by
@@ -113,8 +104,8 @@ pub fn compare_with_truth(report: &DetectionReport, truth: &GroundTruth, truth_p
     stats.errors.sort_by(f64::total_cmp);
     stats.corners = stats.errors.len();
     if stats.corners > 0 {
-        stats.median = percentile(&stats.errors, 0.5);
-        stats.p95 = percentile(&stats.errors, 0.95);
+        // Not empty, and no NaN (the true corners are all known, the detected ones finite).
+        (stats.median, stats.p95) = crate::stats::median_p95(&stats.errors).unwrap_or((f64::NAN, f64::NAN));
         stats.mean = stats.errors.iter().sum::<f64>() / stats.corners as f64;
         stats.max = stats.errors[stats.corners - 1];
     }
