@@ -1,7 +1,6 @@
 //! Integration tests of the synthetic renderer: files, ground truth, rigs, errors.
 
 use std::path::Path;
-use std::time::Instant;
 
 use nalgebra::{Isometry3, Point3};
 use rigcal::board::Board;
@@ -302,42 +301,5 @@ fn pose_generation_is_deterministic_and_keeps_corners_inside() {
     for p in rigcal::synth::generate_poses_with(cam, &plan.board, 6, &opts, 1).unwrap() {
         let x_axis = p.rotation * nalgebra::Vector3::x();
         assert!(x_axis.y.atan2(x_axis.x).abs() <= 10f64.to_radians() + 1e-9);
-    }
-}
-
-/// Render timings; run with `cargo test --release --test synth -- --ignored --nocapture`.
-#[test]
-#[ignore]
-fn timing() {
-    let plan = SynthPlan::default_mono();
-    let board = plan.board;
-    let look = Appearance::default();
-    for (w, h, f) in [(640u32, 480u32, 520.0), (1920, 1200, 1500.0)] {
-        let cam = Camera::new(
-            ModelKind::PinholeRadtan5,
-            vec![f, f, w as f64 / 2.0 - 1.4, h as f64 / 2.0 + 1.3, -0.28, 0.09, 0.0008, -0.0005, 0.0],
-            w,
-            h,
-        )
-        .unwrap();
-        let poses = generate_poses(&cam, &board, 4, 50.0, 1).unwrap();
-        for threads in [1usize, 2] {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            let t = Instant::now();
-            pool.install(|| {
-                for p in &poses {
-                    std::hint::black_box(render_view(&cam, p, &board, &look, 4));
-                }
-            });
-            let per = t.elapsed().as_secs_f64() / poses.len() as f64;
-            println!("{w}x{h} subsamples 4, {threads} thread(s): {:.3} s per view", per);
-        }
-        let t = Instant::now();
-        let mut p = plan.clone();
-        p.cameras[0].camera = cam.clone();
-        p.views = ViewSpec::Explicit(poses[..1].to_vec());
-        let dir = tempfile::tempdir().unwrap();
-        render_set(&p, dir.path()).unwrap();
-        println!("{w}x{h} one view through render_set (blur, noise, PNG): {:.3} s", t.elapsed().as_secs_f64());
     }
 }

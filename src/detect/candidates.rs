@@ -69,8 +69,7 @@ impl<'a> ResponseMap<'a> {
         }
         for y in b..h - b {
             let row = &r[y * w..(y + 1) * w];
-            for x in b..w - b {
-                let v = row[x];
+            for (x, &v) in row.iter().enumerate().take(w - b).skip(b) {
                 if v < floor {
                     continue;
                 }

@@ -294,6 +294,8 @@ impl<'m, 'a> GridFinder<'m, 'a> {
         // Sides: 0 right, 1 left, 2 down, 3 up.
         let mut open = [true; 4];
         while open.iter().any(|&o| o) {
+            // `side` is also the direction handed to `extend`, and `open[side]` is written inside the loop.
+            #[allow(clippy::needless_range_loop)]
             for side in 0..4 {
                 if !open[side] {
                     continue;

@@ -227,12 +227,7 @@ fn detect_at_level(
     let mut finder = GridFinder::new(cands, &map, opts.ring_radius, (RESCUE_FRACTION * threshold).max(RESPONSE_FLOOR));
     let max_side = size.cols.max(size.rows) as usize;
     let mut best = (0, 0);
-    let mut tried = 0;
-    for seed in 0..n0 {
-        if tried >= MAX_SEEDS {
-            break;
-        }
-        tried += 1;
+    for seed in 0..n0.min(MAX_SEEDS) {
         let Some(g) = finder.grow(seed, max_side) else { continue };
         let (w, h) = g.dims();
         if (w, h) == (size.cols as usize, size.rows as usize) || (w, h) == (size.rows as usize, size.cols as usize) {
