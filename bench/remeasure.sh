@@ -38,8 +38,8 @@ for a in "$@"; do
 done
 [ "${#STEPS[@]}" -gt 0 ] || STEPS=(solve real render stereo rigsim rigrender detect remap)
 python3 -c "import cv2, numpy" 2>/dev/null || { echo "needs: pip install opencv-python-headless numpy" >&2; exit 2; }
-[ "$BUILD" = 0 ] || CARGO_BUILD_JOBS=${CARGO_BUILD_JOBS:-2} cargo build --release --workspace --examples >&2
-[ -x "$BIN" ] || { echo "no binary at $BIN (build with cargo build --release --workspace --examples)" >&2; exit 2; }
+[ "$BUILD" = 0 ] || CARGO_BUILD_JOBS=${CARGO_BUILD_JOBS:-2} cargo build --release --workspace --bins --examples >&2
+[ -x "$BIN" ] || { echo "no binary at $BIN (build with cargo build --release --workspace --bins --examples)" >&2; exit 2; }
 rm -rf "$OUT"
 mkdir -p "$OUT"
 have_data() { [ -d "$DATA/$1" ] || { echo "  (no data at $DATA/$1: skipped)" >&2; return 1; }; }
