@@ -34,7 +34,6 @@ pub mod params;
 pub mod report;
 pub mod rig;
 mod schur;
-pub mod truth;
 mod zhang;
 
 #[cfg(test)]
