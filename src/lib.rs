@@ -36,6 +36,7 @@ pub mod imageio;
 pub mod imgproc;
 pub mod pipeline;
 pub mod rectify;
+pub mod rng;
 pub mod stats;
 pub mod synth;
 pub mod transform;

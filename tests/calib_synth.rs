@@ -15,7 +15,7 @@ fn default_set_calibrates_close_to_its_truth() {
     let gt = load_truth(&dir.join("ground_truth.json")).unwrap();
     let true_cam = gt.cameras[0].camera().unwrap();
     let board: Board = gt.board();
-    let report = detect_files(&[dir.clone()], board.size(), &DetectOptions::default(), &|_| {}).unwrap();
+    let report = detect_files(std::slice::from_ref(&dir), board.size(), &DetectOptions::default(), &|_| {}).unwrap();
     let views = views_from_detections(&report, &board).unwrap().views;
     assert_eq!(views.len(), gt.views.len());
     let cal = calibrate(&views, &CalibOptions::new(true_cam.model, true_cam.width, true_cam.height)).unwrap();

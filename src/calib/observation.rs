@@ -569,22 +569,19 @@ impl<'a> Problem<'a> {
             }
             let c = l.cols;
             let hat = |a: usize, b: usize| if a <= b { l.h[a * c + b] } else { l.h[b * c + a] };
-            for a in 0..c {
-                let ia = idx[a];
+            for (a, &ia) in idx.iter().enumerate() {
                 if ia == usize::MAX {
                     continue;
                 }
                 g_e[ia] += l.g[a];
-                for b in 0..c {
-                    let ib = idx[b];
+                for (b, &ib) in idx.iter().enumerate() {
                     if ib != usize::MAX {
                         u_e[(ia, ib)] += hat(a, b);
                     }
                 }
             }
             if let Some((f, f0)) = frame {
-                for a in 0..c {
-                    let ia = idx[a];
+                for (a, &ia) in idx.iter().enumerate() {
                     if ia == usize::MAX {
                         continue;
                     }

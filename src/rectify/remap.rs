@@ -272,7 +272,7 @@ mod tests {
         let (sw, sh) = (37usize, 23usize);
         let data: Vec<f32> = (0..sw * sh).map(|i| ((i * 7919) % 251) as f32).collect();
         let lim = RemapLimits::new(sw, sh);
-        let mut rng = crate::synth::rng::Rng::new(7);
+        let mut rng = crate::rng::Rng::new(7);
         let specials = [
             -0.5,
             -0.50001,
@@ -296,7 +296,7 @@ mod tests {
         let mut mx = Vec::with_capacity(n);
         let mut my = Vec::with_capacity(n);
         for k in 0..n {
-            let pick = |r: &mut crate::synth::rng::Rng, lim: f64| {
+            let pick = |r: &mut crate::rng::Rng, lim: f64| {
                 if k % 3 == 0 {
                     specials[(r.uniform(0.0, specials.len() as f64) as usize).min(specials.len() - 1)]
                 } else {

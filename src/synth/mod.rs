@@ -20,7 +20,7 @@
 pub mod poses;
 pub mod post;
 pub mod raster;
-pub mod rng;
+pub use crate::rng;
 pub mod truth;
 
 use std::path::{Path, PathBuf};
