@@ -16,12 +16,11 @@ use super::CalibView;
 use crate::camera::ModelKind;
 use crate::transform::Transform;
 
-/// The coefficients given a linear start.
-const LINEAR_START: [&str; 2] = ["k1", "k2"];
 /// Two unknowns need few equations: with more corners than this, every few views are used (evenly spread).
 const MAX_CORNERS: usize = 5000;
 
-/// Sets the free `k1`, `k2` of `params` by linear least squares (see the module documentation); `views` are the
+/// Sets the free coefficients the registry row names for a linear start (`k1`, `k2`) of `params` by linear
+/// least squares (see the module documentation); `views` are the
 /// views with their active corners and `cam_from_board`.
 pub fn linear_start(
     model: ModelKind,
@@ -30,7 +29,8 @@ pub fn linear_start(
     views: &[(&CalibView, &[bool], Transform)],
 ) {
     let names = model.param_names();
-    let free: Vec<&str> = LINEAR_START
+    let free: Vec<&str> = model
+        .linear_start()
         .iter()
         .copied()
         .filter(|n| names.iter().position(|m| m == n).is_some_and(|i| !layout.held[i]))

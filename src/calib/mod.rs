@@ -50,7 +50,7 @@ pub use params::{FixedParam, ParamLayout};
 pub use report::CalibReport;
 pub use zhang::{ZhangConstraints, ZhangIntrinsics, MIN_CONDITION};
 
-use crate::camera::{Camera, ModelKind};
+use crate::camera::{Camera, ModelKind, PinholeStart};
 use crate::error::{Error, PartialSolve, Result};
 use crate::transform::Transform;
 use observation::{CameraBlock, Link, Observation, Problem, State};
@@ -68,8 +68,6 @@ const PLANAR_TOLERANCE: f64 = 1e-9;
 pub const DEFAULT_MAX_ITERATIONS: usize = 100;
 /// Most solve rounds (each after setting outliers aside).
 const MAX_ROUNDS: usize = 5;
-/// Parameters of the pinhole part: an undetermined direction involving one of them stops the calibration.
-const PINHOLE_PARAMS: [&str; 5] = ["fx", "fy", "cx", "cy", "skew"];
 /// A parameter takes part in an undetermined direction when its (scaled) component exceeds this.
 const NULL_PARTICIPATION: f64 = 0.05;
 /// When the relative standard deviation of a focal length exceeds this the focal length is not observable.
@@ -268,15 +266,47 @@ fn check_views(views: &[CalibView]) -> Result<()> {
     Ok(())
 }
 
-/// The starting value of a parameter held fixed without a value.
-fn default_fixed_value(name: &str, opts: &CalibOptions, closed: Option<&ZhangIntrinsics>) -> f64 {
-    match (name, closed) {
-        ("cx", _) => (opts.width as f64 - 1.0) / 2.0,
-        ("cy", _) => (opts.height as f64 - 1.0) / 2.0,
-        ("fx", Some(z)) => z.fx,
-        ("fy", Some(z)) => z.fy,
-        _ => 0.0,
+/// Which parameters make up a model's pinhole part, found through its registry hooks (not by name): those that
+/// move its `pinhole` approximation, those that move its focal lengths, those that move its principal point, and
+/// whether it has a skew.
+struct PinholePart {
+    /// Parameters that move the pinhole approximation.
+    any: Vec<bool>,
+    /// Parameters that move its focal lengths.
+    focal: Vec<bool>,
+    /// Parameters that move its principal point.
+    centre: Vec<bool>,
+    /// Whether the model has a skew.
+    skew: bool,
+}
+
+impl PinholePart {
+    fn of(model: ModelKind, params: &[f64]) -> Self {
+        let base = model.pinhole(params);
+        let n = params.len();
+        let (mut any, mut focal, mut centre) = (vec![false; n], vec![false; n], vec![false; n]);
+        for i in 0..n {
+            let mut p = params.to_vec();
+            p[i] += 1e-3 * (1.0 + p[i].abs());
+            let q = model.pinhole(&p);
+            focal[i] = q.fx != base.fx || q.fy != base.fy;
+            centre[i] = q.cx != base.cx || q.cy != base.cy;
+            any[i] = focal[i] || centre[i] || q.skew != base.skew;
+        }
+        let probe = PinholeStart { fx: 1.0, fy: 1.0, cx: 0.0, cy: 0.0, skew: 0.5 };
+        let skew = model.start(&probe).is_some_and(|p| model.pinhole(&p).skew != 0.0);
+        PinholePart { any, focal, centre, skew }
     }
+}
+
+/// The model's parameters from a pinhole start (its registry hook).
+fn start_params(model: ModelKind, s: &PinholeStart) -> Result<Vec<f64>> {
+    model.start(s).ok_or_else(|| {
+        Error::InvalidArgument(format!(
+            "model {} cannot start from Zhang's pinhole estimate: give starting parameters",
+            model.name()
+        ))
+    })
 }
 
 /// A layout with every parameter of the model fixed (pose-only refits).
@@ -346,7 +376,6 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
     let model = opts.model;
     let names = model.param_names();
     let layout = ParamLayout::new(model, &opts.fixed, opts.aspect)?;
-    let fixed_value = |name: &str| opts.fixed.iter().find(|f| f.name == name);
 
     // 1. Homographies.
     let mut states: Vec<ViewState> = Vec::with_capacity(views.len());
@@ -401,8 +430,30 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
         return Err(too_few(&states));
     }
 
-    // 2. Closed form and poses.
-    let has = |n: &str| names.contains(&n);
+    // 2. Closed form and poses, through the model's registry hooks: its parameters from a pinhole start, its
+    // pinhole from its parameters. Parameters fixed without a value start where the hook puts them with the
+    // principal point at the image centre ((W - 1) / 2, (H - 1) / 2).
+    if !model.is_central() {
+        return Err(Error::NotCentral {
+            what: "the closed-form start (Zhang's homographies)".into(),
+            camera: views.first().map_or_else(String::new, |v| v.name.clone()),
+            model: model.name().into(),
+        });
+    }
+    let centre = PinholeStart {
+        fx: 1.0,
+        fy: 1.0,
+        cx: (opts.width as f64 - 1.0) / 2.0,
+        cy: (opts.height as f64 - 1.0) / 2.0,
+        skew: 0.0,
+    };
+    let mut fixed_values = start_params(model, &centre)?;
+    for f in &opts.fixed {
+        if let Some(v) = f.value {
+            fixed_values[params::param_index(model, &f.name)?] = v;
+        }
+    }
+    let part = PinholePart::of(model, &fixed_values);
     let mut params = vec![0.0; names.len()];
     let mut closed = None;
     match &opts.initial {
@@ -411,43 +462,41 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
             params.clone_from(p);
         }
         None => {
-            let skew_fixed = fixed_value("skew");
-            let zero_skew = !has("skew") || skew_fixed.is_some_and(|f| f.value.unwrap_or(0.0) == 0.0);
-            let pp = match (fixed_value("cx"), fixed_value("cy")) {
-                (Some(a), Some(b)) => Some(Vector2::new(
-                    a.value.unwrap_or(default_fixed_value("cx", opts, None)),
-                    b.value.unwrap_or(default_fixed_value("cy", opts, None)),
-                )),
-                _ => None,
-            };
+            let skew_held =
+                (0..names.len()).any(|i| part.any[i] && layout.fixed[i] && !part.focal[i] && !part.centre[i]);
+            let zero_skew = !part.skew || (skew_held && model.pinhole(&fixed_values).skew == 0.0);
+            let centre_fixed = (0..names.len()).filter(|&i| part.centre[i]).all(|i| layout.fixed[i]);
+            let pp = centre_fixed.then(|| {
+                let c = model.pinhole(&fixed_values);
+                Vector2::new(c.cx, c.cy)
+            });
             let c = ZhangConstraints { zero_skew, aspect: opts.aspect, principal_point: pp };
             let hs: Vec<Matrix3<f64>> = homs.iter().flatten().copied().collect();
             let z = zhang::intrinsics_from_homographies(&hs, opts.width, opts.height, &c)?;
-            for (i, n) in names.iter().enumerate() {
-                params[i] = match *n {
-                    "fx" => z.fx,
-                    "fy" => z.fy,
-                    "cx" => z.cx,
-                    "cy" => z.cy,
-                    "skew" => z.skew,
-                    _ => 0.0,
-                };
+            let zs = PinholeStart { fx: z.fx, fy: z.fy, cx: z.cx, cy: z.cy, skew: z.skew };
+            params = start_params(model, &zs)?;
+            // Parameters fixed without a value: where the hook puts them, the focal length at Zhang's.
+            let defaults = start_params(model, &PinholeStart { fx: z.fx, fy: z.fy, ..centre })?;
+            for f in &opts.fixed {
+                let i = params::param_index(model, &f.name)?;
+                params[i] = f.value.unwrap_or(defaults[i]);
             }
             closed = Some(z);
         }
     }
-    for f in &opts.fixed {
-        let i = params::param_index(model, &f.name)?;
-        if opts.initial.is_none() || f.value.is_some() {
-            params[i] = f.value.unwrap_or_else(|| default_fixed_value(&f.name, opts, closed.as_ref()));
+    if opts.initial.is_some() {
+        for f in &opts.fixed {
+            if let Some(v) = f.value {
+                params[params::param_index(model, &f.name)?] = v;
+            }
         }
     }
     if let Some((iy, ix, a)) = layout.tie {
         params[iy] = a * params[ix];
     }
     let kmat = {
-        let g = |n: &str| names.iter().position(|m| *m == n).map_or(0.0, |i| params[i]);
-        Matrix3::new(g("fx"), g("skew"), g("cx"), 0.0, g("fy"), g("cy"), 0.0, 0.0, 1.0)
+        let p = model.pinhole(&params);
+        Matrix3::new(p.fx, p.skew, p.cx, 0.0, p.fy, p.cy, 0.0, 0.0, 1.0)
     };
     for (st, h) in states.iter_mut().zip(&homs) {
         if let Some(h) = h {
@@ -584,7 +633,7 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
         let involved: Vec<usize> =
             (0..dir.len()).filter(|&j| dir[j].abs() > NULL_PARTICIPATION).map(|j| free_names[j]).collect();
         let list = involved.iter().map(|&i| names[i]).collect::<Vec<_>>().join(" ");
-        if involved.iter().any(|&i| PINHOLE_PARAMS.contains(&names[i])) {
+        if involved.iter().any(|&i| part.any[i]) {
             return Err(partial(
                 format!(
                     "the views do not determine the parameters {list} (only a combination of them): fix some of \
@@ -602,19 +651,31 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
              fewer coefficients or fixing some"
         ));
     }
-    for name in ["fx", "fy"] {
-        if let Some(i) = names.iter().position(|m| *m == name) {
-            let rel = std[i] / params[i].abs().max(f64::MIN_POSITIVE);
-            if rel > MAX_FOCAL_REL_STD {
-                return Err(partial(
-                    format!(
-                        "the focal length is not observable from these views ({name} = {:.1} +- {:.1} px): tilt the \
-                         board by 20 to 50 degrees about different axes and vary its distance",
-                        params[i], std[i]
-                    ),
-                    vec![name.to_string()],
-                ));
-            }
+    // The pinhole's focal lengths (whatever parameters make them) and their standard deviations, from the
+    // covariance and the hook's derivatives.
+    let pin = model.pinhole(&params);
+    for (axis, f) in [("fx", pin.fx), ("fy", pin.fy)] {
+        let grad: Vec<f64> = (0..n)
+            .map(|i| {
+                let h = 1e-6 * (1.0 + params[i].abs());
+                let mut p = params.clone();
+                p[i] += h;
+                let q = model.pinhole(&p);
+                (if axis == "fx" { q.fx } else { q.fy } - f) / h
+            })
+            .collect();
+        let var: f64 =
+            (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).map(|(i, j)| grad[i] * covariance[(i, j)] * grad[j]).sum();
+        let sd = var.max(0.0).sqrt();
+        if sd / f.abs().max(f64::MIN_POSITIVE) > MAX_FOCAL_REL_STD {
+            let which: Vec<String> = (0..n).filter(|&i| grad[i] != 0.0).map(|i| names[i].to_string()).collect();
+            return Err(partial(
+                format!(
+                    "the focal length is not observable from these views ({axis} = {f:.1} +- {sd:.1} px): tilt the \
+                     board by 20 to 50 degrees about different axes and vary its distance"
+                ),
+                which,
+            ));
         }
     }
     if !solution.converged {

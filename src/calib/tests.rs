@@ -7,23 +7,18 @@ use super::*;
 use crate::board::Board;
 use crate::synth::{generate_poses, rng::Rng};
 
-/// One camera of every model, 640x480.
+/// One camera of every model of the registry: its first example (the registry's generic tests fail for a row
+/// without one). In registry order, so index 2 is `pinhole-radtan5` and 4 `pinhole-k1k2-skew`.
 pub(crate) fn cameras() -> Vec<Camera> {
-    let p = |m, v: &[f64]| Camera::new(m, v.to_vec(), 640, 480).unwrap();
-    let cams = vec![
-        p(ModelKind::PinholeK1k2, &[832.5, 832.53, 303.96, 206.59, -0.228, 0.19]),
-        p(ModelKind::PinholeRadtan4, &[520.0, 522.0, 318.6, 241.3, -0.28, 0.09, 0.0008, -0.0005]),
-        p(ModelKind::PinholeRadtan5, &[536.07, 536.01, 342.37, 235.53, -0.2651, -0.0466, 0.00183, -0.00031, 0.2522]),
-        p(
-            ModelKind::PinholeRational8,
-            &[600.0, 600.0, 320.0, 240.0, 0.1, -0.05, 0.001, 0.0005, 0.01, 0.2, -0.02, 0.01],
-        ),
-        p(ModelKind::PinholeK1k2Skew, &[832.5, 832.53, 303.96, 206.59, 0.2045, -0.228, 0.19]),
-    ];
-    // Every pinhole model of the registry is here.
-    for m in crate::camera::MODELS.iter().filter(|m| m.name.starts_with("pinhole")) {
-        assert!(cams.iter().any(|c| c.model == m.kind()), "no test camera for {}", m.name);
-    }
+    let cams: Vec<Camera> = crate::camera::MODELS
+        .iter()
+        .map(|m| {
+            let e = m.examples.first().unwrap_or_else(|| panic!("{}: no example parameters", m.name));
+            Camera::new(m.kind(), e.params.to_vec(), e.width, e.height).unwrap()
+        })
+        .collect();
+    assert_eq!(cams[2].model, ModelKind::PinholeRadtan5);
+    assert_eq!(cams[4].model, ModelKind::PinholeK1k2Skew);
     cams
 }
 
@@ -56,8 +51,8 @@ fn board() -> Board {
 fn noise_free_round_trip_recovers_every_model() {
     for cam in cameras() {
         let v = views(&cam, &board(), 12, 7, 0.0);
-        let cal =
-            calibrate(&v, &CalibOptions::new(cam.model, 640, 480)).unwrap_or_else(|e| panic!("{:?}: {e}", cam.model));
+        let cal = calibrate(&v, &CalibOptions::new(cam.model, cam.width, cam.height))
+            .unwrap_or_else(|e| panic!("{:?}: {e}", cam.model));
         if cam.model == ModelKind::PinholeRational8 {
             // Numerator and denominator trade against each other: the coefficients are not identifiable at this
             // field of view (the solver says so), the projection is. Compare the projections over the image.
