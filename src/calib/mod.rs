@@ -435,9 +435,9 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
     // principal point at the image centre ((W - 1) / 2, (H - 1) / 2).
     if !model.is_central() {
         return Err(Error::NotCentral {
-            what: "the closed-form start (Zhang's homographies)".into(),
+            what: "the closed-form start (Zhang's homographies)",
             camera: views.first().map_or_else(String::new, |v| v.name.clone()),
-            model: model.name().into(),
+            model: model.name(),
         });
     }
     let centre = PinholeStart {
