@@ -72,11 +72,11 @@ fn main() {
             times.push(t.elapsed().as_secs_f64() * 1e3);
             last = Some(cal);
         }
-        times.sort_by(f64::total_cmp);
+
         let cal = last.expect("at least one run");
         println!(
             "{{\"tool\": \"rigcal\", \"views\": {n}, \"ms\": {:.3}, \"rms_px\": {:.5}, \"fx\": {:.4}, \"iterations\": {}, \"threads\": {}}}",
-            times[times.len() / 2],
+            rigcal::stats::median(&times).unwrap_or(f64::NAN),
             cal.rms_px,
             cal.camera.params[0],
             cal.solver.iterations,

@@ -23,9 +23,8 @@ const ROTATION: [f64; 3] = [0.01, -0.02, 0.005];
 /// Sample grid of the map check, columns x rows.
 const SAMPLES: (usize, usize) = (16, 12);
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
+fn median(v: Vec<f64>) -> f64 {
+    rigcal::stats::median(&v).unwrap_or(f64::NAN)
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

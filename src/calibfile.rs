@@ -40,11 +40,11 @@ use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
 use crate::board::Board;
+use crate::camera::ParamMap;
 use crate::camera::{Camera, ModelKind};
 use crate::error::{CalibFileError, Error, Result};
 use crate::fsutil::write_atomic;
 use crate::rectify::{Layout, PixelRect, StereoRectification};
-use crate::synth::truth::ParamMap;
 use crate::transform::RigidFile;
 
 /// The schema version this rigcal writes and reads.

@@ -84,9 +84,8 @@ fn print_summary(report: &DetectionReport) {
         }
     }
     let n = report.images.len();
-    let mut ms: Vec<f64> = report.images.iter().filter(|i| i.error.is_none()).map(|i| i.ms).collect();
-    ms.sort_by(f64::total_cmp);
-    let median = if ms.is_empty() { 0.0 } else { ms[ms.len() / 2] };
+    let ms: Vec<f64> = report.images.iter().filter(|i| i.error.is_none()).map(|i| i.ms).collect();
+    let median = rigcal::stats::median(&ms).unwrap_or(0.0);
     out!(
         "board {} found in {}/{} images ({} unreadable), median {:.1} ms per image",
         report.board,

@@ -14,6 +14,7 @@ use nalgebra::Vector2;
 use super::observation;
 use super::CalibView;
 use crate::camera::ModelKind;
+use crate::stats;
 use crate::transform::Transform;
 
 /// A view is an outlier when its median corner error is above this multiple of the median over all corners ...
@@ -58,19 +59,6 @@ pub struct Flags {
     pub corner_limit: f64,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 /// Flags outlier views and corners among the active corners of the solved views.
 pub fn find(residuals: &[Vec<Option<Vector2<f64>>>], active: &[&[bool]]) -> Flags {
     let mut view_median = Vec::with_capacity(residuals.len());
@@ -83,9 +71,9 @@ pub fn find(residuals: &[Vec<Option<Vector2<f64>>>], active: &[&[bool]]) -> Flag
             .map(|(r, _)| r.map_or(f64::INFINITY, |r| r.norm()))
             .collect();
         all.extend(errs.iter().copied().filter(|e| e.is_finite()));
-        view_median.push(if errs.is_empty() { f64::INFINITY } else { median(errs) });
+        view_median.push(stats::median(&errs).unwrap_or(f64::INFINITY));
     }
-    let med_all = median(all);
+    let med_all = stats::median(&all).unwrap_or(0.0);
     let sigma = med_all / (2.0 * std::f64::consts::LN_2).sqrt();
     let views = view_median
         .iter()

@@ -6,7 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::Calibration;
-use crate::synth::truth::ParamMap;
+use crate::camera::ParamMap;
 use crate::transform::RigidFile;
 
 /// The whole report.

@@ -239,17 +239,9 @@ fn rotation_distance(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
     c.clamp(-1.0, 1.0).acos()
 }
 
-fn median(values: &mut [f64]) -> f64 {
-    if values.is_empty() {
-        return f64::NAN;
-    }
-    values.sort_by(f64::total_cmp);
-    let n = values.len();
-    if n % 2 == 1 {
-        values[n / 2]
-    } else {
-        0.5 * (values[n / 2 - 1] + values[n / 2])
-    }
+/// The median (NaN for no values).
+fn median(values: &[f64]) -> f64 {
+    crate::stats::median(values).unwrap_or(f64::NAN)
 }
 
 /// Robust average of rigid transforms: chordal mean of the rotations after rejecting outliers, per-axis median
@@ -259,11 +251,11 @@ fn robust_average(estimates: &[Transform]) -> (Transform, usize) {
     let all: Vec<&Transform> = estimates.iter().collect();
     let first = mean(&all);
     let dist: Vec<f64> = estimates.iter().map(|e| rotation_distance(&first, &e.rot)).collect();
-    let limit = (ROTATION_OUTLIER_FACTOR * median(&mut dist.clone())).max(MIN_ROTATION_OUTLIER_RAD);
+    let limit = (ROTATION_OUTLIER_FACTOR * median(&dist)).max(MIN_ROTATION_OUTLIER_RAD);
     let kept: Vec<&Transform> = estimates.iter().zip(&dist).filter(|(_, &d)| d <= limit).map(|(e, _)| e).collect();
     let kept = if kept.is_empty() { all } else { kept };
     let rot = mean(&kept);
-    let t = Vector3::from_fn(|i, _| median(&mut kept.iter().map(|e| e.t[i]).collect::<Vec<_>>()));
+    let t = Vector3::from_fn(|i, _| median(&kept.iter().map(|e| e.t[i]).collect::<Vec<_>>()));
     (Transform { rot, t }, estimates.len() - kept.len())
 }
 
@@ -311,11 +303,11 @@ impl Joint<'_> {
             }
             rms.push((n > 0).then(|| (s2 / n as f64).sqrt()));
         }
-        let mut sorted: Vec<f64> = rms.iter().flatten().copied().collect();
+        let sorted: Vec<f64> = rms.iter().flatten().copied().collect();
         if sorted.len() < 3 {
             return None;
         }
-        let median = median(&mut sorted);
+        let median = median(&sorted);
         let limit = (VIEW_OUTLIER_FACTOR * median).max(VIEW_OUTLIER_MIN_PX);
         let shared = |k: usize| seen_by[self.obs[k].1] >= 2;
         if !rms.iter().enumerate().any(|(k, r)| r.is_some_and(|r| r > limit) && shared(k)) {

@@ -9,10 +9,11 @@ use crate::calib::rig::{calibrate_rig, FrameMatch, RigCalibration, RigCameraInpu
 use crate::calib::{views_from_detections, CalibOptions, Loss};
 use crate::calibfile::CalibrationFile;
 use crate::camera::ModelKind;
+use crate::camera::ParamMap;
 use crate::detect::{detect_files, DetectOptions};
 use crate::error::{Error, Result};
 use crate::rectify::{stereo_rectify, StereoRectification};
-use crate::synth::truth::ParamMap;
+use crate::stats;
 use crate::transform::RigidFile;
 
 /// One camera of a [`RigPlan`].
@@ -123,22 +124,6 @@ pub fn detect(plan: &RigPlan) -> Result<RigInputs> {
     Ok(RigInputs { cameras, images, notices })
 }
 
-/// The median and 95th percentile (nearest rank) of the finite values; `None` when there is none.
-pub fn median_p95(values: &[f64]) -> Option<(f64, f64)> {
-    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    let median = if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) };
-    let rank = ((P95 * n as f64).ceil() as usize).clamp(1, n);
-    Some((median, v[rank - 1]))
-}
-
-/// The percentile reported beside the median.
-const P95: f64 = 0.95;
-
 /// The rectification of cameras `a` and `b` of a calibrated rig and the epipolar errors (pixels, one per corner)
 /// of every frame both cameras saw (all the corners of their views, matched by frame id; `inputs` are the rig's
 /// inputs, in the calibration's camera order).
@@ -188,9 +173,11 @@ pub fn rectify_pairs(cal: &mut RigCalibration, inputs: &[RigCameraInput], alpha:
     let mut warnings = Vec::new();
     for p in &cal.pairs {
         match pair_epipolar(cal, inputs, p.a, p.b, alpha) {
-            Ok((rect, errors)) => {
-                out.push(PairRectification { rect: Some(rect), epipolar: median_p95(&errors), corners: errors.len() })
-            }
+            Ok((rect, errors)) => out.push(PairRectification {
+                rect: Some(rect),
+                epipolar: stats::median_p95(&errors),
+                corners: errors.len(),
+            }),
             Err(e) => {
                 warnings.push(format!("pair {}-{}: {e}", cal.cameras[p.a].name, cal.cameras[p.b].name));
                 out.push(PairRectification { rect: None, epipolar: None, corners: 0 });
@@ -525,15 +512,6 @@ impl RigReport {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn median_and_p95_by_nearest_rank() {
-        assert_eq!(median_p95(&[]), None);
-        assert_eq!(median_p95(&[f64::NAN]), None);
-        assert_eq!(median_p95(&[3.0, 1.0, 2.0]), Some((2.0, 3.0)));
-        let v: Vec<f64> = (1..=20).map(f64::from).collect();
-        assert_eq!(median_p95(&v), Some((10.5, 19.0)));
-    }
 
     #[test]
     fn plans_are_checked() {

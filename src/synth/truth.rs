@@ -19,10 +19,9 @@ pub use crate::fsutil::write_atomic;
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
-/// Moved to the camera module; kept here until the merge.
-pub use crate::camera::ParamMap;
-
 use crate::board::Board;
+/// Moved to the camera module; kept here until the merge.
+use crate::camera::ParamMap;
 use crate::camera::{Camera, ModelKind};
 use crate::error::{Error, Result};
 use crate::transform::RigidFile;
