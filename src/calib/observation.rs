@@ -179,6 +179,8 @@ pub struct Problem<'a> {
     glob_red: usize,
     /// `d expanded / d reduced`: every camera's layout map and the identity for the transforms.
     map: DMatrix<f64>,
+    /// The same by rows: for each expanded index, its reduced indices and coefficients.
+    map_rows: Vec<Vec<(usize, f64)>>,
 }
 
 /// The normal equations and the residuals at a state.
@@ -190,10 +192,15 @@ pub(crate) struct Linearised {
 /// The normal-equation blocks of one observation, over its own columns: the camera's model parameters, 6 per
 /// global link (chain order), 6 for the frame.
 struct ObsLin {
-    /// Upper triangle filled, `cols x cols`, row-major.
+    /// Expanded index of each global column (camera parameters, then 6 per global link in chain order).
+    idx: Vec<usize>,
+    /// Upper triangle of the global columns' block, `idx.len()` squared, row-major.
     h: Vec<f64>,
+    /// Gradient of the global columns.
     g: Vec<f64>,
-    cols: usize,
+    /// The frame's blocks: its index, the coupling already in reduced global order (`m x 6`), its 6x6 block
+    /// and its gradient.
+    frame: Option<(usize, DMatrix<f64>, Matrix6<f64>, Vector6<f64>)>,
     cost: f64,
     residuals: Vec<Option<Vector2<f64>>>,
 }
@@ -312,6 +319,9 @@ impl<'a> Problem<'a> {
             red_off,
             glob_exp,
             glob_red,
+            map_rows: (0..me)
+                .map(|i| (0..m).filter(|&j| map[(i, j)] != 0.0).map(|j| (j, map[(i, j)])).collect())
+                .collect(),
             map,
         })
     }
@@ -445,24 +455,27 @@ impl<'a> Problem<'a> {
         // The links, camera side first, and for each unknown one its slot; the prefix rotation `A_i` of each
         // unknown link (None for the identity).
         let links: Vec<Transform> = o.chain.iter().map(|l| self.link(s, l)).collect();
+        // Slots: the global links in chain order, the frame's last (so the global columns come first).
+        let num_global_links = o.chain.iter().filter(|l| matches!(l, Link::Global(_))).count();
         let slot: Vec<Option<usize>> = o
             .chain
             .iter()
             .scan(0, |next, l| {
                 Some(match l {
                     Link::Known(_) => None,
-                    _ => {
+                    Link::Frame(_) => Some(num_global_links),
+                    Link::Global(_) => {
                         *next += 1;
                         Some(*next - 1)
                     }
                 })
             })
             .collect();
-        let mut prefixes: Vec<Option<Matrix3<f64>>> = Vec::new();
+        let mut prefixes: Vec<Option<Matrix3<f64>>> = vec![None; slot.iter().flatten().count()];
         let mut prefix: Option<Transform> = None;
         for (t, sl) in links.iter().zip(&slot) {
-            if sl.is_some() {
-                prefixes.push(prefix.map(|p| p.rot));
+            if let Some(u) = sl {
+                prefixes[*u] = prefix.map(|p| p.rot);
             }
             prefix = Some(match prefix {
                 None => *t,
@@ -530,11 +543,35 @@ impl<'a> Problem<'a> {
                 }
             }
         }
-        let mut hv = vec![0.0; cols * cols];
-        for a in 0..cols {
-            hv[a * cols + a..(a + 1) * cols].copy_from_slice(&h[a][a..cols]);
+        // The global columns' expanded indices, their block and gradient; the frame's blocks, its coupling mapped
+        // to the reduced global order here (in parallel) rather than in the serial sum.
+        let mut idx: Vec<usize> = (self.exp_off[o.camera]..self.exp_off[o.camera] + n).collect();
+        let mut frame = None;
+        for link in &o.chain {
+            match *link {
+                Link::Global(gi) => idx.extend(self.glob_exp + 6 * gi..self.glob_exp + 6 * gi + 6),
+                Link::Frame(f) => frame = Some(f),
+                Link::Known(_) => {}
+            }
         }
-        Some(ObsLin { h: hv, g: g[..cols].to_vec(), cols, cost: 0.5 * cost, residuals: res })
+        let cg = idx.len();
+        let mut hv = vec![0.0; cg * cg];
+        for a in 0..cg {
+            hv[a * cg + a..(a + 1) * cg].copy_from_slice(&h[a][a..cg]);
+        }
+        let frame = frame.map(|f| {
+            let mut w = DMatrix::zeros(self.map.ncols(), 6);
+            for (a, &ia) in idx.iter().enumerate() {
+                for &(r, coef) in &self.map_rows[ia] {
+                    for d in 0..6 {
+                        w[(r, d)] += coef * h[a][cg + d];
+                    }
+                }
+            }
+            let v = Matrix6::from_fn(|a, b| if a <= b { h[cg + a][cg + b] } else { h[cg + b][cg + a] });
+            (f, w, v, Vector6::from_fn(|a, _| g[cg + a]))
+        });
+        Some(ObsLin { idx, h: hv, g: g[..cg].to_vec(), frame, cost: 0.5 * cost, residuals: res })
     }
 
     /// The normal equations at a state; `None` when an active corner does not project.
@@ -543,54 +580,32 @@ impl<'a> Problem<'a> {
             (0..self.observations.len()).into_par_iter().map(|k| self.linearise_obs(s, k)).collect();
         let lins = lins?;
         let me = self.map.nrows();
+        let m = self.map.ncols();
         let mut u_e = DMatrix::zeros(me, me);
         let mut g_e = DVector::zeros(me);
-        let mut w_e = vec![DMatrix::zeros(me, 6); self.num_frames];
+        let mut w = vec![DMatrix::zeros(m, 6); self.num_frames];
         let mut v = vec![Matrix6::zeros(); self.num_frames];
         let mut gp = vec![Vector6::zeros(); self.num_frames];
         let mut cost = 0.0;
         let mut residuals = Vec::with_capacity(lins.len());
-        let mut idx: Vec<usize> = Vec::new();
-        for (o, l) in self.observations.iter().zip(lins) {
-            // Expanded index of each of the observation's columns (None for the frame's).
-            let n = s.params[o.camera].len();
-            idx.clear();
-            idx.extend(self.exp_off[o.camera]..self.exp_off[o.camera] + n);
-            let mut frame = None;
-            for link in &o.chain {
-                match *link {
-                    Link::Global(gi) => idx.extend(self.glob_exp + 6 * gi..self.glob_exp + 6 * gi + 6),
-                    Link::Frame(f) => {
-                        frame = Some((f, idx.len()));
-                        idx.extend(std::iter::repeat_n(usize::MAX, 6));
-                    }
-                    Link::Known(_) => {}
-                }
-            }
-            let c = l.cols;
-            let hat = |a: usize, b: usize| if a <= b { l.h[a * c + b] } else { l.h[b * c + a] };
-            for (a, &ia) in idx.iter().enumerate() {
-                if ia == usize::MAX {
-                    continue;
-                }
-                g_e[ia] += l.g[a];
-                for (b, &ib) in idx.iter().enumerate() {
-                    if ib != usize::MAX {
-                        u_e[(ia, ib)] += hat(a, b);
+        for l in lins {
+            let cg = l.idx.len();
+            {
+                let ue = u_e.as_mut_slice();
+                for (a, &ia) in l.idx.iter().enumerate() {
+                    g_e[ia] += l.g[a];
+                    let row = &l.h[a * cg..(a + 1) * cg];
+                    ue[ia + ia * me] += row[a];
+                    for (b, &ib) in l.idx.iter().enumerate().skip(a + 1) {
+                        ue[ia + ib * me] += row[b];
+                        ue[ib + ia * me] += row[b];
                     }
                 }
             }
-            if let Some((f, f0)) = frame {
-                for (a, &ia) in idx.iter().enumerate() {
-                    if ia == usize::MAX {
-                        continue;
-                    }
-                    for d in 0..6 {
-                        w_e[f][(ia, d)] += hat(a, f0 + d);
-                    }
-                }
-                v[f] += Matrix6::from_fn(|a, b| hat(f0 + a, f0 + b));
-                gp[f] += Vector6::from_fn(|a, _| l.g[f0 + a]);
+            if let Some((f, wf, vf, gf)) = l.frame {
+                w[f] += wf;
+                v[f] += vf;
+                gp[f] += gf;
             }
             cost += l.cost;
             residuals.push(l.residuals);
@@ -599,7 +614,6 @@ impl<'a> Problem<'a> {
         let mt = self.map.transpose();
         let u = &mt * u_e * &self.map;
         let g = &mt * g_e;
-        let w = w_e.iter().map(|we| &mt * we).collect();
         Some(Linearised { sys: ArrowSystem { u, g, w, v, gp, cost }, residuals })
     }
 

@@ -258,17 +258,24 @@ fn compare_fast(
     (decided, deferred)
 }
 
+/// Rows of rays over the whole sphere but the poles (x from -3 to 3, y and z = +-1): each row's start and step,
+/// and the row length.
+fn sphere_rows() -> (Vec<(Vector3<f64>, Vector3<f64>)>, usize) {
+    let n = 241;
+    let step = Vector3::new(6.0 / (n - 1) as f64, 0.0, 0.0);
+    let rows = [1.0, 0.3, -0.2, -1.0]
+        .iter()
+        .flat_map(|&z| (-40..=40).map(move |j| (Vector3::new(-3.0, j as f64 * 0.05, z), step)))
+        .collect();
+    (rows, n)
+}
+
 #[test]
 fn every_fast_path_matches_its_model() {
     let mut checked = 0;
     for cam in example_cameras() {
         let Some(fast) = cam.fast_f32() else { continue };
-        let n = 241;
-        let step = Vector3::new(6.0 / (n - 1) as f64, 0.0, 0.0);
-        let rows: Vec<_> = [1.0, 0.3, -0.2, -1.0]
-            .iter()
-            .flat_map(|&z| (-40..=40).map(move |j| (Vector3::new(-3.0, j as f64 * 0.05, z), step)))
-            .collect();
+        let (rows, n) = sphere_rows();
         // f32 arithmetic: about 1e-6 of the pixel's distance from the origin, the focal length and 1000 px
         // (rays behind a fisheye land thousands of pixels out).
         let (decided, _) = compare_fast(&cam, fast.as_ref(), &rows, n, &|q| 1e-6 * (q.norm() + cam.params[0] + 1000.0));
@@ -332,12 +339,7 @@ fn fast_kannala_brandt_matches_the_model() {
                 .unwrap();
         let fast = cam.fast_f32().unwrap();
         // Rays over the whole sphere but the poles: x from -3 to 3, y and z = +-1, in rows.
-        let n = 241;
-        let step = Vector3::new(6.0 / (n - 1) as f64, 0.0, 0.0);
-        let rows: Vec<_> = [1.0, 0.3, -0.2, -1.0]
-            .iter()
-            .flat_map(|&z| (-40..=40).map(move |j| (Vector3::new(-3.0, j as f64 * 0.05, z), step)))
-            .collect();
+        let (rows, n) = sphere_rows();
         // f32 and an arctangent good to 1.5e-7 rad: about 1e-6 of the pixel's distance from the origin plus
         // 1000 px (the rays behind the camera land thousands of pixels out).
         let (decided, deferred) = compare_fast(&cam, fast.as_ref(), &rows, n, &|q| 1e-6 * (q.norm() + 1000.0));
