@@ -69,7 +69,10 @@ impl<'a> ResponseMap<'a> {
         }
         for y in b..h - b {
             let row = &r[y * w..(y + 1) * w];
-            for (x, &v) in row.iter().enumerate().take(w - b).skip(b) {
+            // Indexed on purpose: the hottest loop of the detector, kept as it was measured.
+            #[allow(clippy::needless_range_loop)]
+            for x in b..w - b {
+                let v = row[x];
                 if v < floor {
                     continue;
                 }
