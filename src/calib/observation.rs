@@ -200,10 +200,14 @@ struct ObsLin {
     g: Vec<f64>,
     /// The frame's blocks: its index, the coupling already in reduced global order (`m x 6`), its 6x6 block
     /// and its gradient.
-    frame: Option<(usize, DMatrix<f64>, Matrix6<f64>, Vector6<f64>)>,
+    frame: Option<FrameBlocks>,
     cost: f64,
     residuals: Vec<Option<Vector2<f64>>>,
 }
+
+/// One observation's blocks of its frame: the frame, the coupling in reduced global order (`m x 6`), the 6x6 block
+/// and the gradient.
+type FrameBlocks = (usize, DMatrix<f64>, Matrix6<f64>, Vector6<f64>);
 
 /// What a solve ends with.
 #[derive(Clone, Debug)]

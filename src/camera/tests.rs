@@ -258,9 +258,12 @@ fn compare_fast(
     (decided, deferred)
 }
 
+/// A row of rays: its first ray and the step between rays.
+type RayRow = (Vector3<f64>, Vector3<f64>);
+
 /// Rows of rays over the whole sphere but the poles (x from -3 to 3, y and z = +-1): each row's start and step,
 /// and the row length.
-fn sphere_rows() -> (Vec<(Vector3<f64>, Vector3<f64>)>, usize) {
+fn sphere_rows() -> (Vec<RayRow>, usize) {
     let n = 241;
     let step = Vector3::new(6.0 / (n - 1) as f64, 0.0, 0.0);
     let rows = [1.0, 0.3, -0.2, -1.0]
