@@ -287,6 +287,37 @@ pub enum CalibFileError {
     /// A `cam_from_rig` with an entry that is not finite.
     #[error("camera {0}: cam_from_rig is not finite")]
     NonFinitePose(String),
+    /// A named transform that cannot be used.
+    #[error("transform {to}_from_{from}: {reason}")]
+    BadTransform {
+        /// Its output frame.
+        to: String,
+        /// Its input frame.
+        from: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A frame that no transform or camera of the file names.
+    #[error("no frame '{name}' (frames: {known})")]
+    UnknownFrame {
+        /// The name asked for.
+        name: String,
+        /// The file's frames, comma-separated.
+        known: String,
+    },
+    /// Two frames that no chain of transforms joins.
+    #[error("no chain of transforms gives {to}_from_{from} (frames reached from {from}: {reachable})")]
+    MissingChain {
+        /// The output frame asked for.
+        to: String,
+        /// The input frame asked for.
+        from: String,
+        /// The frames joined to `from`, comma-separated.
+        reachable: String,
+    },
+    /// Two chains of transforms between the same frames that disagree.
+    #[error("{0}")]
+    AmbiguousChain(Box<ChainConflict>),
     /// A camera asked for without a `cam_from_rig`.
     #[error("camera {0} has no cam_from_rig")]
     MissingPose(String),
@@ -319,6 +350,34 @@ pub enum CalibFileError {
     /// The YAML writer failed.
     #[error("cannot write the calibration file: {0}")]
     Serialize(String),
+}
+
+/// Two chains of a calibration file's transforms that disagree ([`CalibFileError::AmbiguousChain`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChainConflict {
+    /// The output frame asked for.
+    pub to: String,
+    /// The input frame asked for.
+    pub from: String,
+    /// One chain, frames from `to` to `from`.
+    pub first: String,
+    /// Another.
+    pub second: String,
+    /// Their rotation difference, radians.
+    pub rotation_rad: f64,
+    /// Their translation difference, metres.
+    pub translation_m: f64,
+}
+
+impl std::fmt::Display for ChainConflict {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}_from_{} is ambiguous: the chains {} and {} differ by {:.3e} rad and {:.3e} m (remove or correct one \
+             of their transforms)",
+            self.to, self.from, self.first, self.second, self.rotation_rad, self.translation_m
+        )
+    }
 }
 
 impl From<CalibFileError> for Error {

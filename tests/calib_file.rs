@@ -39,6 +39,7 @@ fn golden() -> CalibrationFile {
             rms_px: 0.391,
         },
         rectification: Vec::new(),
+        transforms: Vec::new(),
     }
 }
 

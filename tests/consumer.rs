@@ -87,3 +87,61 @@ fn a_file_written_and_read_back_gives_the_same_camera() {
     );
     assert!(err.to_string().starts_with(&format!("{}: schema version 7", path.display())), "{err}");
 }
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/calib").join(name)
+}
+
+/// Largest difference between the homogeneous matrices of two transforms.
+fn differ(a: &nalgebra::Isometry3<f64>, b: &nalgebra::Isometry3<f64>) -> f64 {
+    (a.to_homogeneous() - b.to_homogeneous()).amax()
+}
+
+#[test]
+fn named_transforms_resolve_along_the_frame_graph() {
+    let file = CalibrationFile::load(fixture("frames_v1.yaml")).unwrap();
+    let gripper_from_left = file.transforms[0].isometry();
+    let gripper_from_base = file.transforms[1].isometry();
+    let right_from_rig = file.cam_from_rig("right").unwrap();
+    // base_from_left = base_from_gripper * gripper_from_left: one entry inverted, one composed.
+    let base_from_left = gripper_from_base.inverse() * gripper_from_left;
+    assert!(differ(&file.transform("base", "left").unwrap(), &base_from_left) < 1e-12);
+    assert!(differ(&file.transform("left", "base").unwrap(), &base_from_left.inverse()) < 1e-12);
+    assert!(differ(&file.transform("right", "rig").unwrap(), &right_from_rig) < 1e-15);
+    // This file's left camera has no cam_from_rig, so nothing joins it to the rig ...
+    let err = file.transform("base", "right").unwrap_err();
+    assert!(err.to_string().contains("frames reached from right: rig, right"), "{err}");
+    // ... with one, base_from_right = base_from_left * left_from_rig * rig_from_right.
+    let mut rig = file.clone();
+    let left_from_rig = nalgebra::Isometry3::translation(0.05, 0.0, 0.0);
+    rig.cameras[0].cam_from_rig = Some(rigcal::transform::RigidFile::from(&left_from_rig));
+    let base_from_right = base_from_left * left_from_rig * right_from_rig.inverse();
+    assert!(differ(&rig.transform("base", "right").unwrap(), &base_from_right) < 1e-12);
+    // Written and read back, the section is unchanged; a file without it (the older form) has none.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("frames.yaml");
+    file.save(&path).unwrap();
+    assert_eq!(CalibrationFile::load(&path).unwrap().transforms, file.transforms);
+    assert!(CalibrationFile::load(golden()).unwrap().transforms.is_empty());
+}
+
+#[test]
+fn missing_and_unknown_frames_and_bad_rotations_are_named() {
+    let file = CalibrationFile::load(fixture("frames_v1.yaml")).unwrap();
+    let err = file.transform("world", "left").unwrap_err();
+    assert!(matches!(&err, Error::CalibFile { source: CalibFileError::UnknownFrame { .. }, .. }), "{err}");
+    assert!(err.to_string().contains("no frame 'world'") && err.to_string().contains("gripper"), "{err}");
+    let mut lonely = file.clone();
+    lonely.transforms.push(rigcal::calibfile::TransformEntry::new(
+        "board",
+        "joint6",
+        &nalgebra::Isometry3::identity(),
+        None,
+    ));
+    let err = lonely.transform("board", "base").unwrap_err();
+    assert!(err.to_string().contains("no chain of transforms gives board_from_base"), "{err}");
+    let err = CalibrationFile::load(fixture("bad_transform_rotation.yaml")).unwrap_err();
+    let text = err.to_string();
+    assert!(text.contains("bad_transform_rotation.yaml") && text.contains("gripper_from_left"), "{text}");
+    assert!(text.contains("not a rotation"), "{text}");
+}

@@ -253,6 +253,7 @@ fn rectification_round_trips_through_the_calibration_file() {
             rms_px: 0.0,
         },
         rectification: vec![RectificationEntry::new("cam0", "cam1", &rect)],
+        transforms: Vec::new(),
     };
     let text = file.to_yaml().unwrap();
     assert!(text.contains("R1:") && text.contains("Q:"));

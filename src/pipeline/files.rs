@@ -26,6 +26,7 @@ pub fn mono_file(cal: &Calibration, name: &str, board: Option<&Board>, views_wit
         cameras: vec![CameraEntry::new(name, &cal.camera, Some(&cal.std), None)],
         provenance: provenance(board, cal.views_used(), cal.views.len() + views_without_board, cal.rms_px),
         rectification: Vec::new(),
+        transforms: Vec::new(),
     }
 }
 
@@ -53,5 +54,6 @@ pub fn rig_file(
                 r.map(|rect| RectificationEntry::new(&cal.cameras[p.a].name, &cal.cameras[p.b].name, rect))
             })
             .collect(),
+        transforms: Vec::new(),
     }
 }

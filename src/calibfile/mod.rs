@@ -47,6 +47,10 @@ use crate::fsutil::write_atomic;
 use crate::rectify::{Layout, PixelRect, StereoRectification};
 use crate::transform::RigidFile;
 
+mod frames;
+
+pub use frames::{TransformEntry, TransformStd, CHAIN_TOLERANCE, ORTHONORMAL_TOLERANCE, RIG_FRAME};
+
 /// The schema version this rigcal writes and reads.
 pub const SCHEMA_VERSION: u32 = 1;
 /// Largest file accepted, bytes.
@@ -65,6 +69,10 @@ pub struct CalibrationFile {
     /// Stereo rectifications of camera pairs (optional; absent in mono files and older rig files).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub rectification: Vec<RectificationEntry>,
+    /// Named transforms between frames (`to_from_from`: hand-eye results, mounts; optional, absent in older
+    /// files); resolved with the cameras' `cam_from_rig` by [`CalibrationFile::transform`].
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub transforms: Vec<TransformEntry>,
 }
 
 /// The rectification of one pair of cameras (`docs/file-format.md`; the matrices of [`crate::rectify`]).
@@ -329,7 +337,29 @@ impl CalibrationFile {
         for r in &self.rectification {
             r.check(&self.cameras)?;
         }
+        for t in &self.transforms {
+            t.check()?;
+        }
         Ok(())
+    }
+
+    /// The frame graph's edges: the named transforms and every camera's `cam_from_rig` (from [`RIG_FRAME`] to
+    /// the frame named like the camera).
+    fn frame_edges(&self) -> Vec<frames::Edge> {
+        let named =
+            self.transforms.iter().map(|t| frames::Edge { to: t.to.clone(), from: t.from.clone(), iso: t.isometry() });
+        let rig = self.cameras.iter().filter_map(|c| {
+            let pose = c.cam_from_rig.as_ref()?;
+            Some(frames::Edge { to: c.name.clone(), from: RIG_FRAME.to_string(), iso: pose.to_isometry() })
+        });
+        named.chain(rig).collect()
+    }
+
+    /// `to_from_from`: the transform taking points of frame `from` into frame `to`, composed and inverted along
+    /// the chain of the file's transforms and `cam_from_rig` between them (`transform("base", "cam0")` is
+    /// `base_from_cam0`). Errors name an unknown frame, frames no chain joins, or chains that disagree.
+    pub fn transform(&self, to: &str, from: &str) -> Result<Isometry3<f64>> {
+        Ok(frames::resolve(&self.frame_edges(), to, from)?)
     }
 
     /// The entry of the camera named `name` ([`CalibFileError::MissingCamera`] when there is none).
