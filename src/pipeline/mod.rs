@@ -34,6 +34,7 @@ pub mod inputs;
 pub mod mono;
 pub mod rectify;
 pub mod rig;
+pub mod robot_poses;
 pub mod synth;
 
 use std::path::Path;

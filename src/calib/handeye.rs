@@ -1,0 +1,281 @@
+//! Hand-eye calibration, eye-in-hand: the camera rides on the robot's gripper and the board is fixed in the
+//! robot's base. A configuration of the observation model ([`super::observation`]).
+//!
+//! With the robot's `base_from_gripper_i` per view (known) and the unknowns `X = gripper_from_cam` and
+//! `Z = base_from_board`:
+//! ```text
+//! cam_from_board_i = inverse(X) inverse(base_from_gripper_i) Z       chain [Global(cam_from_gripper),
+//!                                                                           Known(gripper_from_base_i),
+//!                                                                           Global(base_from_board)]
+//! ```
+//! 1. [`park_martin`]: the closed form of Park and Martin (1994) from the views' board poses. For views `i`, `j`,
+//!    `A = inverse(G_j) G_i` (gripper motion) and `B = C_j inverse(C_i)` (camera motion, `C = cam_from_board`)
+//!    satisfy `A X = X B`; the rotation vectors then satisfy `a = R_X b`, so `R_X` is the rotation that best maps
+//!    the `b` onto the `a` (the SVD of `sum a b^T`), and `(R_A - I) t_X = R_X t_B - t_A` gives `t_X` by least
+//!    squares. `Z` is the mean of `G_i X C_i` (chordal mean of the rotations).
+//! 2. [`refine_eye_in_hand`]: maximum likelihood over the corners of every view: the reprojection error through
+//!    the chain above, over `X` and `Z` with the camera fixed.
+//!
+//! Motions that cannot determine `X` (fewer than two rotations, or rotations about one axis only, which leave the
+//! translation along it free) are refused with [`Error::Degenerate`], naming what is undetermined.
+
+use nalgebra::{DMatrix, DVector, Matrix3, Vector2, Vector3};
+
+use super::loss::Loss;
+use super::observation::{CameraBlock, Link, Observation, Problem, State};
+use super::params::{FixedParam, ParamLayout};
+use crate::camera::Camera;
+use crate::error::{Error, Result};
+use crate::transform::Transform;
+
+/// A motion between two views whose rotation is below this (radians) carries no rotation axis.
+pub const MIN_MOTION_RAD: f64 = 0.02;
+/// Rotation axes whose spread (second over first singular value of `sum a b^T`) is below this are one axis.
+pub const MIN_AXIS_SPREAD: f64 = 1e-3;
+
+/// One view of the board: the robot's pose and the corners.
+#[derive(Clone, Debug)]
+pub struct HandEyeView<'a> {
+    /// The robot's `base_from_gripper` when the image was taken.
+    pub base_from_gripper: Transform,
+    /// Board points, board frame.
+    pub object: &'a [Vector3<f64>],
+    /// Measured pixels.
+    pub image: &'a [Vector2<f64>],
+}
+
+/// An eye-in-hand calibration.
+#[derive(Clone, Debug)]
+pub struct EyeInHand {
+    /// The camera's pose on the gripper.
+    pub gripper_from_cam: Transform,
+    /// The board's pose in the robot's base.
+    pub base_from_board: Transform,
+    /// Standard deviations of `gripper_from_cam`: rotation about the camera's axes (radians), then translation
+    /// of `cam_from_gripper` (metres), from the covariance of the solve.
+    pub cam_from_gripper_std: [f64; 6],
+    /// RMS reprojection error of every corner through the chain, pixels.
+    pub rms_px: f64,
+    /// Iterations of the solve.
+    pub iterations: usize,
+    /// Whether it met a convergence test.
+    pub converged: bool,
+}
+
+/// The rotation vector of a rotation matrix.
+fn log(r: &Matrix3<f64>) -> Vector3<f64> {
+    nalgebra::UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(*r)).scaled_axis()
+}
+
+/// The rotation nearest (Frobenius) to `m`.
+fn nearest_rotation(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    let svd = m.svd(true, true);
+    let (u, vt) = (svd.u?, svd.v_t?);
+    let mut d = Matrix3::identity();
+    if (u * vt).determinant() < 0.0 {
+        d[(2, 2)] = -1.0;
+    }
+    Some(u * d * vt)
+}
+
+/// Park and Martin's closed form: `gripper_from_cam` from the robot's `base_from_gripper` and the camera's
+/// `cam_from_board` of the same views (see the module documentation).
+pub fn park_martin(base_from_gripper: &[Transform], cam_from_board: &[Transform]) -> Result<Transform> {
+    if base_from_gripper.len() != cam_from_board.len() {
+        return Err(Error::InvalidArgument(format!(
+            "{} robot poses but {} board poses",
+            base_from_gripper.len(),
+            cam_from_board.len()
+        )));
+    }
+    // Motions between consecutive views and between each view and the first: enough pairs, each view used.
+    let n = base_from_gripper.len();
+    let index_pairs = (1..n).map(|i| (i - 1, i)).chain((2..n).map(|i| (0, i)));
+    let mut pairs = Vec::new();
+    for (j, i) in index_pairs {
+        let a = base_from_gripper[j].inverse().compose(&base_from_gripper[i]);
+        let b = cam_from_board[j].compose(&cam_from_board[i].inverse());
+        if log(&a.rot).norm() >= MIN_MOTION_RAD {
+            pairs.push((a, b));
+        }
+    }
+    if pairs.len() < 2 {
+        return Err(Error::Degenerate(format!(
+            "the robot's motions rotate the gripper by less than {MIN_MOTION_RAD} rad in all but {} pair(s) of \
+             views: the camera's orientation on the gripper is not determined (rotate the gripper between views)",
+            pairs.len()
+        )));
+    }
+    let m = pairs.iter().fold(Matrix3::zeros(), |acc, (a, b)| acc + log(&a.rot) * log(&b.rot).transpose());
+    let sv = m.singular_values();
+    let mut s: Vec<f64> = sv.iter().copied().collect();
+    s.sort_by(|x, y| y.total_cmp(x));
+    if s[1] < MIN_AXIS_SPREAD * s[0] {
+        return Err(Error::Degenerate(
+            "the robot's motions all rotate about one axis: the camera's position along that axis is not \
+             determined (rotate the gripper about at least two different axes)"
+                .into(),
+        ));
+    }
+    let rot = nearest_rotation(&m).ok_or_else(|| Error::Degenerate("no rotation fits the motions".into()))?;
+    // (R_A - I) t_X = R_X t_B - t_A, stacked.
+    let mut lhs = DMatrix::zeros(3 * pairs.len(), 3);
+    let mut rhs = DVector::zeros(3 * pairs.len());
+    for (k, (a, b)) in pairs.iter().enumerate() {
+        let ra = a.rot - Matrix3::identity();
+        let r = rot * b.t - a.t;
+        for i in 0..3 {
+            for j in 0..3 {
+                lhs[(3 * k + i, j)] = ra[(i, j)];
+            }
+            rhs[3 * k + i] = r[i];
+        }
+    }
+    let t = lhs
+        .svd(true, true)
+        .solve(&rhs, 1e-12)
+        .map_err(|e| Error::Degenerate(format!("the camera's position on the gripper is not determined ({e})")))?;
+    Ok(Transform::new(rot, Vector3::new(t[0], t[1], t[2])))
+}
+
+/// `base_from_board` from `gripper_from_cam` and the views: the mean of `base_from_gripper_i X cam_from_board_i`.
+pub fn base_from_board(
+    base_from_gripper: &[Transform],
+    cam_from_board: &[Transform],
+    gripper_from_cam: &Transform,
+) -> Option<Transform> {
+    let each: Vec<Transform> =
+        base_from_gripper.iter().zip(cam_from_board).map(|(g, c)| g.compose(gripper_from_cam).compose(c)).collect();
+    if each.is_empty() {
+        return None;
+    }
+    let rot = nearest_rotation(&each.iter().fold(Matrix3::zeros(), |acc, z| acc + z.rot))?;
+    let t = each.iter().fold(Vector3::zeros(), |acc, z| acc + z.t) / each.len() as f64;
+    Some(Transform::new(rot, t))
+}
+
+/// Maximum-likelihood eye-in-hand calibration over the corners of every view, the camera fixed, from a start
+/// (for example [`park_martin`] and [`base_from_board`]).
+pub fn refine_eye_in_hand(
+    camera: &Camera,
+    views: &[HandEyeView],
+    gripper_from_cam: &Transform,
+    base_from_board: &Transform,
+    max_iterations: usize,
+) -> Result<EyeInHand> {
+    let fixed: Vec<FixedParam> = camera.model.param_names().iter().map(|n| FixedParam::new(n)).collect();
+    let layout = ParamLayout::new(camera.model, &fixed, None)?;
+    let observations = views
+        .iter()
+        .map(|v| Observation {
+            camera: 0,
+            chain: vec![Link::Global(0), Link::Known(v.base_from_gripper.inverse()), Link::Global(1)],
+            object: v.object,
+            image: v.image,
+            active: vec![true; v.image.len()],
+        })
+        .collect();
+    let problem =
+        Problem::new(vec![CameraBlock { model: camera.model.model(), layout }], observations, 2, 0, Loss::Squared)?;
+    let start = State {
+        params: vec![camera.params.clone()],
+        globals: vec![gripper_from_cam.inverse(), *base_from_board],
+        frames: Vec::new(),
+    };
+    let sol = problem.solve(start, max_iterations)?;
+    if sol.residuals.is_empty() {
+        return Err(Error::Degenerate("a corner does not project through the hand-eye chain".into()));
+    }
+    let corners = problem.corners();
+    let dof = (2 * corners).saturating_sub(12);
+    let sigma2 = if dof > 0 { 2.0 * sol.final_cost / dof as f64 } else { 0.0 };
+    let cov = sol.cov_global.as_ref().ok_or_else(|| {
+        Error::Degenerate("the views do not determine the camera's pose on the gripper (singular system)".into())
+    })?;
+    if !sol.null_directions.is_empty() {
+        return Err(Error::Degenerate(
+            "the robot's motions leave part of the camera's pose on the gripper undetermined (rotate the \
+             gripper about at least two different axes)"
+                .into(),
+        ));
+    }
+    let g = problem.global_covariance(cov, 0);
+    Ok(EyeInHand {
+        gripper_from_cam: sol.state.globals[0].inverse(),
+        base_from_board: sol.state.globals[1],
+        cam_from_gripper_std: std::array::from_fn(|d| (g[(d, d)] * sigma2).max(0.0).sqrt()),
+        rms_px: (2.0 * sol.final_cost / corners.max(1) as f64).sqrt(),
+        iterations: sol.iterations,
+        converged: sol.converged,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::board::Board;
+    use crate::camera::ModelKind;
+    use crate::synth::generate_poses;
+
+    fn tr(rx: f64, ry: f64, rz: f64, t: [f64; 3]) -> Transform {
+        Transform::new(nalgebra::Rotation3::from_euler_angles(rx, ry, rz).into_inner(), Vector3::from(t))
+    }
+
+    /// Robot poses that bring the camera to generated board views, for a known X and Z.
+    fn setup(x: &Transform, z: &Transform) -> (Camera, Board, Vec<Transform>, Vec<Transform>) {
+        let cam = Camera::new(ModelKind::PinholeK1k2, vec![800.0, 801.0, 320.0, 240.0, -0.1, 0.02], 640, 480).unwrap();
+        let board = Board { cols: 8, rows: 6, square: 0.03 };
+        let views: Vec<Transform> =
+            generate_poses(&cam, &board, 12, 40.0, 3).unwrap().iter().map(Transform::from_isometry).collect();
+        // base_from_gripper = base_from_board board_from_cam cam_from_gripper
+        let robot = views.iter().map(|c| z.compose(&c.inverse()).compose(&x.inverse())).collect();
+        (cam, board, robot, views)
+    }
+
+    #[test]
+    fn exact_poses_and_corners_give_the_exact_answer() {
+        let x = tr(0.1, -0.05, 1.4, [0.0144, -0.1079, -0.0819]);
+        let z = tr(0.02, 0.03, -0.5, [0.7, -0.1, 0.05]);
+        let (cam, board, robot, views) = setup(&x, &z);
+        let closed = park_martin(&robot, &views).unwrap();
+        assert!(log(&(closed.rot * x.rot.transpose())).norm() < 1e-9);
+        assert!((closed.t - x.t).norm() < 1e-9, "{:e}", (closed.t - x.t).norm());
+        let zs = base_from_board(&robot, &views, &closed).unwrap();
+        assert!((zs.t - z.t).norm() < 1e-9);
+        let object = board.corners();
+        let images: Vec<Vec<Vector2<f64>>> =
+            views.iter().map(|v| object.iter().map(|p| cam.project(&v.apply(p)).unwrap()).collect()).collect();
+        let hv: Vec<HandEyeView> = robot
+            .iter()
+            .zip(&images)
+            .map(|(g, img)| HandEyeView { base_from_gripper: *g, object: &object, image: img })
+            .collect();
+        // From a start well off the answer, the corners bring it back.
+        let start_x = x.moved(&[0.03, -0.02, 0.04, 0.01, -0.02, 0.015]);
+        let start_z = z.moved(&[-0.02, 0.03, 0.01, 0.02, 0.01, -0.01]);
+        let r = refine_eye_in_hand(&cam, &hv, &start_x, &start_z, 100).unwrap();
+        assert!(log(&(r.gripper_from_cam.rot * x.rot.transpose())).norm() < 1e-9);
+        assert!((r.gripper_from_cam.t - x.t).norm() < 1e-9);
+        assert!((r.base_from_board.t - z.t).norm() < 1e-9);
+        assert!(r.rms_px < 1e-8);
+    }
+
+    #[test]
+    fn motions_about_one_axis_are_refused() {
+        let x = tr(0.1, -0.05, 1.4, [0.01, -0.1, -0.08]);
+        // The gripper only turns about the base's z axis (and translates).
+        let robot: Vec<Transform> =
+            (0..8).map(|i| tr(0.0, 0.0, 0.3 * i as f64, [0.5 + 0.02 * i as f64, 0.1, 0.4])).collect();
+        let z = tr(0.0, 0.0, 0.0, [0.6, 0.1, -0.3]);
+        let views: Vec<Transform> = robot.iter().map(|g| x.inverse().compose(&g.inverse()).compose(&z)).collect();
+        match park_martin(&robot, &views) {
+            Err(Error::Degenerate(m)) => assert!(m.contains("one axis"), "{m}"),
+            other => panic!("{other:?}"),
+        }
+        // Pure translations: no rotation at all.
+        let robot: Vec<Transform> = (0..6).map(|i| tr(0.1, 0.2, 0.3, [0.5 + 0.05 * i as f64, 0.1, 0.4])).collect();
+        let views: Vec<Transform> = robot.iter().map(|g| x.inverse().compose(&g.inverse()).compose(&z)).collect();
+        assert!(matches!(park_martin(&robot, &views), Err(Error::Degenerate(_))));
+        assert!(park_martin(&robot[..3], &views).is_err());
+    }
+}
