@@ -6,7 +6,7 @@
 mod common;
 
 use rigcal::board::Board;
-use rigcal::calib::handeye::{base_from_board, park_martin, refine_eye_in_hand, HandEyeView};
+use rigcal::calib::handeye::{closed_form, refine, HandEyeView, Setup};
 use rigcal::calib::{calibrate, CalibOptions};
 use rigcal::camera::ModelKind;
 use rigcal::detect::DetectOptions;
@@ -47,25 +47,24 @@ fn kuka_2_eye_in_hand_agrees_with_opencv() {
         boards.push(Transform::from_isometry(r.cam_from_board.as_ref().unwrap()));
         he_views.push(HandEyeView { base_from_gripper: g, object: &v.object, image: &v.image });
     }
-    let closed = park_martin(&grippers, &boards).unwrap();
-    let z = base_from_board(&grippers, &boards, &closed).unwrap();
-    let refined = refine_eye_in_hand(&cal.camera, &he_views, &closed, &z, 100).unwrap();
+    let (closed, z) = closed_form(Setup::EyeInHand, &grippers, &boards).unwrap();
+    let refined = refine(Setup::EyeInHand, &cal.camera, &he_views, &closed, &z, 100).unwrap();
     let dist = |t: &nalgebra::Vector3<f64>| (t - nalgebra::Vector3::from(OPENCV_T)).norm();
     eprintln!(
         "kuka_2 gripper_from_cam t: closed form {:?} ({:.2} mm from OpenCV), refined {:?} ({:.2} mm, std {:?} m, \
          through-chain RMS {:.4} px over {} views, {} iterations); board in base {:?}",
         closed.t.as_slice(),
         1e3 * dist(&closed.t),
-        refined.gripper_from_cam.t.as_slice(),
-        1e3 * dist(&refined.gripper_from_cam.t),
-        &refined.cam_from_gripper_std[3..],
+        refined.x.t.as_slice(),
+        1e3 * dist(&refined.x.t),
+        &refined.x_inverse_std[3..],
         refined.rms_px,
         he_views.len(),
         refined.iterations,
-        refined.base_from_board.t.as_slice()
+        refined.z.t.as_slice()
     );
     assert!(dist(&closed.t) < 2e-3, "closed form {:?}", closed.t);
-    assert!(dist(&refined.gripper_from_cam.t) < 1e-3, "refined {:?}", refined.gripper_from_cam.t);
+    assert!(dist(&refined.x.t) < 1e-3, "refined {:?}", refined.x.t);
     // Rotations against OpenCV's: the closed form (from the board poses, as OpenCV) agrees to a tenth of a
     // degree; the refinement (from the corners, through the robot's poses, whose errors it weighs differently:
     // the chain's RMS is about 1 px against 0.08 px with free board poses) moves by about half a degree.
@@ -73,7 +72,7 @@ fn kuka_2_eye_in_hand_agrees_with_opencv() {
     let angle = |r: &nalgebra::Matrix3<f64>| {
         (((r.transpose() * opencv).trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees()
     };
-    let (a_closed, a_refined) = (angle(&closed.rot), angle(&refined.gripper_from_cam.rot));
+    let (a_closed, a_refined) = (angle(&closed.rot), angle(&refined.x.rot));
     eprintln!("rotation from OpenCV's Park: closed form {a_closed:.3} deg, refined {a_refined:.3} deg");
     assert!(a_closed < 0.1, "{a_closed} deg");
     assert!(a_refined < 1.0, "{a_refined} deg");

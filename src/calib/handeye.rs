@@ -1,5 +1,8 @@
-//! Hand-eye calibration, eye-in-hand: the camera rides on the robot's gripper and the board is fixed in the
-//! robot's base. A configuration of the observation model ([`super::observation`]).
+//! Hand-eye calibration: eye-in-hand (the camera rides on the robot's gripper, the board is fixed in the robot's
+//! base) and eye-to-hand (the camera is fixed, the board rides on the gripper). A configuration of the observation
+//! model ([`super::observation`]). Written below for eye-in-hand; eye-to-hand is the same with the robot's pose
+//! inverted (`X = base_from_cam`, `Z = gripper_from_board`, chain `[Global(cam_from_base), Known(base_from_gripper_i),
+//! Global(gripper_from_board)]`).
 //!
 //! With the robot's `base_from_gripper_i` per view (known) and the unknowns `X = gripper_from_cam` and
 //! `Z = base_from_board`:
@@ -13,7 +16,7 @@
 //!    satisfy `A X = X B`; the rotation vectors then satisfy `a = R_X b`, so `R_X` is the rotation that best maps
 //!    the `b` onto the `a` (the SVD of `sum a b^T`), and `(R_A - I) t_X = R_X t_B - t_A` gives `t_X` by least
 //!    squares. `Z` is the mean of `G_i X C_i` (chordal mean of the rotations).
-//! 2. [`refine_eye_in_hand`]: maximum likelihood over the corners of every view: the reprojection error through
+//! 2. [`refine`]: maximum likelihood over the corners of every view: the reprojection error through
 //!    the chain above, over `X` and `Z` with the camera fixed.
 //!
 //! Motions that cannot determine `X` (fewer than two rotations, or rotations about one axis only, which leave the
@@ -44,16 +47,37 @@ pub struct HandEyeView<'a> {
     pub image: &'a [Vector2<f64>],
 }
 
-/// An eye-in-hand calibration.
+/// Where the camera and the board are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Setup {
+    /// The camera on the gripper, the board fixed in the base: `X = gripper_from_cam`, `Z = base_from_board`.
+    EyeInHand,
+    /// The camera fixed, the board on the gripper: `X = base_from_cam`, `Z = gripper_from_board`.
+    EyeToHand,
+}
+
+impl Setup {
+    /// The robot's pose as the closed form uses it: `base_from_gripper` (eye-in-hand) or its inverse.
+    fn motion(self, base_from_gripper: &Transform) -> Transform {
+        match self {
+            Setup::EyeInHand => *base_from_gripper,
+            Setup::EyeToHand => base_from_gripper.inverse(),
+        }
+    }
+}
+
+/// A hand-eye calibration.
 #[derive(Clone, Debug)]
-pub struct EyeInHand {
-    /// The camera's pose on the gripper.
-    pub gripper_from_cam: Transform,
-    /// The board's pose in the robot's base.
-    pub base_from_board: Transform,
-    /// Standard deviations of `gripper_from_cam`: rotation about the camera's axes (radians), then translation
-    /// of `cam_from_gripper` (metres), from the covariance of the solve.
-    pub cam_from_gripper_std: [f64; 6],
+pub struct HandEye {
+    /// The setup.
+    pub setup: Setup,
+    /// `gripper_from_cam` (eye-in-hand) or `base_from_cam` (eye-to-hand).
+    pub x: Transform,
+    /// `base_from_board` (eye-in-hand) or `gripper_from_board` (eye-to-hand).
+    pub z: Transform,
+    /// Standard deviations of `inverse(x)` (`cam_from_gripper` or `cam_from_base`): rotation about the camera's
+    /// axes (radians), then translation (metres), from the covariance of the solve.
+    pub x_inverse_std: [f64; 6],
     /// RMS reprojection error of every corner through the chain, pixels.
     pub rms_px: f64,
     /// Iterations of the solve.
@@ -154,22 +178,39 @@ pub fn base_from_board(
     Some(Transform::new(rot, t))
 }
 
-/// Maximum-likelihood eye-in-hand calibration over the corners of every view, the camera fixed, from a start
-/// (for example [`park_martin`] and [`base_from_board`]).
-pub fn refine_eye_in_hand(
+/// The closed-form start of a setup: `(X, Z)` from the robot's `base_from_gripper` and the camera's
+/// `cam_from_board` of the same views ([`park_martin`] on the setup's motions, then the mean `Z`).
+pub fn closed_form(
+    setup: Setup,
+    base_from_gripper: &[Transform],
+    cam_from_board: &[Transform],
+) -> Result<(Transform, Transform)> {
+    let motions: Vec<Transform> = base_from_gripper.iter().map(|g| setup.motion(g)).collect();
+    let x = park_martin(&motions, cam_from_board)?;
+    let z = base_from_board(&motions, cam_from_board, &x)
+        .ok_or_else(|| Error::Degenerate("no view to place the board from".into()))?;
+    Ok((x, z))
+}
+
+/// Maximum-likelihood hand-eye calibration over the corners of every view, the camera fixed, from a start (for
+/// example [`closed_form`]). The chain of view `i`: eye-in-hand `[Global(cam_from_gripper),
+/// Known(gripper_from_base_i), Global(base_from_board)]`, eye-to-hand `[Global(cam_from_base),
+/// Known(base_from_gripper_i), Global(gripper_from_board)]`.
+pub fn refine(
+    setup: Setup,
     camera: &Camera,
     views: &[HandEyeView],
-    gripper_from_cam: &Transform,
-    base_from_board: &Transform,
+    x: &Transform,
+    z: &Transform,
     max_iterations: usize,
-) -> Result<EyeInHand> {
+) -> Result<HandEye> {
     let fixed: Vec<FixedParam> = camera.model.param_names().iter().map(|n| FixedParam::new(n)).collect();
     let layout = ParamLayout::new(camera.model, &fixed, None)?;
     let observations = views
         .iter()
         .map(|v| Observation {
             camera: 0,
-            chain: vec![Link::Global(0), Link::Known(v.base_from_gripper.inverse()), Link::Global(1)],
+            chain: vec![Link::Global(0), Link::Known(setup.motion(&v.base_from_gripper).inverse()), Link::Global(1)],
             object: v.object,
             image: v.image,
             active: vec![true; v.image.len()],
@@ -177,11 +218,7 @@ pub fn refine_eye_in_hand(
         .collect();
     let problem =
         Problem::new(vec![CameraBlock { model: camera.model.model(), layout }], observations, 2, 0, Loss::Squared)?;
-    let start = State {
-        params: vec![camera.params.clone()],
-        globals: vec![gripper_from_cam.inverse(), *base_from_board],
-        frames: Vec::new(),
-    };
+    let start = State { params: vec![camera.params.clone()], globals: vec![x.inverse(), *z], frames: Vec::new() };
     let sol = problem.solve(start, max_iterations)?;
     if sol.residuals.is_empty() {
         return Err(Error::Degenerate("a corner does not project through the hand-eye chain".into()));
@@ -189,21 +226,23 @@ pub fn refine_eye_in_hand(
     let corners = problem.corners();
     let dof = (2 * corners).saturating_sub(12);
     let sigma2 = if dof > 0 { 2.0 * sol.final_cost / dof as f64 } else { 0.0 };
-    let cov = sol.cov_global.as_ref().ok_or_else(|| {
-        Error::Degenerate("the views do not determine the camera's pose on the gripper (singular system)".into())
-    })?;
+    let cov = sol
+        .cov_global
+        .as_ref()
+        .ok_or_else(|| Error::Degenerate("the views do not determine the camera's pose (singular system)".into()))?;
     if !sol.null_directions.is_empty() {
         return Err(Error::Degenerate(
-            "the robot's motions leave part of the camera's pose on the gripper undetermined (rotate the \
-             gripper about at least two different axes)"
+            "the robot's motions leave part of the hand-eye transform undetermined (rotate the gripper about at \
+             least two different axes)"
                 .into(),
         ));
     }
     let g = problem.global_covariance(cov, 0);
-    Ok(EyeInHand {
-        gripper_from_cam: sol.state.globals[0].inverse(),
-        base_from_board: sol.state.globals[1],
-        cam_from_gripper_std: std::array::from_fn(|d| (g[(d, d)] * sigma2).max(0.0).sqrt()),
+    Ok(HandEye {
+        setup,
+        x: sol.state.globals[0].inverse(),
+        z: sol.state.globals[1],
+        x_inverse_std: std::array::from_fn(|d| (g[(d, d)] * sigma2).max(0.0).sqrt()),
         rms_px: (2.0 * sol.final_cost / corners.max(1) as f64).sqrt(),
         iterations: sol.iterations,
         converged: sol.converged,
@@ -221,43 +260,46 @@ mod tests {
         Transform::new(nalgebra::Rotation3::from_euler_angles(rx, ry, rz).into_inner(), Vector3::from(t))
     }
 
-    /// Robot poses that bring the camera to generated board views, for a known X and Z.
-    fn setup(x: &Transform, z: &Transform) -> (Camera, Board, Vec<Transform>, Vec<Transform>) {
+    /// Motions (`M_i X C_i = Z`) that bring the camera to generated board views, for a known X and Z.
+    fn setup_views(x: &Transform, z: &Transform) -> (Camera, Board, Vec<Transform>, Vec<Transform>) {
         let cam = Camera::new(ModelKind::PinholeK1k2, vec![800.0, 801.0, 320.0, 240.0, -0.1, 0.02], 640, 480).unwrap();
         let board = Board { cols: 8, rows: 6, square: 0.03 };
         let views: Vec<Transform> =
             generate_poses(&cam, &board, 12, 40.0, 3).unwrap().iter().map(Transform::from_isometry).collect();
-        // base_from_gripper = base_from_board board_from_cam cam_from_gripper
-        let robot = views.iter().map(|c| z.compose(&c.inverse()).compose(&x.inverse())).collect();
-        (cam, board, robot, views)
+        // M_i = Z inverse(C_i) inverse(X)
+        let motions = views.iter().map(|c| z.compose(&c.inverse()).compose(&x.inverse())).collect();
+        (cam, board, motions, views)
     }
 
     #[test]
     fn exact_poses_and_corners_give_the_exact_answer() {
         let x = tr(0.1, -0.05, 1.4, [0.0144, -0.1079, -0.0819]);
         let z = tr(0.02, 0.03, -0.5, [0.7, -0.1, 0.05]);
-        let (cam, board, robot, views) = setup(&x, &z);
-        let closed = park_martin(&robot, &views).unwrap();
-        assert!(log(&(closed.rot * x.rot.transpose())).norm() < 1e-9);
-        assert!((closed.t - x.t).norm() < 1e-9, "{:e}", (closed.t - x.t).norm());
-        let zs = base_from_board(&robot, &views, &closed).unwrap();
-        assert!((zs.t - z.t).norm() < 1e-9);
-        let object = board.corners();
-        let images: Vec<Vec<Vector2<f64>>> =
-            views.iter().map(|v| object.iter().map(|p| cam.project(&v.apply(p)).unwrap()).collect()).collect();
-        let hv: Vec<HandEyeView> = robot
-            .iter()
-            .zip(&images)
-            .map(|(g, img)| HandEyeView { base_from_gripper: *g, object: &object, image: img })
-            .collect();
-        // From a start well off the answer, the corners bring it back.
-        let start_x = x.moved(&[0.03, -0.02, 0.04, 0.01, -0.02, 0.015]);
-        let start_z = z.moved(&[-0.02, 0.03, 0.01, 0.02, 0.01, -0.01]);
-        let r = refine_eye_in_hand(&cam, &hv, &start_x, &start_z, 100).unwrap();
-        assert!(log(&(r.gripper_from_cam.rot * x.rot.transpose())).norm() < 1e-9);
-        assert!((r.gripper_from_cam.t - x.t).norm() < 1e-9);
-        assert!((r.base_from_board.t - z.t).norm() < 1e-9);
-        assert!(r.rms_px < 1e-8);
+        for setup in [Setup::EyeInHand, Setup::EyeToHand] {
+            let (cam, board, motions, views) = setup_views(&x, &z);
+            // Robot poses: the motions are base_from_gripper (eye-in-hand) or gripper_from_base (eye-to-hand).
+            let robot: Vec<Transform> = motions.iter().map(|m| setup.motion(m)).collect();
+            let (cx, cz) = closed_form(setup, &robot, &views).unwrap();
+            assert!(log(&(cx.rot * x.rot.transpose())).norm() < 1e-9, "{setup:?}");
+            assert!((cx.t - x.t).norm() < 1e-9, "{setup:?} {:e}", (cx.t - x.t).norm());
+            assert!((cz.t - z.t).norm() < 1e-9, "{setup:?}");
+            let object = board.corners();
+            let images: Vec<Vec<Vector2<f64>>> =
+                views.iter().map(|v| object.iter().map(|p| cam.project(&v.apply(p)).unwrap()).collect()).collect();
+            let hv: Vec<HandEyeView> = robot
+                .iter()
+                .zip(&images)
+                .map(|(g, img)| HandEyeView { base_from_gripper: *g, object: &object, image: img })
+                .collect();
+            // From a start well off the answer, the corners bring it back.
+            let start_x = x.moved(&[0.03, -0.02, 0.04, 0.01, -0.02, 0.015]);
+            let start_z = z.moved(&[-0.02, 0.03, 0.01, 0.02, 0.01, -0.01]);
+            let r = refine(setup, &cam, &hv, &start_x, &start_z, 100).unwrap();
+            assert!(log(&(r.x.rot * x.rot.transpose())).norm() < 1e-9, "{setup:?}");
+            assert!((r.x.t - x.t).norm() < 1e-9, "{setup:?}");
+            assert!((r.z.t - z.t).norm() < 1e-9, "{setup:?}");
+            assert!(r.rms_px < 1e-8, "{setup:?}");
+        }
     }
 
     #[test]
