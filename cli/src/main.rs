@@ -13,6 +13,7 @@ macro_rules! out {
 mod args;
 mod calibrate_cmd;
 mod detect_cmd;
+mod handeye_cmd;
 mod rectify_cmd;
 mod rig_cmd;
 mod synth_cmd;
@@ -41,6 +42,8 @@ enum Command {
     Stereo(rig_cmd::StereoArgs),
     /// Write stereo-rectified images of a pair of a rig file's cameras (cam0=PATH cam1=PATH).
     Rectify(rectify_cmd::Args),
+    /// Hand-eye extrinsics (eye-in-hand or eye-to-hand) from board images, robot poses and a calibration file.
+    Handeye(handeye_cmd::Args),
     /// Render synthetic checkerboard views with exact ground truth.
     Synth(synth_cmd::Args),
     /// List the camera models and their parameters.
@@ -54,6 +57,7 @@ fn main() -> ExitCode {
         Command::Detect(a) => detect_cmd::run(a),
         Command::Synth(a) => synth_cmd::run(a),
         Command::Rectify(a) => rectify_cmd::run(a),
+        Command::Handeye(a) => handeye_cmd::run(a),
         Command::Rig(a) => rig_cmd::run_rig(a),
         Command::Stereo(a) => rig_cmd::run_stereo(a),
         Command::Models => {

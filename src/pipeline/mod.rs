@@ -9,6 +9,8 @@
 //! - [`files`]: calibration files made from calibrations (the file format itself is [`crate::calibfile`]).
 //! - [`rectify`]: rectified images of a pair of a calibration file's cameras ([`rectify::RectifyPlan`]).
 //! - [`synth`]: inputs of the renderer (transform lists, the default camera of a model and size).
+//! - [`handeye`]: hand-eye extrinsics from images, robot poses ([`robot_poses`]) and a calibration file
+//!   ([`handeye::HandEyePlan`] -> [`handeye::run`]), the report and the file with the named transforms.
 //!
 //! Every function returns the library's typed [`crate::Error`]; outputs are written atomically, the report
 //! before the calibration file, so that an error leaves no partial output.
@@ -30,6 +32,7 @@
 
 pub mod detections;
 pub mod files;
+pub mod handeye;
 pub mod inputs;
 pub mod mono;
 pub mod rectify;

@@ -53,3 +53,18 @@ pub fn render_rig(dir: &Path, views: usize, seed: u64, subsamples: u32) -> PathB
     assert!(o.status.success(), "{}", text(&o));
     set
 }
+
+/// A real data set: `$RIGCAL_DATA/SET` or `../shared/data/SET` beside the repository; `None` (with a notice on
+/// stderr) when absent, so the tests that need it skip.
+pub fn data_dir(set: &str) -> Option<PathBuf> {
+    let root = std::env::var_os("RIGCAL_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data"));
+    let dir = root.join(set);
+    if dir.exists() {
+        Some(dir)
+    } else {
+        eprintln!("SKIPPED: real data set {} not found (set RIGCAL_DATA or provide ../shared/data)", dir.display());
+        None
+    }
+}
