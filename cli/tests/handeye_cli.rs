@@ -5,35 +5,61 @@ mod common;
 use common::{assert_no_panic, data_dir, rigcal, text};
 use rigcal::calibfile::CalibrationFile;
 
-#[test]
-fn kuka_2_eye_in_hand_file_and_report() {
-    let Some(set) = data_dir("kuka-handeye/kuka_2") else { return };
-    let dir = tempfile::tempdir().unwrap();
-    let cam = dir.path().join("kuka.yaml");
-    let (set_s, cam_s) = (set.to_str().unwrap(), cam.to_str().unwrap());
-    let o = rigcal(&["calibrate", set_s, "--board", "24x17", "--square", "0.015", "-o", cam_s, "--quiet"]);
-    assert!(o.status.success(), "{}", text(&o));
-    let poses = set.join("RobotPosesVec.txt");
-    let out = dir.path().join("he.yaml");
-    let report = dir.path().join("he.json");
+/// Calibrates the KUKA camera into `dir/kuka.yaml` and returns that path.
+fn calibrate_kuka(set: &std::path::Path, dir: &std::path::Path) -> std::path::PathBuf {
+    let cam = dir.join("kuka.yaml");
     let o = rigcal(&[
+        "calibrate",
+        set.to_str().unwrap(),
+        "--board",
+        "24x17",
+        "--square",
+        "0.015",
+        "-o",
+        cam.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    cam
+}
+
+/// `rigcal handeye` on the KUKA images, eye-in-hand, with these poses and camera, writing `out`, more flags after.
+fn handeye(
+    set: &std::path::Path,
+    poses: &std::path::Path,
+    cam: &std::path::Path,
+    out: &std::path::Path,
+    more: &[&str],
+) -> std::process::Output {
+    let mut args = vec![
         "handeye",
-        set_s,
+        set.to_str().unwrap(),
         "--setup",
         "eye-in-hand",
         "--robot-poses",
         poses.to_str().unwrap(),
         "--calib",
-        cam_s,
+        cam.to_str().unwrap(),
         "--board",
         "24x17",
         "--square",
         "0.015",
         "-o",
         out.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-    ]);
+    ];
+    args.extend_from_slice(more);
+    rigcal(&args)
+}
+
+#[test]
+fn kuka_2_eye_in_hand_file_and_report() {
+    let Some(set) = data_dir("kuka-handeye/kuka_2") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let cam = calibrate_kuka(&set, dir.path());
+    let poses = set.join("RobotPosesVec.txt");
+    let out = dir.path().join("he.yaml");
+    let report = dir.path().join("he.json");
+    let o = handeye(&set, &poses, &cam, &out, &["--report", report.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(!text(&o).contains("warning"), "{}", text(&o));
     let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
@@ -61,33 +87,14 @@ fn kuka_2_eye_in_hand_file_and_report() {
 fn pose_files_that_do_not_fit_are_named() {
     let Some(set) = data_dir("kuka-handeye/kuka_2") else { return };
     let dir = tempfile::tempdir().unwrap();
-    let cam = dir.path().join("kuka.yaml");
-    let set_s = set.to_str().unwrap();
-    let o =
-        rigcal(&["calibrate", set_s, "--board", "24x17", "--square", "0.015", "-o", cam.to_str().unwrap(), "--quiet"]);
-    assert!(o.status.success(), "{}", text(&o));
+    let cam = calibrate_kuka(&set, dir.path());
     let lines: Vec<String> =
         std::fs::read_to_string(set.join("RobotPosesVec.txt")).unwrap().lines().map(str::to_string).collect();
     let run = |poses: &str| {
         let p = dir.path().join("poses.txt");
         std::fs::write(&p, poses).unwrap();
         let out = dir.path().join("he.yaml");
-        let o = rigcal(&[
-            "handeye",
-            set_s,
-            "--setup",
-            "eye-in-hand",
-            "--robot-poses",
-            p.to_str().unwrap(),
-            "--calib",
-            cam.to_str().unwrap(),
-            "--board",
-            "24x17",
-            "--square",
-            "0.015",
-            "-o",
-            out.to_str().unwrap(),
-        ]);
+        let o = handeye(&set, &p, &cam, &out, &[]);
         assert_no_panic(&o);
         assert!(!out.exists(), "an output file was written: {}", text(&o));
         o
