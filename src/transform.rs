@@ -38,6 +38,24 @@ impl RigidFile {
     }
 }
 
+/// The rotation vector (axis times angle, radians) of a rotation matrix; robust near the identity and at a half
+/// turn (through the quaternion).
+pub fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r)).scaled_axis()
+}
+
+/// The rotation nearest (Frobenius) to a matrix: `U diag(1, 1, det(U V^T)) V^T` from its SVD; `None` when the
+/// SVD fails.
+pub fn nearest_rotation(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    let svd = m.svd(true, true);
+    let (u, vt) = (svd.u?, svd.v_t?);
+    let mut d = Matrix3::identity();
+    if (u * vt).determinant() < 0.0 {
+        d[(2, 2)] = -1.0;
+    }
+    Some(u * d * vt)
+}
+
 /// A rotation from an axis-angle vector (axis times angle in radians).
 pub fn rotation_from_axis_angle(w: &Vector3<f64>) -> UnitQuaternion<f64> {
     UnitQuaternion::from_scaled_axis(*w)

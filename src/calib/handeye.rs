@@ -29,7 +29,7 @@ use super::observation::{CameraBlock, Link, Observation, Problem, State};
 use super::params::{FixedParam, ParamLayout};
 use crate::camera::Camera;
 use crate::error::{Error, Result};
-use crate::transform::Transform;
+use crate::transform::{nearest_rotation, rotation_log, Transform};
 
 /// A motion between two views whose rotation is below this (radians) carries no rotation axis.
 pub const MIN_MOTION_RAD: f64 = 0.02;
@@ -57,8 +57,9 @@ pub enum Setup {
 }
 
 impl Setup {
-    /// The robot's pose as the closed form uses it: `base_from_gripper` (eye-in-hand) or its inverse.
-    fn motion(self, base_from_gripper: &Transform) -> Transform {
+    /// The robot's pose as the closed form and the chain use it (`M_i X C_i = Z`): `base_from_gripper`
+    /// (eye-in-hand) or its inverse, `gripper_from_base` (eye-to-hand).
+    pub fn motion(self, base_from_gripper: &Transform) -> Transform {
         match self {
             Setup::EyeInHand => *base_from_gripper,
             Setup::EyeToHand => base_from_gripper.inverse(),
@@ -86,22 +87,6 @@ pub struct HandEye {
     pub converged: bool,
 }
 
-/// The rotation vector of a rotation matrix.
-fn log(r: &Matrix3<f64>) -> Vector3<f64> {
-    nalgebra::UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(*r)).scaled_axis()
-}
-
-/// The rotation nearest (Frobenius) to `m`.
-fn nearest_rotation(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
-    let svd = m.svd(true, true);
-    let (u, vt) = (svd.u?, svd.v_t?);
-    let mut d = Matrix3::identity();
-    if (u * vt).determinant() < 0.0 {
-        d[(2, 2)] = -1.0;
-    }
-    Some(u * d * vt)
-}
-
 /// Park and Martin's closed form: `gripper_from_cam` from the robot's `base_from_gripper` and the camera's
 /// `cam_from_board` of the same views (see the module documentation).
 pub fn park_martin(base_from_gripper: &[Transform], cam_from_board: &[Transform]) -> Result<Transform> {
@@ -119,7 +104,7 @@ pub fn park_martin(base_from_gripper: &[Transform], cam_from_board: &[Transform]
     for (j, i) in index_pairs {
         let a = base_from_gripper[j].inverse().compose(&base_from_gripper[i]);
         let b = cam_from_board[j].compose(&cam_from_board[i].inverse());
-        if log(&a.rot).norm() >= MIN_MOTION_RAD {
+        if rotation_log(&a.rot).norm() >= MIN_MOTION_RAD {
             pairs.push((a, b));
         }
     }
@@ -130,7 +115,9 @@ pub fn park_martin(base_from_gripper: &[Transform], cam_from_board: &[Transform]
             pairs.len()
         )));
     }
-    let m = pairs.iter().fold(Matrix3::zeros(), |acc, (a, b)| acc + log(&a.rot) * log(&b.rot).transpose());
+    let m = pairs
+        .iter()
+        .fold(Matrix3::zeros(), |acc, (a, b)| acc + rotation_log(&a.rot) * rotation_log(&b.rot).transpose());
     let sv = m.singular_values();
     let mut s: Vec<f64> = sv.iter().copied().collect();
     s.sort_by(|x, y| y.total_cmp(x));
@@ -280,7 +267,7 @@ mod tests {
             // Robot poses: the motions are base_from_gripper (eye-in-hand) or gripper_from_base (eye-to-hand).
             let robot: Vec<Transform> = motions.iter().map(|m| setup.motion(m)).collect();
             let (cx, cz) = closed_form(setup, &robot, &views).unwrap();
-            assert!(log(&(cx.rot * x.rot.transpose())).norm() < 1e-9, "{setup:?}");
+            assert!(rotation_log(&(cx.rot * x.rot.transpose())).norm() < 1e-9, "{setup:?}");
             assert!((cx.t - x.t).norm() < 1e-9, "{setup:?} {:e}", (cx.t - x.t).norm());
             assert!((cz.t - z.t).norm() < 1e-9, "{setup:?}");
             let object = board.corners();
@@ -295,7 +282,7 @@ mod tests {
             let start_x = x.moved(&[0.03, -0.02, 0.04, 0.01, -0.02, 0.015]);
             let start_z = z.moved(&[-0.02, 0.03, 0.01, 0.02, 0.01, -0.01]);
             let r = refine(setup, &cam, &hv, &start_x, &start_z, 100).unwrap();
-            assert!(log(&(r.x.rot * x.rot.transpose())).norm() < 1e-9, "{setup:?}");
+            assert!(rotation_log(&(r.x.rot * x.rot.transpose())).norm() < 1e-9, "{setup:?}");
             assert!((r.x.t - x.t).norm() < 1e-9, "{setup:?}");
             assert!((r.z.t - z.t).norm() < 1e-9, "{setup:?}");
             assert!(r.rms_px < 1e-8, "{setup:?}");

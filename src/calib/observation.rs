@@ -38,7 +38,7 @@ use super::params::ParamLayout;
 use super::schur::{levenberg_marquardt, ArrowProblem, ArrowSystem, LmSettings, Step};
 use crate::camera::{CameraModel, ProjectJacobians};
 use crate::error::{Error, Result};
-use crate::transform::Transform;
+use crate::transform::{rotation_log, Transform};
 
 /// The solvers' convergence and rank tolerances.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -635,7 +635,7 @@ impl<'a> Problem<'a> {
                 }
                 Prior::Global { global, value, sigma_rot, sigma_t } => {
                     let t = &s.globals[global];
-                    let phi = log_so3(&(t.rot * value.rot.transpose()));
+                    let phi = rotation_log(&(t.rot * value.rot.transpose()));
                     let jr = left_jacobian_inverse(&phi) / sigma_rot;
                     let rr = phi / sigma_rot;
                     let rt = (t.t - value.t) / sigma_t;
@@ -790,11 +790,6 @@ impl<'a> Problem<'a> {
 
 /// Largest number of columns of one observation (camera parameters plus 6 per unknown link).
 const MAX_COLUMNS: usize = 64;
-
-/// The rotation vector of a rotation matrix.
-fn log_so3(r: &Matrix3<f64>) -> Vector3<f64> {
-    nalgebra::UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(*r)).scaled_axis()
-}
 
 /// The inverse of SO(3)'s left Jacobian at `phi`: `d log(exp(dw) exp(phi)) / d dw` at `dw = 0`.
 fn left_jacobian_inverse(phi: &Vector3<f64>) -> Matrix3<f64> {

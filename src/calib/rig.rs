@@ -44,7 +44,7 @@ use super::params::ParamLayout;
 use super::{calibrate, CalibOptions, CalibView, Calibration};
 use crate::camera::Camera;
 use crate::error::{Error, Result};
-use crate::transform::Transform;
+use crate::transform::{nearest_rotation, Transform};
 
 /// Per-frame relative-rotation estimates farther from the first mean than this many times their median
 /// distance (and [`MIN_ROTATION_OUTLIER_RAD`]) are left out of the average.
@@ -222,17 +222,6 @@ pub struct RigCalibration {
     pub warnings: Vec<String>,
 }
 
-/// The rotation nearest (Frobenius) to a matrix.
-fn project_to_so3(m: &Matrix3<f64>) -> Matrix3<f64> {
-    let svd = m.svd(true, true);
-    let (Some(u), Some(vt)) = (svd.u, svd.v_t) else { return Matrix3::identity() };
-    let mut d = Matrix3::identity();
-    if (u * vt).determinant() < 0.0 {
-        d[(2, 2)] = -1.0;
-    }
-    u * d * vt
-}
-
 /// The angle of the rotation `a^T b`, radians.
 fn rotation_distance(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
     let c = ((a.transpose() * b).trace() - 1.0) / 2.0;
@@ -247,7 +236,9 @@ fn median(values: &[f64]) -> f64 {
 /// Robust average of rigid transforms: chordal mean of the rotations after rejecting outliers, per-axis median
 /// of the translations of the kept ones. Returns the average and how many were rejected.
 fn robust_average(estimates: &[Transform]) -> (Transform, usize) {
-    let mean = |set: &[&Transform]| project_to_so3(&set.iter().fold(Matrix3::zeros(), |acc, e| acc + e.rot));
+    let mean = |set: &[&Transform]| {
+        nearest_rotation(&set.iter().fold(Matrix3::zeros(), |acc, e| acc + e.rot)).unwrap_or_else(Matrix3::identity)
+    };
     let all: Vec<&Transform> = estimates.iter().collect();
     let first = mean(&all);
     let dist: Vec<f64> = estimates.iter().map(|e| rotation_distance(&first, &e.rot)).collect();

@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 use super::rig::ReportPose;
 use crate::board::Board;
 use crate::calib::handeye::{closed_form, refine, HandEyeView, Setup};
+use crate::calib::observation;
 use crate::calib::{calibrate, views_from_detections, CalibOptions, FixedParam};
 use crate::calibfile::{CalibrationFile, TransformEntry, TransformStd};
 use crate::detect::{detect_files, DetectOptions};
@@ -214,22 +215,12 @@ pub fn run(plan: &HandEyePlan) -> Result<HandEyeOutcome> {
             (r.x, r.z, Some(HandEyeStd { rotation_rad: [s[0], s[1], s[2]], translation_m: [s[3], s[4], s[5]] }))
         }
     };
-    // Residuals through the chain.
-    let motion = |g: &Transform| match plan.setup {
-        Setup::EyeInHand => *g,
-        Setup::EyeToHand => g.inverse(),
-    };
+    // Residuals through the chain: cam_from_board = inverse(X) inverse(M) Z.
     let mut all = Vec::new();
     let mut report_views: Vec<HandEyeReportView> = Vec::new();
     for (((v, own), g), hv) in used.iter().zip(&grippers).zip(&views) {
-        // cam_from_board = inverse(X) inverse(M) Z
-        let cam_from_board = x.inverse().compose(&motion(g).inverse()).compose(&z);
-        let res: Vec<Option<nalgebra::Vector2<f64>>> = hv
-            .object
-            .iter()
-            .zip(hv.image)
-            .map(|(p, m)| camera.project(&cam_from_board.apply(p)).map(|q| q - m))
-            .collect();
+        let cam_from_board = x.inverse().compose(&plan.setup.motion(g).inverse()).compose(&z);
+        let res = observation::residuals(camera.model.model(), &camera.params, &cam_from_board, hv.object, hv.image);
         all.extend(res.iter().cloned());
         report_views.push(HandEyeReportView {
             file: v.name.clone(),

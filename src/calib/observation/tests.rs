@@ -251,7 +251,7 @@ fn a_hand_eye_chain_is_recovered_from_exact_corners() {
     };
     let sol = p.solve(start, 100).unwrap();
     assert!(sol.converged, "{}", sol.reason);
-    let angle = |a: &Transform, b: &Transform| log_so3(&(a.rot * b.rot.transpose())).norm();
+    let angle = |a: &Transform, b: &Transform| crate::transform::rotation_log(&(a.rot * b.rot.transpose())).norm();
     let (x, z) = (&sol.state.globals[0], &sol.state.globals[1]);
     assert!(angle(x, &cam_from_gripper) < 1e-9, "cam_from_gripper rotation {:e}", angle(x, &cam_from_gripper));
     assert!((x.t - cam_from_gripper.t).norm() < 1e-9, "cam_from_gripper t {:e}", (x.t - cam_from_gripper.t).norm());
