@@ -197,7 +197,7 @@ pub fn run(plan: &HandEyePlan) -> Result<HandEyeOutcome> {
         boards.push(Transform::from_isometry(pose));
         used.push((v, r.rms_px));
     }
-    let (cx, cz) = closed_form(plan.setup, &grippers, &boards)?;
+    let (cx, cz) = closed_form(plan.setup, crate::calib::handeye::ClosedForm::Park, &grippers, &boards)?;
     let views: Vec<HandEyeView> = used
         .iter()
         .zip(&grippers)

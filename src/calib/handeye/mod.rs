@@ -11,30 +11,29 @@
 //!                                                                           Known(gripper_from_base_i),
 //!                                                                           Global(base_from_board)]
 //! ```
-//! 1. [`park_martin`]: the closed form of Park and Martin (1994) from the views' board poses. For views `i`, `j`,
-//!    `A = inverse(G_j) G_i` (gripper motion) and `B = C_j inverse(C_i)` (camera motion, `C = cam_from_board`)
-//!    satisfy `A X = X B`; the rotation vectors then satisfy `a = R_X b`, so `R_X` is the rotation that best maps
-//!    the `b` onto the `a` (the SVD of `sum a b^T`), and `(R_A - I) t_X = R_X t_B - t_A` gives `t_X` by least
-//!    squares. `Z` is the mean of `G_i X C_i` (chordal mean of the rotations).
-//! 2. [`refine`]: maximum likelihood over the corners of every view: the reprojection error through
+//! 1. [`closed`]: the closed forms (Tsai-Lenz, Park-Martin, Daniilidis, Andreff, Shah) from the views' board
+//!    poses; [`closed_form`] applies one to a setup.
+//! 2. [`poses`]: maximum likelihood on the board poses alone (rotation and translation residuals weighted by their
+//!    noise), the per-pose residuals that name the worst poses, and the covariance of `X` and `Z`.
+//! 3. [`refine`]: maximum likelihood over the corners of every view: the reprojection error through
 //!    the chain above, over `X` and `Z` with the camera fixed.
 //!
 //! Motions that cannot determine `X` (fewer than two rotations, or rotations about one axis only, which leave the
 //! translation along it free) are refused with [`Error::Degenerate`], naming what is undetermined.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Vector2, Vector3};
+use nalgebra::{Vector2, Vector3};
 
 use super::loss::Loss;
 use super::observation::{CameraBlock, Link, Observation, Problem, State};
 use super::params::{FixedParam, ParamLayout};
 use crate::camera::Camera;
 use crate::error::{Error, Result};
-use crate::transform::{nearest_rotation, rotation_log, Transform};
+use crate::transform::Transform;
 
-/// A motion between two views whose rotation is below this (radians) carries no rotation axis.
-pub const MIN_MOTION_RAD: f64 = 0.02;
-/// Rotation axes whose spread (second over first singular value of `sum a b^T`) is below this are one axis.
-pub const MIN_AXIS_SPREAD: f64 = 1e-3;
+pub mod closed;
+pub mod poses;
+
+pub use closed::{motion_pairs, ClosedForm, MIN_AXIS_SPREAD, MIN_MOTION_RAD};
 
 /// One view of the board: the robot's pose and the corners.
 #[derive(Clone, Debug)]
@@ -87,96 +86,16 @@ pub struct HandEye {
     pub converged: bool,
 }
 
-/// Park and Martin's closed form: `gripper_from_cam` from the robot's `base_from_gripper` and the camera's
-/// `cam_from_board` of the same views (see the module documentation).
-pub fn park_martin(base_from_gripper: &[Transform], cam_from_board: &[Transform]) -> Result<Transform> {
-    if base_from_gripper.len() != cam_from_board.len() {
-        return Err(Error::InvalidArgument(format!(
-            "{} robot poses but {} board poses",
-            base_from_gripper.len(),
-            cam_from_board.len()
-        )));
-    }
-    // Motions between consecutive views and between each view and the first: enough pairs, each view used.
-    let n = base_from_gripper.len();
-    let index_pairs = (1..n).map(|i| (i - 1, i)).chain((2..n).map(|i| (0, i)));
-    let mut pairs = Vec::new();
-    for (j, i) in index_pairs {
-        let a = base_from_gripper[j].inverse().compose(&base_from_gripper[i]);
-        let b = cam_from_board[j].compose(&cam_from_board[i].inverse());
-        if rotation_log(&a.rot).norm() >= MIN_MOTION_RAD {
-            pairs.push((a, b));
-        }
-    }
-    if pairs.len() < 2 {
-        return Err(Error::Degenerate(format!(
-            "the robot's motions rotate the gripper by less than {MIN_MOTION_RAD} rad in all but {} pair(s) of \
-             views: the camera's orientation on the gripper is not determined (rotate the gripper between views)",
-            pairs.len()
-        )));
-    }
-    let m = pairs
-        .iter()
-        .fold(Matrix3::zeros(), |acc, (a, b)| acc + rotation_log(&a.rot) * rotation_log(&b.rot).transpose());
-    let sv = m.singular_values();
-    let mut s: Vec<f64> = sv.iter().copied().collect();
-    s.sort_by(|x, y| y.total_cmp(x));
-    if s[1] < MIN_AXIS_SPREAD * s[0] {
-        return Err(Error::Degenerate(
-            "the robot's motions all rotate about one axis: the camera's position along that axis is not \
-             determined (rotate the gripper about at least two different axes)"
-                .into(),
-        ));
-    }
-    let rot = nearest_rotation(&m).ok_or_else(|| Error::Degenerate("no rotation fits the motions".into()))?;
-    // (R_A - I) t_X = R_X t_B - t_A, stacked.
-    let mut lhs = DMatrix::zeros(3 * pairs.len(), 3);
-    let mut rhs = DVector::zeros(3 * pairs.len());
-    for (k, (a, b)) in pairs.iter().enumerate() {
-        let ra = a.rot - Matrix3::identity();
-        let r = rot * b.t - a.t;
-        for i in 0..3 {
-            for j in 0..3 {
-                lhs[(3 * k + i, j)] = ra[(i, j)];
-            }
-            rhs[3 * k + i] = r[i];
-        }
-    }
-    let t = lhs
-        .svd(true, true)
-        .solve(&rhs, 1e-12)
-        .map_err(|e| Error::Degenerate(format!("the camera's position on the gripper is not determined ({e})")))?;
-    Ok(Transform::new(rot, Vector3::new(t[0], t[1], t[2])))
-}
-
-/// `base_from_board` from `gripper_from_cam` and the views: the mean of `base_from_gripper_i X cam_from_board_i`.
-pub fn base_from_board(
-    base_from_gripper: &[Transform],
-    cam_from_board: &[Transform],
-    gripper_from_cam: &Transform,
-) -> Option<Transform> {
-    let each: Vec<Transform> =
-        base_from_gripper.iter().zip(cam_from_board).map(|(g, c)| g.compose(gripper_from_cam).compose(c)).collect();
-    if each.is_empty() {
-        return None;
-    }
-    let rot = nearest_rotation(&each.iter().fold(Matrix3::zeros(), |acc, z| acc + z.rot))?;
-    let t = each.iter().fold(Vector3::zeros(), |acc, z| acc + z.t) / each.len() as f64;
-    Some(Transform::new(rot, t))
-}
-
 /// The closed-form start of a setup: `(X, Z)` from the robot's `base_from_gripper` and the camera's
-/// `cam_from_board` of the same views ([`park_martin`] on the setup's motions, then the mean `Z`).
+/// `cam_from_board` of the same views ([`closed::solve`] on the setup's motions).
 pub fn closed_form(
     setup: Setup,
+    method: ClosedForm,
     base_from_gripper: &[Transform],
     cam_from_board: &[Transform],
 ) -> Result<(Transform, Transform)> {
     let motions: Vec<Transform> = base_from_gripper.iter().map(|g| setup.motion(g)).collect();
-    let x = park_martin(&motions, cam_from_board)?;
-    let z = base_from_board(&motions, cam_from_board, &x)
-        .ok_or_else(|| Error::Degenerate("no view to place the board from".into()))?;
-    Ok((x, z))
+    closed::solve(method, &motions, cam_from_board)
 }
 
 /// Maximum-likelihood hand-eye calibration over the corners of every view, the camera fixed, from a start (for
@@ -242,6 +161,7 @@ mod tests {
     use crate::board::Board;
     use crate::camera::ModelKind;
     use crate::synth::generate_poses;
+    use crate::transform::rotation_log;
 
     fn tr(rx: f64, ry: f64, rz: f64, t: [f64; 3]) -> Transform {
         Transform::new(nalgebra::Rotation3::from_euler_angles(rx, ry, rz).into_inner(), Vector3::from(t))
@@ -266,10 +186,13 @@ mod tests {
             let (cam, board, motions, views) = setup_views(&x, &z);
             // Robot poses: the motions are base_from_gripper (eye-in-hand) or gripper_from_base (eye-to-hand).
             let robot: Vec<Transform> = motions.iter().map(|m| setup.motion(m)).collect();
-            let (cx, cz) = closed_form(setup, &robot, &views).unwrap();
-            assert!(rotation_log(&(cx.rot * x.rot.transpose())).norm() < 1e-9, "{setup:?}");
-            assert!((cx.t - x.t).norm() < 1e-9, "{setup:?} {:e}", (cx.t - x.t).norm());
-            assert!((cz.t - z.t).norm() < 1e-9, "{setup:?}");
+            for method in ClosedForm::ALL {
+                let (cx, cz) = closed_form(setup, method, &robot, &views).unwrap();
+                let (dr, dt) = (rotation_log(&(cx.rot * x.rot.transpose())).norm(), (cx.t - x.t).norm());
+                assert!(dr < 1e-9 && dt < 1e-9, "{setup:?} {method:?}: {dr:e} rad, {dt:e} m");
+                assert!((cz.t - z.t).norm() < 1e-9, "{setup:?} {method:?}");
+                assert!(rotation_log(&(cz.rot * z.rot.transpose())).norm() < 1e-9, "{setup:?} {method:?}");
+            }
             let object = board.corners();
             let images: Vec<Vec<Vector2<f64>>> =
                 views.iter().map(|v| object.iter().map(|p| cam.project(&v.apply(p)).unwrap()).collect()).collect();
@@ -297,14 +220,21 @@ mod tests {
             (0..8).map(|i| tr(0.0, 0.0, 0.3 * i as f64, [0.5 + 0.02 * i as f64, 0.1, 0.4])).collect();
         let z = tr(0.0, 0.0, 0.0, [0.6, 0.1, -0.3]);
         let views: Vec<Transform> = robot.iter().map(|g| x.inverse().compose(&g.inverse()).compose(&z)).collect();
-        match park_martin(&robot, &views) {
-            Err(Error::Degenerate(m)) => assert!(m.contains("one axis"), "{m}"),
-            other => panic!("{other:?}"),
+        for method in ClosedForm::ALL {
+            match closed::solve(method, &robot, &views) {
+                Err(Error::Degenerate(m)) => assert!(m.contains("one axis"), "{m}"),
+                other => panic!("{other:?}"),
+            }
         }
         // Pure translations: no rotation at all.
         let robot: Vec<Transform> = (0..6).map(|i| tr(0.1, 0.2, 0.3, [0.5 + 0.05 * i as f64, 0.1, 0.4])).collect();
         let views: Vec<Transform> = robot.iter().map(|g| x.inverse().compose(&g.inverse()).compose(&z)).collect();
-        assert!(matches!(park_martin(&robot, &views), Err(Error::Degenerate(_))));
-        assert!(park_martin(&robot[..3], &views).is_err());
+        for method in ClosedForm::ALL {
+            match closed::solve(method, &robot, &views) {
+                Err(Error::Degenerate(m)) => assert!(m.contains("pure translations"), "{m}"),
+                other => panic!("{other:?}"),
+            }
+        }
+        assert!(matches!(closed::solve(ClosedForm::Park, &robot[..3], &views), Err(Error::InvalidArgument(_))));
     }
 }
