@@ -1,12 +1,14 @@
 //! Eye-in-hand calibration on the real KUKA set (`kuka-handeye/kuka_2`: 28 images of a 24x17 board of 15 mm
-//! squares, `RobotPosesVec.txt` line i the robot's base_from_gripper for image i): the closed form and the
-//! corner-based refinement against OpenCV's calibrateHandEye (Tsai, Park, Horaud and Daniilidis agree within
-//! 0.8 mm: camera in gripper t = (0.0144, -0.1079, -0.0819) m, the data's README). Skips when the data is absent.
+//! squares, `RobotPosesVec.txt` line i the robot's base_from_gripper for image i) against OpenCV 5.1's
+//! `calibrateHandEye` (`bench/handeye_kuka_opencv.py`: findChessboardCornersSB corners, calibrateCamera, its
+//! per-view poses). Skips when the data is absent.
 
 mod common;
 
+use nalgebra::{Matrix3, Vector3};
 use rigcal::board::Board;
-use rigcal::calib::handeye::{closed_form, refine, HandEyeView, Setup};
+use rigcal::calib::handeye::poses::refine_poses;
+use rigcal::calib::handeye::{closed_form, refine, refine_with, ClosedForm, HandEyeView, RefineOptions, Setup};
 use rigcal::calib::{calibrate, CalibOptions};
 use rigcal::camera::ModelKind;
 use rigcal::detect::DetectOptions;
@@ -14,15 +16,57 @@ use rigcal::pipeline::mono::{load_views, MonoPlan, MonoSource};
 use rigcal::pipeline::robot_poses::read_matrix_rows;
 use rigcal::transform::Transform;
 
-/// OpenCV's `gripper_from_cam` translation on this set, metres.
-const OPENCV_T: [f64; 3] = [0.0144, -0.1079, -0.0819];
-/// OpenCV 5.1's `calibrateHandEye` (Park) rotation on this set (rows), from findChessboardCornersSB corners,
-/// calibrateCamera and its per-view poses; Tsai, Horaud and Daniilidis are within 0.05 degrees of it.
-const OPENCV_PARK_R: [[f64; 3]; 3] = [
-    [-0.030635625, -0.049772809, 0.998290602],
-    [-0.999018313, 0.033498023, -0.028987811],
-    [-0.031997957, -0.998198653, -0.050750181],
+/// OpenCV 5.1's `gripper_from_cam` on this set (rotation rows, translation in metres), by method, from
+/// `bench/handeye_kuka_opencv.py`.
+const OPENCV: [(&str, [[f64; 3]; 3], [f64; 3]); 4] = [
+    (
+        "tsai",
+        [
+            [-0.030658259, -0.049129149, 0.998321791],
+            [-0.999037447, 0.032855758, -0.029063348],
+            [-0.031372762, -0.998251885, -0.050089159],
+        ],
+        [0.014468, -0.107963, -0.082022],
+    ),
+    (
+        "park",
+        [
+            [-0.030774587, -0.049746551, 0.998287637],
+            [-0.999015897, 0.033446391, -0.029130341],
+            [-0.031939985, -0.998201693, -0.050726895],
+        ],
+        [0.014392, -0.107898, -0.081875],
+    ),
+    (
+        "horaud",
+        [
+            [-0.030774288, -0.049741232, 0.998287911],
+            [-0.999015988, 0.033443662, -0.029130351],
+            [-0.031937424, -0.998202049, -0.050721490],
+        ],
+        [0.014392, -0.107898, -0.081877],
+    ),
+    (
+        "daniilidis",
+        [
+            [-0.030581913, -0.049147382, 0.998323235],
+            [-0.999046907, 0.032625082, -0.028997951],
+            [-0.031145204, -0.998258553, -0.050098278],
+        ],
+        [0.013945, -0.108674, -0.081944],
+    ),
 ];
+
+fn opencv(k: usize) -> Transform {
+    let (_, r, t) = OPENCV[k];
+    Transform::new(Matrix3::from_fn(|i, j| r[i][j]), Vector3::from(t))
+}
+
+/// Rotation (degrees) and translation (mm) between two transforms.
+fn diff(a: &Transform, b: &Transform) -> (f64, f64) {
+    let angle = (((a.rot.transpose() * b.rot).trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees();
+    (angle, 1e3 * (a.t - b.t).norm())
+}
 
 #[test]
 fn kuka_2_eye_in_hand_agrees_with_opencv() {
@@ -47,34 +91,57 @@ fn kuka_2_eye_in_hand_agrees_with_opencv() {
         boards.push(Transform::from_isometry(r.cam_from_board.as_ref().unwrap()));
         he_views.push(HandEyeView { base_from_gripper: g, object: &v.object, image: &v.image });
     }
-    let (closed, z) = closed_form(Setup::EyeInHand, &grippers, &boards).unwrap();
-    let refined = refine(Setup::EyeInHand, &cal.camera, &he_views, &closed, &z, 100).unwrap();
-    let dist = |t: &nalgebra::Vector3<f64>| (t - nalgebra::Vector3::from(OPENCV_T)).norm();
+    // Every closed form, against OpenCV's same method (Tsai, Park, Daniilidis) and against all four.
+    let mut closed = Vec::new();
+    for m in ClosedForm::ALL {
+        let (x, z) = closed_form(Setup::EyeInHand, m, &grippers, &boards).unwrap();
+        let worst = (0..4).map(|k| diff(&x, &opencv(k))).fold((0.0f64, 0.0f64), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+        eprintln!(
+            "{:11} t {:?}: worst of OpenCV's four {:.3} deg {:.2} mm",
+            m.name(),
+            x.t.as_slice(),
+            worst.0,
+            worst.1
+        );
+        if let Some(k) = OPENCV.iter().position(|o| o.0 == m.name()) {
+            let (dr, dt) = diff(&x, &opencv(k));
+            eprintln!("            against OpenCV's own {}: {dr:.3} deg {dt:.2} mm", m.name());
+            assert!(dr < 0.1 && dt < 1.0, "{}: {dr} deg {dt} mm", m.name());
+        }
+        closed.push((m, x, z));
+    }
+    // Maximum likelihood on the poses (noise levels estimated): within 1 mm and 0.1 degrees of all four.
+    let (_, px, pz) = closed[1];
+    let fit = refine_poses(&grippers, &boards, &px, &pz, None, false).unwrap();
+    let worst = (0..4).map(|k| diff(&fit.x, &opencv(k))).fold((0.0f64, 0.0f64), |a, b| (a.0.max(b.0), a.1.max(b.1)));
     eprintln!(
-        "kuka_2 gripper_from_cam t: closed form {:?} ({:.2} mm from OpenCV), refined {:?} ({:.2} mm, std {:?} m, \
-         through-chain RMS {:.4} px over {} views, {} iterations); board in base {:?}",
-        closed.t.as_slice(),
-        1e3 * dist(&closed.t),
-        refined.x.t.as_slice(),
-        1e3 * dist(&refined.x.t),
-        &refined.x_inverse_std[3..],
-        refined.rms_px,
-        he_views.len(),
-        refined.iterations,
-        refined.z.t.as_slice()
+        "pose ML     t {:?}: worst of OpenCV's four {:.3} deg {:.2} mm; noise {:.3} deg {:.2} mm",
+        fit.x.t.as_slice(),
+        worst.0,
+        worst.1,
+        fit.noise.rotation_rad.to_degrees(),
+        1e3 * fit.noise.translation_m
     );
-    assert!(dist(&closed.t) < 2e-3, "closed form {:?}", closed.t);
-    assert!(dist(&refined.x.t) < 1e-3, "refined {:?}", refined.x.t);
-    // Rotations against OpenCV's: the closed form (from the board poses, as OpenCV) agrees to a tenth of a
-    // degree; the refinement (from the corners, through the robot's poses, whose errors it weighs differently:
-    // the chain's RMS is about 1 px against 0.08 px with free board poses) moves by about half a degree.
-    let opencv = nalgebra::Matrix3::from_fn(|i, j| OPENCV_PARK_R[i][j]);
-    let angle = |r: &nalgebra::Matrix3<f64>| {
-        (((r.transpose() * opencv).trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees()
-    };
-    let (a_closed, a_refined) = (angle(&closed.rot), angle(&refined.x.rot));
-    eprintln!("rotation from OpenCV's Park: closed form {a_closed:.3} deg, refined {a_refined:.3} deg");
-    assert!(a_closed < 0.1, "{a_closed} deg");
-    assert!(a_refined < 1.0, "{a_refined} deg");
+    assert!(worst.0 < 0.1 && worst.1 < 1.0, "{worst:?}");
+    // On the corners: a lower reprojection error through the chain than any of OpenCV's X (each with the board
+    // pose in the base that suits it best).
+    let refined = refine(Setup::EyeInHand, &cal.camera, &he_views, &fit.x, &fit.z, 100).unwrap();
     assert!(refined.converged);
+    let worst =
+        (0..4).map(|k| diff(&refined.x, &opencv(k))).fold((0.0f64, 0.0f64), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+    eprintln!(
+        "corner ML   t {:?}: worst of OpenCV's four {:.3} deg {:.2} mm; chain RMS {:.4} px, std {:?}",
+        refined.x.t.as_slice(),
+        worst.0,
+        worst.1,
+        refined.rms_px,
+        refined.x_inverse_std
+    );
+    assert!(worst.1 < 1.0, "{worst:?}");
+    let known_x = RefineOptions { x_known: true, ..Default::default() };
+    for k in 0..4 {
+        let theirs = refine_with(Setup::EyeInHand, &cal.camera, &he_views, &opencv(k), &refined.z, &known_x).unwrap();
+        eprintln!("OpenCV {:11} chain RMS {:.4} px (its best board)", OPENCV[k].0, theirs.rms_px);
+        assert!(refined.rms_px < theirs.rms_px, "{}: {} >= {}", OPENCV[k].0, refined.rms_px, theirs.rms_px);
+    }
 }

@@ -78,6 +78,10 @@ pub struct HandEye {
     /// Standard deviations of `inverse(x)` (`cam_from_gripper` or `cam_from_base`): rotation about the camera's
     /// axes (radians), then translation (metres), from the covariance of the solve.
     pub x_inverse_std: [f64; 6],
+    /// Standard deviations of `z` (zero when it was given): rotation (radians), then translation (metres).
+    pub z_std: [f64; 6],
+    /// The camera (its parameters refined when the intrinsics were estimated jointly, else the input's).
+    pub camera: Camera,
     /// RMS reprojection error of every corner through the chain, pixels.
     pub rms_px: f64,
     /// Iterations of the solve.
@@ -98,6 +102,25 @@ pub fn closed_form(
     closed::solve(method, &motions, cam_from_board)
 }
 
+/// What the corner-based refinement estimates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RefineOptions {
+    /// `X` stays at the start (only `Z` moves: the best board for a given `X`, to score someone else's `X`).
+    pub x_known: bool,
+    /// `Z` stays at the start (the known-mount chain: the board's pose on the gripper is given).
+    pub z_known: bool,
+    /// The camera's parameters move too (the intrinsics calibrated jointly with the hand-eye transforms).
+    pub intrinsics: bool,
+    /// Iteration limit.
+    pub max_iterations: usize,
+}
+
+impl Default for RefineOptions {
+    fn default() -> Self {
+        RefineOptions { x_known: false, z_known: false, intrinsics: false, max_iterations: 100 }
+    }
+}
+
 /// Maximum-likelihood hand-eye calibration over the corners of every view, the camera fixed, from a start (for
 /// example [`closed_form`]). The chain of view `i`: eye-in-hand `[Global(cam_from_gripper),
 /// Known(gripper_from_base_i), Global(base_from_board)]`, eye-to-hand `[Global(cam_from_base),
@@ -110,27 +133,68 @@ pub fn refine(
     z: &Transform,
     max_iterations: usize,
 ) -> Result<HandEye> {
-    let fixed: Vec<FixedParam> = camera.model.param_names().iter().map(|n| FixedParam::new(n)).collect();
+    refine_with(setup, camera, views, x, z, &RefineOptions { max_iterations, ..RefineOptions::default() })
+}
+
+/// [`refine`] with a choice of what moves ([`RefineOptions`]): `X`, `Z` and the camera's parameters, each
+/// either estimated or held at the start.
+pub fn refine_with(
+    setup: Setup,
+    camera: &Camera,
+    views: &[HandEyeView],
+    x: &Transform,
+    z: &Transform,
+    opts: &RefineOptions,
+) -> Result<HandEye> {
+    if opts.x_known && opts.z_known && !opts.intrinsics {
+        return Err(Error::InvalidArgument("nothing to estimate: X, Z and the camera are all given".into()));
+    }
+    let fixed: Vec<FixedParam> = if opts.intrinsics {
+        Vec::new()
+    } else {
+        camera.model.param_names().iter().map(|n| FixedParam::new(n)).collect()
+    };
     let layout = ParamLayout::new(camera.model, &fixed, None)?;
+    let free_params = layout.num_free();
+    // Globals: inverse(X) unless known, then Z unless known.
+    let mut globals = Vec::new();
+    let x_link = if opts.x_known {
+        Link::Known(x.inverse())
+    } else {
+        globals.push(x.inverse());
+        Link::Global(globals.len() - 1)
+    };
+    let z_link = if opts.z_known {
+        Link::Known(*z)
+    } else {
+        globals.push(*z);
+        Link::Global(globals.len() - 1)
+    };
     let observations = views
         .iter()
         .map(|v| Observation {
             camera: 0,
-            chain: vec![Link::Global(0), Link::Known(setup.motion(&v.base_from_gripper).inverse()), Link::Global(1)],
+            chain: vec![x_link, Link::Known(setup.motion(&v.base_from_gripper).inverse()), z_link],
             object: v.object,
             image: v.image,
             active: vec![true; v.image.len()],
         })
         .collect();
-    let problem =
-        Problem::new(vec![CameraBlock { model: camera.model.model(), layout }], observations, 2, 0, Loss::Squared)?;
-    let start = State { params: vec![camera.params.clone()], globals: vec![x.inverse(), *z], frames: Vec::new() };
-    let sol = problem.solve(start, max_iterations)?;
+    let num_globals = globals.len();
+    let problem = Problem::new(
+        vec![CameraBlock { model: camera.model.model(), layout }],
+        observations,
+        num_globals,
+        0,
+        Loss::Squared,
+    )?;
+    let start = State { params: vec![camera.params.clone()], globals, frames: Vec::new() };
+    let sol = problem.solve(start, opts.max_iterations)?;
     if sol.residuals.is_empty() {
         return Err(Error::Degenerate("a corner does not project through the hand-eye chain".into()));
     }
     let corners = problem.corners();
-    let dof = (2 * corners).saturating_sub(12);
+    let dof = (2 * corners).saturating_sub(6 * num_globals + free_params);
     let sigma2 = if dof > 0 { 2.0 * sol.final_cost / dof as f64 } else { 0.0 };
     let cov = sol
         .cov_global
@@ -143,12 +207,23 @@ pub fn refine(
                 .into(),
         ));
     }
-    let g = problem.global_covariance(cov, 0);
+    let std_of = |g: usize| -> [f64; 6] {
+        let c = problem.global_covariance(cov, g);
+        std::array::from_fn(|d| (c[(d, d)] * sigma2).max(0.0).sqrt())
+    };
+    let (x_out, x_inverse_std) =
+        if opts.x_known { (*x, [0.0; 6]) } else { (sol.state.globals[0].inverse(), std_of(0)) };
+    let z_index = usize::from(!opts.x_known);
+    let (z_out, z_std) = if opts.z_known { (*z, [0.0; 6]) } else { (sol.state.globals[z_index], std_of(z_index)) };
+    let mut refined = camera.clone();
+    refined.params = sol.state.params[0].clone();
     Ok(HandEye {
         setup,
-        x: sol.state.globals[0].inverse(),
-        z: sol.state.globals[1],
-        x_inverse_std: std::array::from_fn(|d| (g[(d, d)] * sigma2).max(0.0).sqrt()),
+        x: x_out,
+        z: z_out,
+        x_inverse_std,
+        z_std,
+        camera: refined,
         rms_px: (2.0 * sol.final_cost / corners.max(1) as f64).sqrt(),
         iterations: sol.iterations,
         converged: sol.converged,
@@ -209,6 +284,26 @@ mod tests {
             assert!((r.x.t - x.t).norm() < 1e-9, "{setup:?}");
             assert!((r.z.t - z.t).norm() < 1e-9, "{setup:?}");
             assert!(r.rms_px < 1e-8, "{setup:?}");
+            // Each choice of what moves: Z given (known mount), X given, the intrinsics jointly (from a camera
+            // a few pixels off).
+            let mut off = cam.clone();
+            off.params[0] += 4.0;
+            off.params[2] -= 3.0;
+            for (opts, start_x, start_z, camera) in [
+                (RefineOptions { z_known: true, ..Default::default() }, start_x, z, &cam),
+                (RefineOptions { x_known: true, ..Default::default() }, x, start_z, &cam),
+                (RefineOptions { intrinsics: true, ..Default::default() }, start_x, start_z, &off),
+            ] {
+                let r = refine_with(setup, camera, &hv, &start_x, &start_z, &opts).unwrap();
+                assert!(rotation_log(&(r.x.rot * x.rot.transpose())).norm() < 1e-9, "{setup:?} {opts:?}");
+                assert!((r.x.t - x.t).norm() < 1e-9 && (r.z.t - z.t).norm() < 1e-9, "{setup:?} {opts:?}");
+                assert!(r.rms_px < 1e-8, "{setup:?} {opts:?}");
+                for (a, b) in r.camera.params.iter().zip(&cam.params) {
+                    assert!((a - b).abs() < 1e-6 * b.abs().max(1.0), "{setup:?} {opts:?}: {a} {b}");
+                }
+            }
+            let all = RefineOptions { x_known: true, z_known: true, ..Default::default() };
+            assert!(matches!(refine_with(setup, &cam, &hv, &x, &z, &all), Err(Error::InvalidArgument(_))));
         }
     }
 
