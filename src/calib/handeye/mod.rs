@@ -31,9 +31,11 @@ use crate::error::{Error, Result};
 use crate::transform::Transform;
 
 pub mod closed;
+pub mod estimate;
 pub mod poses;
 
 pub use closed::{motion_pairs, ClosedForm, MIN_AXIS_SPREAD, MIN_MOTION_RAD};
+pub use estimate::{estimate, Estimate, EstimateInput, Method};
 
 /// One view of the board: the robot's pose and the corners.
 #[derive(Clone, Debug)]

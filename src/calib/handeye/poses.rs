@@ -279,7 +279,7 @@ pub fn refine_poses(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::calib::handeye::closed::{solve, ClosedForm};
     use crate::rng::Rng;
@@ -292,7 +292,7 @@ mod tests {
 
     /// X, Z and views (`M_i X C_i = Z`) with the board 0.3-0.6 m in front of the camera, tilted up to 40 degrees,
     /// and the measured poses with `rot_noise` (radians) and `t_noise` (metres).
-    fn views(
+    pub(crate) fn views(
         seed: u64,
         n: usize,
         rot_noise: f64,
@@ -316,7 +316,7 @@ mod tests {
         (x, z, motions, measured)
     }
 
-    fn errors(a: &Transform, b: &Transform) -> (f64, f64) {
+    pub(crate) fn errors(a: &Transform, b: &Transform) -> (f64, f64) {
         (rotation_log(&(a.rot * b.rot.transpose())).norm(), (a.t - b.t).norm())
     }
 
