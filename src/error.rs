@@ -219,8 +219,8 @@ pub enum CalibFileError {
         /// The version this rigcal reads.
         supported: u32,
     },
-    /// A file without cameras.
-    #[error("no cameras")]
+    /// A file without cameras (and without transforms: a file of transforms alone is allowed).
+    #[error("no cameras and no transforms")]
     NoCameras,
     /// Two cameras with one name.
     #[error("two cameras are named '{0}'")]

@@ -320,7 +320,7 @@ impl CalibrationFile {
                 supported: SCHEMA_VERSION,
             });
         }
-        if self.cameras.is_empty() {
+        if self.cameras.is_empty() && self.transforms.is_empty() {
             return Err(CalibFileError::NoCameras);
         }
         for (i, c) in self.cameras.iter().enumerate() {

@@ -1,23 +1,27 @@
-//! `rigcal handeye`: hand-eye extrinsics from images of a board, the robot's poses and a calibration file.
+//! `rigcal handeye`: hand-eye extrinsics from the robot's poses and, per view, the board: images of it with a
+//! calibration file, given `cam_from_board` poses, or given corners with a calibration file.
 //!
-//! The images (sorted by file name) and the robot poses (one per image, in the same order: a row-major 4x4
-//! `base_from_gripper` per line, [`super::robot_poses`]) must be as many. Each image's board pose is fitted with
-//! the file's camera fixed; images without a board are left out with their pose. The closed form
-//! ([`crate::calib::handeye::closed_form`]) starts the maximum-likelihood refinement on the corners
-//! ([`crate::calib::handeye::refine`]) unless `method` is the closed form alone. The output file is the input
-//! calibration file with two named transforms added (or replaced): eye-in-hand `CAM_from_gripper` and
-//! `base_from_board`, eye-to-hand `CAM_from_base` and `gripper_from_board` (`CAM` the camera's name).
+//! Robot poses are matched to the views by frame name (CSV and YAML pose files) or by order (the 4x4 matrix
+//! file: line k is the k-th image in file-name order), [`super::robot_poses`]. Each view's board pose is fitted
+//! with the file's camera fixed (images, corners) or given (target poses). Then
+//! [`crate::calib::handeye::estimate`]: the closed forms, the certified start (with the `certified` feature),
+//! maximum likelihood on the poses and, with corners, on the corners. The output file is the input calibration
+//! file (or, with target poses and no calibration file, a file of transforms only) with the transforms added or
+//! replaced: eye-in-hand `CAM_from_gripper` and `base_from_board`, eye-to-hand and known-mount `CAM_from_base`
+//! and `gripper_from_board` (`CAM` the camera's name).
 
 use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
 use super::rig::ReportPose;
+use super::robot_poses::{self, StampedPose};
 use crate::board::Board;
-use crate::calib::handeye::{closed_form, refine, HandEyeView, Setup};
-use crate::calib::observation;
-use crate::calib::{calibrate, views_from_detections, CalibOptions, FixedParam};
-use crate::calibfile::{CalibrationFile, TransformEntry, TransformStd};
+use crate::calib::handeye::estimate::{CertificateSummary, CERTIFIED_AVAILABLE};
+use crate::calib::handeye::{estimate, EstimateInput, HandEyeView, Method, Setup};
+use crate::calib::{calibrate, observation, views_from_detections, CalibOptions, CalibView, FixedParam};
+use crate::calibfile::{CalibrationFile, Provenance, TransformEntry, TransformStd, SCHEMA_VERSION};
+use crate::camera::Camera;
 use crate::detect::{detect_files, DetectOptions};
 use crate::error::{Error, Result};
 use crate::transform::Transform;
@@ -28,68 +32,172 @@ pub const MISFIT_PX: f64 = 5.0;
 /// See [`MISFIT_PX`].
 pub const MISFIT_FACTOR: f64 = 20.0;
 
-/// How the transforms are estimated.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Method {
-    /// Park and Martin's closed form, then maximum likelihood on every corner (the default).
-    Ml,
-    /// Park and Martin's closed form alone.
-    Park,
+/// Where each view's board comes from.
+#[derive(Clone, Debug)]
+pub enum HandEyeSource {
+    /// Images of the board (needs the calibration file and the board).
+    Images {
+        /// Image files or folders.
+        images: Vec<PathBuf>,
+        /// Detector settings.
+        detect: DetectOptions,
+    },
+    /// `cam_from_board` per frame, CSV `frame_id,tx,ty,tz,qx,qy,qz,qw`.
+    TargetPoses(PathBuf),
+    /// Corners per frame, CSV `frame_id,corner_id,u,v` (needs the calibration file and the board).
+    Corners(PathBuf),
 }
 
-impl Method {
-    /// Its name in reports and on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Ml => "ml",
-            Method::Park => "park",
-        }
-    }
+/// Where the known mount (`gripper_from_board`) comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MountSource {
+    /// A pose file holding one pose (any of the robot-pose formats).
+    File(PathBuf),
+    /// The calibration file's frames: `gripper_from_board` or `joint6_from_board`.
+    Calibration,
 }
 
 /// A hand-eye calibration to run.
 #[derive(Clone, Debug)]
 pub struct HandEyePlan {
-    /// Where the camera and the board are.
+    /// Where the camera and the board are (eye-to-hand for the known mount).
     pub setup: Setup,
+    /// The known-mount chain: the board's pose on the gripper is given.
+    pub mount: Option<MountSource>,
     /// The robot poses file.
     pub robot_poses: PathBuf,
-    /// Image files or folders.
-    pub images: Vec<PathBuf>,
-    /// The calibration file with the camera.
-    pub calibration: PathBuf,
-    /// The camera's name in it (default: its first camera).
+    /// The views.
+    pub source: HandEyeSource,
+    /// The calibration file with the camera (optional with target poses only).
+    pub calibration: Option<PathBuf>,
+    /// The camera's name in it (default: its first camera; `cam0` without a file).
     pub camera: Option<String>,
-    /// The board.
-    pub board: Board,
-    /// Detector settings.
-    pub detect: DetectOptions,
+    /// The board (images and corners).
+    pub board: Option<Board>,
     /// The estimate.
     pub method: Method,
     /// The poses file holds `gripper_from_base` (the inverse of what it should hold).
     pub invert_poses: bool,
+    /// Estimate the camera's parameters jointly (corners only).
+    pub intrinsics: bool,
 }
 
-/// One image in the report.
+/// A view's pose residual: how far its measured board pose is from the chain's.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PoseResidualReport {
+    /// Rotation, degrees.
+    pub rotation_deg: f64,
+    /// Translation, millimetres.
+    pub translation_mm: f64,
+    /// Among the views that disagree with the others (three times the median or more).
+    pub worst: bool,
+}
+
+/// One view in the report.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct HandEyeReportView {
-    /// The image.
+    /// The image, or the frame name.
     pub file: String,
+    /// The frame name the robot pose was matched by.
+    pub frame: String,
     /// Whether its board was found and it took part.
     pub used: bool,
     /// RMS of its corners through the hand-eye chain (with the board and the transforms fixed), pixels.
     pub rms_px: Option<f64>,
     /// RMS of its corners with its own board pose (the camera's calibration alone), pixels.
     pub own_pose_rms_px: Option<f64>,
+    /// Its pose residual.
+    pub pose_residual: Option<PoseResidualReport>,
 }
 
 /// The standard deviations of a transform.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct HandEyeStd {
-    /// Rotation about the camera's axes, radians.
+    /// Rotation about the transform's output axes, radians.
     pub rotation_rad: [f64; 3],
     /// Translation, metres.
     pub translation_m: [f64; 3],
+}
+
+impl HandEyeStd {
+    fn from6(s: &[f64; 6]) -> Self {
+        HandEyeStd { rotation_rad: [s[0], s[1], s[2]], translation_m: [s[3], s[4], s[5]] }
+    }
+}
+
+/// The certified solve's certificate in the report.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct CertificateReport {
+    /// Whether the certified solve ran.
+    pub computed: bool,
+    /// Whether the relaxation was tight: the start is the global optimum of its cost.
+    pub tight: Option<bool>,
+    /// Second over first eigenvalue of the relaxation's solution.
+    pub eigenvalue_ratio: Option<f64>,
+    /// Relative gap between the rounded solution's cost and the relaxation's bound.
+    pub duality_gap: Option<f64>,
+    /// The SDP solver's status.
+    pub solver_status: Option<String>,
+    /// Why it was not computed.
+    pub note: Option<String>,
+}
+
+impl CertificateReport {
+    fn new(c: Option<&CertificateSummary>, method: Method, known_mount: bool) -> Self {
+        match c {
+            Some(c) => CertificateReport {
+                computed: true,
+                tight: Some(c.tight),
+                eigenvalue_ratio: Some(c.eigenvalue_ratio),
+                duality_gap: Some(c.duality_gap),
+                solver_status: Some(c.solver_status.clone()),
+                note: None,
+            },
+            None => {
+                let note = if known_mount {
+                    "not computed: the known-mount chain has no rotation problem to relax"
+                } else if !CERTIFIED_AVAILABLE {
+                    "not computed: rigcal was built without the `certified` feature (the start is the best closed form)"
+                } else if method != Method::Ml {
+                    "not computed: a closed form was asked for"
+                } else {
+                    "not computed: the certified solve failed (see the warnings)"
+                };
+                CertificateReport {
+                    computed: false,
+                    tight: None,
+                    eigenvalue_ratio: None,
+                    duality_gap: None,
+                    solver_status: None,
+                    note: Some(note.to_string()),
+                }
+            }
+        }
+    }
+}
+
+/// The estimated noise of the board poses (the pose fit's weights).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PoseNoiseReport {
+    /// Per axis, degrees.
+    pub rotation_deg: f64,
+    /// Per axis, millimetres.
+    pub translation_mm: f64,
+}
+
+/// The known mount against the data.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct MountCheck {
+    /// The given `gripper_from_board`.
+    pub given: ReportPose,
+    /// `gripper_from_board` estimated freely (eye-to-hand) from the same data, when the motions determine it.
+    pub estimated: Option<ReportPose>,
+    /// Rotation between the two, degrees.
+    pub rotation_deg: Option<f64>,
+    /// Translation between the two, millimetres.
+    pub translation_mm: Option<f64>,
+    /// Why there is no free estimate.
+    pub note: Option<String>,
 }
 
 /// The report (`handeye.json`).
@@ -97,10 +205,14 @@ pub struct HandEyeStd {
 pub struct HandEyeReport {
     /// Version of rigcal that wrote it.
     pub rigcal_version: String,
-    /// `eye-in-hand` or `eye-to-hand`.
+    /// `eye-in-hand`, `eye-to-hand` or `known-mount`.
     pub setup: String,
-    /// `ml` or `park`.
+    /// `ml`, `certified`, `tsai`, `park`, `daniilidis`, `andreff` or `shah`.
     pub method: String,
+    /// What the final solve started from (`certified`, a closed form's name, or `mount`).
+    pub start: String,
+    /// `images`, `target-poses` or `corners`.
+    pub input: String,
     /// The camera's name.
     pub camera: String,
     /// Eye-in-hand: the camera's pose on the gripper.
@@ -115,16 +227,23 @@ pub struct HandEyeReport {
     /// Eye-to-hand: the board's pose on the gripper.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gripper_from_board: Option<ReportPose>,
-    /// Standard deviations of `cam_from_gripper` (eye-in-hand) or `cam_from_base` (eye-to-hand), from the
-    /// corners (null for the closed form alone).
+    /// Standard deviations of `cam_from_gripper` (eye-in-hand) or `cam_from_base` (eye-to-hand), rotation about
+    /// the camera's axes (null for a closed form or the certified solution alone).
     pub std: Option<HandEyeStd>,
-    /// The closed form's camera transform (`gripper_from_cam` or `base_from_cam`).
-    pub closed_form: ReportPose,
-    /// The certified solution's certificate: not computed by this version (no SDP solver yet).
-    pub certificate: Option<String>,
-    /// RMS of every corner through the hand-eye chain, pixels.
-    pub rms_px: f64,
-    /// Per image.
+    /// Standard deviations of `base_from_board` or `gripper_from_board` (zero when given; null as `std`).
+    pub board_std: Option<HandEyeStd>,
+    /// Every closed form's camera transform (`gripper_from_cam` or `base_from_cam`), null where it failed.
+    pub closed_forms: std::collections::BTreeMap<String, Option<ReportPose>>,
+    /// The certified solve's certificate.
+    pub certificate: CertificateReport,
+    /// The noise of the board poses estimated by the pose fit.
+    pub pose_noise: PoseNoiseReport,
+    /// RMS of every corner through the hand-eye chain, pixels (null without corners).
+    pub rms_px: Option<f64>,
+    /// The known mount against the data (known-mount only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mount_check: Option<MountCheck>,
+    /// Per view.
     pub views: Vec<HandEyeReportView>,
     /// Things worth knowing.
     pub warnings: Vec<String>,
@@ -152,108 +271,311 @@ fn rms(res: &[Option<nalgebra::Vector2<f64>>]) -> Option<f64> {
     (!v.is_empty() && v.len() == res.len()).then(|| (v.iter().sum::<f64>() / v.len() as f64).sqrt())
 }
 
-/// Runs a hand-eye calibration (see the module documentation).
-pub fn run(plan: &HandEyePlan) -> Result<HandEyeOutcome> {
-    let mut file = CalibrationFile::load(&plan.calibration)?;
-    let name = plan.camera.clone().unwrap_or_else(|| file.cameras.first().map(|c| c.name.clone()).unwrap_or_default());
-    let camera = file.camera(&name)?;
-    let mut robot = super::robot_poses::read_matrix_rows(&plan.robot_poses)?;
-    if plan.invert_poses {
-        robot = robot.iter().map(Transform::inverse).collect();
-    }
-    let report = detect_files(&plan.images, plan.board.size(), &plan.detect, &|_| {})?;
-    if report.images.len() != robot.len() {
-        return Err(Error::InvalidArgument(format!(
-            "{}: {} robot poses for {} images (one pose per image, in the images' order)",
-            plan.robot_poses.display(),
-            robot.len(),
-            report.images.len()
-        )));
-    }
-    let detected = views_from_detections(&report, &plan.board)?;
-    if (detected.width, detected.height) != (camera.width, camera.height) {
-        return Err(Error::InvalidArgument(format!(
-            "the images are {}x{} but camera {name} of {} is {}x{}",
-            detected.width,
-            detected.height,
-            plan.calibration.display(),
-            camera.width,
-            camera.height
-        )));
-    }
-    // Each view's board pose with the camera fixed.
+/// The views the estimate sees, in frame order.
+struct Views {
+    /// Every frame given (images in file order, or the frames of the corner or pose file), with its file name.
+    frames: Vec<(String, String)>,
+    /// Per frame: its board pose and, with corners, the view and its RMS with its own pose.
+    posed: Vec<Option<PosedView>>,
+}
+
+struct PosedView {
+    cam_from_board: Transform,
+    corners: Option<(CalibView, Option<f64>)>,
+}
+
+fn need<'a, T>(v: &'a Option<T>, what: &str, source: &str) -> Result<&'a T> {
+    v.as_ref().ok_or_else(|| Error::InvalidArgument(format!("{source} needs {what}")))
+}
+
+/// Each view's board pose with the camera fixed.
+fn pose_views(camera: &Camera, views: &[CalibView]) -> Result<Vec<Option<(Transform, Option<f64>)>>> {
     let mut opts = CalibOptions::new(camera.model, camera.width, camera.height);
     opts.initial = Some(camera.params.clone());
     opts.fixed = camera.model.param_names().iter().map(|n| FixedParam::at(n, camera.param(n).unwrap_or(0.0))).collect();
     opts.drop_outlier_views = false;
-    let posed = calibrate(&detected.views, &opts)?;
-    let index_of = |f: &str| report.images.iter().position(|i| i.file == f);
-    let mut grippers = Vec::new();
-    let mut boards = Vec::new();
-    let mut used = Vec::new();
-    for (v, r) in detected.views.iter().zip(&posed.views) {
-        let (Some(k), Some(pose)) = (index_of(&v.name), r.cam_from_board.as_ref()) else { continue };
-        grippers.push(robot[k]);
-        boards.push(Transform::from_isometry(pose));
-        used.push((v, r.rms_px));
-    }
-    let (cx, cz) = closed_form(plan.setup, crate::calib::handeye::ClosedForm::Park, &grippers, &boards)?;
-    let views: Vec<HandEyeView> = used
-        .iter()
-        .zip(&grippers)
-        .map(|((v, _), g)| HandEyeView { base_from_gripper: *g, object: &v.object, image: &v.image })
-        .collect();
-    let mut warnings = Vec::new();
-    let (x, z, std) = match plan.method {
-        Method::Park => (cx, cz, None),
-        Method::Ml => {
-            let r = refine(plan.setup, &camera, &views, &cx, &cz, crate::calib::DEFAULT_MAX_ITERATIONS)?;
-            if !r.converged {
-                warnings.push("the hand-eye refinement did not converge".to_string());
+    let posed = calibrate(views, &opts)?;
+    Ok(posed.views.iter().map(|r| r.cam_from_board.as_ref().map(|p| (Transform::from_isometry(p), r.rms_px))).collect())
+}
+
+fn load_views(plan: &HandEyePlan, camera: Option<&(String, Camera)>) -> Result<Views> {
+    match &plan.source {
+        HandEyeSource::Images { images, detect } => {
+            let (_, camera) = need(&camera, "a calibration file (--calib)", "images")?;
+            let board = need(&plan.board, "the board (--board, --square)", "images")?;
+            let report = detect_files(images, board.size(), detect, &|_| {})?;
+            let detected = views_from_detections(&report, board)?;
+            if !detected.views.is_empty() && (detected.width, detected.height) != (camera.width, camera.height) {
+                return Err(Error::InvalidArgument(format!(
+                    "the images are {}x{} but the camera is {}x{}",
+                    detected.width, detected.height, camera.width, camera.height
+                )));
             }
-            let s = r.x_inverse_std;
-            (r.x, r.z, Some(HandEyeStd { rotation_rad: [s[0], s[1], s[2]], translation_m: [s[3], s[4], s[5]] }))
+            let poses = pose_views(camera, &detected.views)?;
+            let mut posed: Vec<Option<PosedView>> = report.images.iter().map(|_| None).collect();
+            for (v, p) in detected.views.into_iter().zip(poses) {
+                let (Some(k), Some((pose, own))) = (report.images.iter().position(|i| i.file == v.name), p) else {
+                    continue;
+                };
+                posed[k] = Some(PosedView { cam_from_board: pose, corners: Some((v, own)) });
+            }
+            let frames = report
+                .images
+                .iter()
+                .map(|i| {
+                    let stem = std::path::Path::new(&i.file).file_stem().and_then(|s| s.to_str()).unwrap_or(&i.file);
+                    (stem.to_string(), i.file.clone())
+                })
+                .collect();
+            Ok(Views { frames, posed })
         }
+        HandEyeSource::TargetPoses(path) => {
+            let poses = robot_poses::read_target_poses(path)?;
+            let frames = poses.iter().map(|p| p.frame.clone().unwrap_or_default()).map(|f| (f.clone(), f)).collect();
+            let posed = poses.iter().map(|p| Some(PosedView { cam_from_board: p.pose, corners: None })).collect();
+            Ok(Views { frames, posed })
+        }
+        HandEyeSource::Corners(path) => {
+            let (_, camera) = need(&camera, "a calibration file (--calib)", "corners")?;
+            let board = need(&plan.board, "the board (--board, --square)", "corners")?;
+            let object = board.corners();
+            let mut views = Vec::new();
+            for fc in robot_poses::read_corners(path)? {
+                let mut pts = Vec::new();
+                for id in &fc.ids {
+                    pts.push(*object.get(*id).ok_or_else(|| Error::Parse {
+                        path: path.clone(),
+                        reason: format!(
+                            "frame {}: corner id {id} is not on a {} board ({} corners)",
+                            fc.frame,
+                            board.size(),
+                            object.len()
+                        ),
+                    })?);
+                }
+                views.push(CalibView { name: fc.frame.clone(), object: pts, image: fc.pixels.clone() });
+            }
+            let poses = pose_views(camera, &views)?;
+            let frames = views.iter().map(|v| (v.name.clone(), v.name.clone())).collect();
+            let posed = views
+                .into_iter()
+                .zip(poses)
+                .map(|(v, p)| p.map(|(pose, own)| PosedView { cam_from_board: pose, corners: Some((v, own)) }))
+                .collect();
+            Ok(Views { frames, posed })
+        }
+    }
+}
+
+/// The known mount, `gripper_from_board`.
+fn load_mount(source: &MountSource, file: Option<&CalibrationFile>, calib: Option<&PathBuf>) -> Result<Transform> {
+    match source {
+        MountSource::File(path) => {
+            let poses: Vec<StampedPose> = robot_poses::read_poses(path)?;
+            match poses.as_slice() {
+                [one] => Ok(one.pose),
+                _ => Err(Error::Parse {
+                    path: path.clone(),
+                    reason: format!("a mount file holds one pose (gripper_from_board), this one {}", poses.len()),
+                }),
+            }
+        }
+        MountSource::Calibration => {
+            let file = file.ok_or_else(|| {
+                Error::InvalidArgument("the known mount needs --mount FILE or a calibration file with it".into())
+            })?;
+            let found = file.transform("gripper", "board").or_else(|_| file.transform("joint6", "board"));
+            found.map(|iso| Transform::from_isometry(&iso)).map_err(|e| {
+                Error::InvalidArgument(format!(
+                    "{}: no gripper_from_board or joint6_from_board for the known mount ({e}); give --mount FILE",
+                    calib.map(|p| p.display().to_string()).unwrap_or_default()
+                ))
+            })
+        }
+    }
+}
+
+fn transforms_only_file(views: usize) -> CalibrationFile {
+    CalibrationFile {
+        rigcal_calibration: SCHEMA_VERSION,
+        cameras: Vec::new(),
+        provenance: Provenance {
+            rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
+            date: crate::calibfile::utc_now(),
+            board: None,
+            views_used: views,
+            views_total: views,
+            rms_px: f64::NAN,
+        },
+        rectification: Vec::new(),
+        transforms: Vec::new(),
+    }
+}
+
+/// Runs a hand-eye calibration (see the module documentation).
+pub fn run(plan: &HandEyePlan) -> Result<HandEyeOutcome> {
+    let loaded = match &plan.calibration {
+        Some(p) => Some(CalibrationFile::load(p)?),
+        None => None,
     };
-    // Residuals through the chain: cam_from_board = inverse(X) inverse(M) Z.
+    let camera = match &loaded {
+        Some(file) => {
+            let name =
+                plan.camera.clone().unwrap_or_else(|| file.cameras.first().map(|c| c.name.clone()).unwrap_or_default());
+            let cam = file.camera(&name)?;
+            Some((name, cam))
+        }
+        None => None,
+    };
+    let camera_name = camera.as_ref().map(|c| c.0.clone()).or_else(|| plan.camera.clone()).unwrap_or("cam0".into());
+    let known_mount = plan.mount.is_some();
+    if known_mount && plan.setup != Setup::EyeToHand {
+        return Err(Error::InvalidArgument("the known-mount chain has the camera fixed (eye-to-hand)".into()));
+    }
+    let mount = match &plan.mount {
+        Some(m) => Some(load_mount(m, loaded.as_ref(), plan.calibration.as_ref())?),
+        None => None,
+    };
+    let stamped = robot_poses::read_poses(&plan.robot_poses)?;
+    let views = load_views(plan, camera.as_ref())?;
+    let frame_names: Vec<String> = views.frames.iter().map(|f| f.0.clone()).collect();
+    let mut robot = robot_poses::match_to_frames(&frame_names, &stamped, "robot poses", &plan.robot_poses)?;
+    if plan.invert_poses {
+        robot = robot.iter().map(Transform::inverse).collect();
+    }
+    // The views that take part.
+    let used: Vec<usize> = (0..views.frames.len()).filter(|&k| views.posed[k].is_some()).collect();
+    let pv = |k: usize| views.posed[k].as_ref();
+    let cams: Vec<Transform> = used.iter().filter_map(|&k| pv(k)).map(|p| p.cam_from_board).collect();
+    let grippers: Vec<Transform> = used.iter().map(|&k| robot[k]).collect();
+    let with_corners = used.iter().all(|&k| pv(k).is_some_and(|p| p.corners.is_some())) && !used.is_empty();
+    let he_views: Vec<HandEyeView> = if with_corners {
+        used.iter()
+            .filter_map(|&k| pv(k).and_then(|p| p.corners.as_ref()))
+            .zip(&grippers)
+            .map(|((v, _), g)| HandEyeView { base_from_gripper: *g, object: &v.object, image: &v.image })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let corners = match (&camera, with_corners) {
+        (Some((_, cam)), true) => Some((cam, he_views)),
+        _ => None,
+    };
+    let input = EstimateInput {
+        setup: plan.setup,
+        base_from_gripper: grippers.clone(),
+        cam_from_board: cams.clone(),
+        corners,
+        mount,
+        method: plan.method,
+        intrinsics: plan.intrinsics,
+    };
+    if plan.intrinsics && input.corners.is_none() {
+        return Err(Error::InvalidArgument("the intrinsics can be estimated jointly only from corners".into()));
+    }
+    let est = estimate(&input)?;
+    let (x, z) = (est.x, est.z);
+    let out_camera = est.corner_fit.as_ref().map(|f| f.camera.clone()).or_else(|| camera.as_ref().map(|c| c.1.clone()));
+    let mut warnings = est.warnings.clone();
+    // Residuals through the chain, per view.
+    let worst = crate::calib::handeye::estimate::worst_view_indices(&est.pose_fit.residuals);
     let mut all = Vec::new();
-    let mut report_views: Vec<HandEyeReportView> = Vec::new();
-    for (((v, own), g), hv) in used.iter().zip(&grippers).zip(&views) {
-        let cam_from_board = x.inverse().compose(&plan.setup.motion(g).inverse()).compose(&z);
-        let res = observation::residuals(camera.model.model(), &camera.params, &cam_from_board, hv.object, hv.image);
-        all.extend(res.iter().cloned());
+    let mut report_views = Vec::new();
+    let mut used_pos = 0;
+    for (k, (frame, file)) in views.frames.iter().enumerate() {
+        let Some(p) = pv(k) else {
+            report_views.push(HandEyeReportView {
+                file: file.clone(),
+                frame: frame.clone(),
+                used: false,
+                rms_px: None,
+                own_pose_rms_px: None,
+                pose_residual: None,
+            });
+            continue;
+        };
+        let r = est.pose_fit.residuals[used_pos];
+        let (mut chain_rms, mut own) = (None, None);
+        if let (Some((v, o)), Some(cam)) = (&p.corners, &out_camera) {
+            let cam_from_board = x.inverse().compose(&plan.setup.motion(&robot[k]).inverse()).compose(&z);
+            let res = observation::residuals(cam.model.model(), &cam.params, &cam_from_board, &v.object, &v.image);
+            all.extend(res.iter().cloned());
+            chain_rms = rms(&res);
+            own = *o;
+        }
         report_views.push(HandEyeReportView {
-            file: v.name.clone(),
+            file: file.clone(),
+            frame: frame.clone(),
             used: true,
-            rms_px: rms(&res),
-            own_pose_rms_px: *own,
+            rms_px: chain_rms,
+            own_pose_rms_px: own,
+            pose_residual: Some(PoseResidualReport {
+                rotation_deg: r.rotation_rad.to_degrees(),
+                translation_mm: 1e3 * r.translation_m,
+                worst: worst.contains(&used_pos),
+            }),
         });
+        used_pos += 1;
     }
-    for (file, _) in &detected.missing {
-        report_views.push(HandEyeReportView { file: file.clone(), used: false, rms_px: None, own_pose_rms_px: None });
-    }
-    let rms_px = rms(&all).unwrap_or(f64::NAN);
-    let own: Vec<f64> = used.iter().filter_map(|(_, r)| *r).collect();
-    if let Some(m) = crate::stats::median(&own) {
+    let rms_px = rms(&all);
+    let own: Vec<f64> = report_views.iter().filter_map(|v| v.own_pose_rms_px).collect();
+    if let (Some(m), Some(r)) = (crate::stats::median(&own), rms_px) {
         // Robot poses carry errors (about a pixel at the board on kuka_2, against 0.08 px with free board poses);
         // poses in the wrong order or direction give tens of pixels.
-        if rms_px > MISFIT_PX && rms_px > MISFIT_FACTOR * m {
+        if r > MISFIT_PX && r > MISFIT_FACTOR * m {
             warnings.push(format!(
-                "the corners fit the hand-eye chain with {rms_px:.2} px RMS against {m:.2} px with free board poses: \
+                "the corners fit the hand-eye chain with {r:.2} px RMS against {m:.2} px with free board poses: \
                  check that the poses match the images in order and are base_from_gripper (--invert-poses)"
             ));
         }
     }
+    // The known mount against a free estimate from the same data.
+    let mount_check = mount.map(|given| {
+        let free = EstimateInput { mount: None, corners: None, method: Method::Ml, ..input.clone() };
+        match estimate(&free) {
+            Ok(e) => {
+                let d = given.inverse().compose(&e.z);
+                MountCheck {
+                    given: ReportPose::from(&given.to_isometry()),
+                    estimated: Some(ReportPose::from(&e.z.to_isometry())),
+                    rotation_deg: Some(crate::transform::rotation_log(&d.rot).norm().to_degrees()),
+                    translation_mm: Some(1e3 * (e.z.t - given.t).norm()),
+                    note: None,
+                }
+            }
+            Err(e) => MountCheck {
+                given: ReportPose::from(&given.to_isometry()),
+                estimated: None,
+                rotation_deg: None,
+                translation_mm: None,
+                note: Some(format!("no free estimate: {e}")),
+            },
+        }
+    });
     let (x_to, z_to) = match plan.setup {
         Setup::EyeInHand => ("gripper", "base"),
         Setup::EyeToHand => ("base", "gripper"),
     };
     // The file: inverse(X) as CAM_from_(gripper|base), with its standard deviations, and Z.
+    let mut file = loaded.unwrap_or_else(|| transforms_only_file(used.len()));
+    if let (Some(fit), true) = (&est.corner_fit, plan.intrinsics) {
+        if let Some(entry) = file.cameras.iter_mut().find(|c| c.name == camera_name) {
+            *entry = crate::calibfile::CameraEntry::new(&camera_name, &fit.camera, None, None);
+        }
+    }
+    let std = est.x_inverse_std.as_ref().map(HandEyeStd::from6);
+    let board_std = est.z_std.as_ref().map(HandEyeStd::from6);
     let entry_std = std.as_ref().map(|s| TransformStd { rotation_rad: s.rotation_rad, translation_m: s.translation_m });
-    let new_entries = [
-        TransformEntry::new(&name, x_to, &x.inverse().to_isometry(), entry_std),
-        TransformEntry::new(z_to, "board", &z.to_isometry(), None),
-    ];
+    let z_entry_std = if known_mount {
+        None
+    } else {
+        board_std.as_ref().map(|s| TransformStd { rotation_rad: s.rotation_rad, translation_m: s.translation_m })
+    };
+    let mut new_entries = vec![TransformEntry::new(&camera_name, x_to, &x.inverse().to_isometry(), entry_std)];
+    if !(known_mount && plan.mount == Some(MountSource::Calibration)) {
+        new_entries.push(TransformEntry::new(z_to, "board", &z.to_isometry(), z_entry_std));
+    }
     for e in new_entries {
         file.transforms.retain(|t| !((t.to == e.to && t.from == e.from) || (t.to == e.from && t.from == e.to)));
         file.transforms.push(e);
@@ -262,17 +584,39 @@ pub fn run(plan: &HandEyePlan) -> Result<HandEyeOutcome> {
     let eye_in_hand = plan.setup == Setup::EyeInHand;
     let report = HandEyeReport {
         rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
-        setup: if eye_in_hand { "eye-in-hand" } else { "eye-to-hand" }.to_string(),
+        setup: match (plan.setup, known_mount) {
+            (_, true) => "known-mount",
+            (Setup::EyeInHand, _) => "eye-in-hand",
+            (Setup::EyeToHand, _) => "eye-to-hand",
+        }
+        .to_string(),
         method: plan.method.name().to_string(),
-        camera: name,
+        start: est.start.clone(),
+        input: match plan.source {
+            HandEyeSource::Images { .. } => "images",
+            HandEyeSource::TargetPoses(_) => "target-poses",
+            HandEyeSource::Corners(_) => "corners",
+        }
+        .to_string(),
+        camera: camera_name,
         gripper_from_cam: if eye_in_hand { pose(&x) } else { None },
         base_from_cam: if eye_in_hand { None } else { pose(&x) },
         base_from_board: if eye_in_hand { pose(&z) } else { None },
         gripper_from_board: if eye_in_hand { None } else { pose(&z) },
         std,
-        closed_form: ReportPose::from(&cx.to_isometry()),
-        certificate: None,
+        board_std,
+        closed_forms: est
+            .closed_forms
+            .iter()
+            .map(|(m, r)| (m.name().to_string(), r.as_ref().ok().and_then(|x| pose(x))))
+            .collect(),
+        certificate: CertificateReport::new(est.certificate.as_ref(), plan.method, known_mount),
+        pose_noise: PoseNoiseReport {
+            rotation_deg: est.pose_fit.noise.rotation_rad.to_degrees(),
+            translation_mm: 1e3 * est.pose_fit.noise.translation_m,
+        },
         rms_px,
+        mount_check,
         views: report_views,
         warnings,
     };
