@@ -183,6 +183,17 @@ pub enum Error {
         /// Their frame id.
         frame: String,
     },
+    /// A hand-eye input file (robot poses, target poses, corners: `docs/handeye.md`, "Input files") whose
+    /// content cannot be used, with the line (from 1) where the fault is on one.
+    #[error("{}: {}{reason}", path.display(), line_prefix(*line))]
+    PoseFile {
+        /// The file.
+        path: PathBuf,
+        /// The line, from 1 (`None` for the file as a whole: empty, or not matching the images).
+        line: Option<usize>,
+        /// What is wrong.
+        reason: String,
+    },
     /// An output file whose folder does not exist.
     #[error("{}: the folder {} does not exist", path.display(), folder.display())]
     OutputFolder {
@@ -191,6 +202,10 @@ pub enum Error {
         /// Its folder.
         folder: PathBuf,
     },
+}
+
+fn line_prefix(line: Option<usize>) -> String {
+    line.map(|l| format!("line {l}: ")).unwrap_or_default()
 }
 
 fn path_prefix(path: Option<&std::path::Path>) -> String {
