@@ -17,6 +17,7 @@
 //! (floor(x / s), floor(y / s))` is dark when `i + j` is even, so the square between corners 0, 1, cols and
 //! cols + 1 is dark. Around it a white margin of `margin` squares; beyond, the background.
 
+pub mod handeye;
 pub mod poses;
 pub mod post;
 pub mod raster;
