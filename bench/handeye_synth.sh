@@ -28,9 +28,13 @@ while [ $# -gt 0 ]; do
   esac
   shift
 done
-[ "$BUILD" = 0 ] || CARGO_BUILD_JOBS=1 cargo build --release --example handeye_synth >&2
+[ "$BUILD" = 0 ] || cargo build --release --example handeye_synth --example handeye_solve >&2
 BIN=${CARGO_TARGET_DIR:-$ROOT/target}/release/examples/handeye_synth
+SOLVE=${CARGO_TARGET_DIR:-$ROOT/target}/release/examples/handeye_solve
 [ "$CLEAN" = 0 ] || rm -rf "$OUT"
 mkdir -p "$OUT"
 "$BIN" --out "$OUT" --trials "$TRIALS" --seed "$SEED"
+# OpenCV first (it writes the corner trials' solvePnP poses), then rigcal on the same files, then the table.
+python3 bench/handeye_vs_opencv.py "$OUT" > /dev/null
+"$SOLVE" "$OUT"
 python3 bench/handeye_vs_opencv.py "$OUT"

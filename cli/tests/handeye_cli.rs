@@ -65,7 +65,22 @@ fn kuka_2_eye_in_hand_file_and_report() {
     let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     assert_eq!(r["setup"], "eye-in-hand");
     assert_eq!(r["method"], "ml");
-    assert!(r["certificate"].is_null() && r["base_from_board"]["R"].is_array() && r["std"]["rotation_rad"].is_array());
+    assert!(r["base_from_board"]["R"].is_array() && r["std"]["rotation_rad"].is_array());
+    assert!(r["board_std"]["translation_m"].is_array() && r["pose_noise"]["rotation_deg"].as_f64().unwrap() > 0.0);
+    assert_eq!(r["input"], "images");
+    // The certificate: computed with the `certified` feature, else said not to be.
+    let c = &r["certificate"];
+    assert!(c["computed"].is_boolean(), "{c}");
+    if c["computed"] == false {
+        assert!(c["note"].as_str().unwrap().contains("not computed"), "{c}");
+    } else {
+        assert_eq!(c["tight"], true, "{c}");
+    }
+    for m in ["tsai", "park", "daniilidis", "andreff", "shah"] {
+        assert!(r["closed_forms"][m]["t"].is_array(), "{m}: {}", r["closed_forms"]);
+    }
+    let v0 = &r["views"][0];
+    assert!(v0["frame"].is_string() && v0["pose_residual"]["rotation_deg"].as_f64().is_some(), "{v0}");
     let t: Vec<f64> = r["gripper_from_cam"]["t"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     // OpenCV's calibrateHandEye on this set: (0.0144, -0.1079, -0.0819) m.
     let d = ((t[0] - 0.0144).powi(2) + (t[1] + 0.1079).powi(2) + (t[2] + 0.0819).powi(2)).sqrt();

@@ -8,13 +8,16 @@
 //! `M_i X = Z inverse(C_i)` for `X` and `Z` together (Kronecker product, no pairs).
 //!
 //! - Tsai and Lenz (1989): modified Rodrigues vectors `p = 2 sin(theta / 2) axis`; `[p_A + p_B]x p' = p_B - p_A`
-//!   by least squares with `p' = p_X / sqrt(4 - |p_X|^2)`; then `(R_A - I) t_X = R_X t_B - t_A`.
+//!   by least squares with `p' = p_X / sqrt(4 - |p_X|^2)`, re-solved in the frame of the previous estimate while
+//!   it moves by more than half a degree (the parametrisation is singular at half a turn); then
+//!   `(R_A - I) t_X = R_X t_B - t_A`.
 //! - Park and Martin (1994): the rotation vectors satisfy `a = R_X b`; `R_X` from the SVD of `sum a b^T`; the same
 //!   translation step.
 //! - Daniilidis (1999): unit dual quaternions `q + e q'` (`q' = t q / 2`); each pair gives six linear equations in
 //!   the eight unknowns, `[a - b, [a + b]x, 0, 0; a' - b', [a' + b']x, a - b, [a + b]x] (q, q') = 0` (vector parts,
-//!   the real parts of `A` and `B` made equal in sign), and the two smallest right singular vectors of the stack
-//!   are combined so that `|q| = 1` and `q . q' = 0`.
+//!   the signs of `A` and `B` made to agree), and the two smallest right singular vectors of the stack are
+//!   combined so that `|q| = 1` and `q . q' = 0`; re-solved in the frame of the previous rotation while it moves by
+//!   more than half a degree, where the signs are unambiguous even for motions of half a turn.
 //! - Andreff et al. (2001): `(I - R_B kron R_A) vec(R_X) = 0` stacked, its null vector scaled to a unit
 //!   determinant and projected on the rotations; the same translation step.
 //! - Shah (2013): `(I kron R_M) vec(R_X) - (R_C^-T kron I) vec(R_Z) = 0` stacked, the null vector split, scaled
@@ -173,11 +176,13 @@ fn modified_rodrigues(r: &Matrix3<f64>) -> Vector3<f64> {
     w * (2.0 * (theta / 2.0).sin() / theta)
 }
 
-fn tsai(pairs: &[MotionPair]) -> Result<Matrix3<f64>> {
+/// Tsai and Lenz's rotation: one least-squares solve in the modified Rodrigues parameters.
+fn tsai_once(pairs: &[MotionPair], frame: &Matrix3<f64>) -> Result<Matrix3<f64>> {
     let mut lhs = DMatrix::zeros(3 * pairs.len(), 3);
     let mut rhs = DVector::zeros(3 * pairs.len());
     for (k, p) in pairs.iter().enumerate() {
-        let (pa, pb) = (modified_rodrigues(&p.a.rot), modified_rodrigues(&p.b.rot));
+        let pa = modified_rodrigues(&p.a.rot);
+        let pb = modified_rodrigues(&(frame * p.b.rot * frame.transpose()));
         let s = skew(&(pa + pb));
         let d = pb - pa;
         for i in 0..3 {
@@ -200,6 +205,31 @@ fn tsai(pairs: &[MotionPair]) -> Result<Matrix3<f64>> {
     }
     let w = px.normalize() * (2.0 * s.asin());
     Ok(nalgebra::Rotation3::new(w).into_inner())
+}
+
+/// Tsai and Lenz's rotation, re-solved in the frame of its previous estimate while that fits the rotations better
+/// and the correction is not small:
+/// `p' = p_X / sqrt(4 - |p_X|^2)` is singular for a rotation of half a turn, so a camera mounted about 180
+/// degrees from the flange (seen on synthetic sets: errors of tens of degrees at 0.5 degree noise) is solved as
+/// `X = X' R_0` with `A X' = X' (R_0 B R_0^T)` and `X'` near the identity. On the first pass `R_0 = I` (the
+/// original method); exact data give the exact answer on every pass.
+fn tsai(pairs: &[MotionPair]) -> Result<Matrix3<f64>> {
+    let mut r = tsai_once(pairs, &Matrix3::identity())?;
+    let mut cost = rotation_cost(pairs, &r);
+    for _ in 0..3 {
+        let Ok(correction) = tsai_once(pairs, &r) else { break };
+        let next = correction * r;
+        let c = rotation_cost(pairs, &next);
+        if c >= cost {
+            break;
+        }
+        r = next;
+        cost = c;
+        if rotation_log(&correction).norm() < 0.5f64.to_radians() {
+            break;
+        }
+    }
+    Ok(r)
 }
 
 fn park(pairs: &[MotionPair]) -> Result<Matrix3<f64>> {
@@ -226,10 +256,22 @@ fn dual_part(q: &Vector4<f64>, t: &Vector3<f64>) -> Vector4<f64> {
     Vector4::new(d.w, d.i, d.j, d.k)
 }
 
-fn daniilidis(pairs: &[MotionPair]) -> Result<Transform> {
+/// Daniilidis's solve with the camera's motions seen in a rotated frame: `B' = T_0 B inverse(T_0)` for
+/// `T_0 = (frame, 0)`, so that the answer is `X = X' T_0`. The quaternions of `A` and `B'` take non-negative real
+/// parts (the original rule: their real parts are equal), or with `by_dot` the signs that make their 4-vector dot
+/// product non-negative: right when `X'` is near the identity, where the original rule fails for motions near half
+/// a turn (real parts near zero).
+fn daniilidis_once(pairs: &[MotionPair], frame: &Matrix3<f64>, by_dot: bool) -> Result<Transform> {
     let mut t = DMatrix::zeros(6 * pairs.len(), 8);
     for (k, p) in pairs.iter().enumerate() {
-        let (qa, qb) = (quat(&p.a.rot), quat(&p.b.rot));
+        let t0 = Transform::new(*frame, Vector3::zeros());
+        let b = t0.compose(&p.b).compose(&t0.inverse());
+        let qa = quat(&p.a.rot);
+        let mut qb = quat(&b.rot);
+        if by_dot && qa.dot(&qb) < 0.0 {
+            qb = -qb;
+        }
+        let p = MotionPair { a: p.a, b };
         let (da, db) = (dual_part(&qa, &p.a.t), dual_part(&qb, &p.b.t));
         let v = |q: &Vector4<f64>| Vector3::new(q[1], q[2], q[3]);
         let (a, b, a1, b1) = (v(&qa), v(&qb), v(&da), v(&db));
@@ -281,6 +323,33 @@ fn daniilidis(pairs: &[MotionPair]) -> Result<Transform> {
     // t = 2 q' q*.
     let tq = Quaternion::new(qd[0], qd[1], qd[2], qd[3]) * Quaternion::new(q[0], -q[1], -q[2], -q[3]) * 2.0;
     Ok(Transform::new(rq.to_rotation_matrix().into_inner(), Vector3::new(tq.i, tq.j, tq.k)))
+}
+
+/// Daniilidis's dual-quaternion solve, re-solved in the frame of its previous rotation while that moves by more
+/// than half a degree (see [`daniilidis_once`]; the first pass is in the original frame).
+fn daniilidis(pairs: &[MotionPair]) -> Result<Transform> {
+    let mut x = daniilidis_once(pairs, &Matrix3::identity(), false)?;
+    let mut cost = rotation_cost(pairs, &x.rot);
+    for _ in 0..3 {
+        let Ok(xp) = daniilidis_once(pairs, &x.rot, true) else { break };
+        let next = xp.compose(&Transform::new(x.rot, Vector3::zeros()));
+        let c = rotation_cost(pairs, &next.rot);
+        // A pass is kept only when it fits the rotations better (a wrong root of the quadratic does not).
+        if c >= cost {
+            break;
+        }
+        x = next;
+        cost = c;
+        if rotation_log(&xp.rot).norm() < 0.5f64.to_radians() {
+            break;
+        }
+    }
+    Ok(x)
+}
+
+/// `sum |R_A R_X - R_X R_B|_F^2` over the pairs: how well a rotation fits the motions.
+fn rotation_cost(pairs: &[MotionPair], rot: &Matrix3<f64>) -> f64 {
+    pairs.iter().map(|p| (p.a.rot * rot - rot * p.b.rot).norm_squared()).sum()
 }
 
 /// A 9-vector (column-major `vec`) scaled to a unit determinant and projected on the rotations.
