@@ -83,7 +83,9 @@ fn poses_are_matched_by_name_or_by_order() {
     assert!(e.contains("missing_frame.csv: no robot poses for 1 of the 6 images: 'im_04'"), "{e}");
     let e = match_to_frames(&frames()[1..], &reordered, "target poses", &reordered_path).unwrap_err().to_string();
     assert!(
-        e.contains("poses_reordered.csv: 1 target poses name frames without an image: 'im_01.png' (first on line 3)"),
+        e.contains(
+            "poses_reordered.csv: target poses of frames without an image (1 of 6): 'im_01.png' (first on line 3)"
+        ),
         "{e}"
     );
 }

@@ -101,8 +101,9 @@ pub fn match_to_frames(frames: &[String], poses: &[StampedPose], what: &str, pat
         .collect();
     if !extra.is_empty() {
         return Err(err(format!(
-            "{} {what} name frames without an image: {} (first on line {}); remove them or add their images",
+            "{what} of frames without an image ({} of {}): {} (first on line {}); remove them or add their images",
             extra.len(),
+            poses.len(),
             listed(extra.iter().filter_map(|p| p.frame.as_deref())),
             extra[0].line
         )));
@@ -143,7 +144,7 @@ mod tests {
         let e = match_to_frames(&frames, &named[..2], "robot poses", path).unwrap_err().to_string();
         assert_eq!(e, "p.csv: no robot poses for 1 of the 3 images: 'im_02'");
         let e = match_to_frames(&frames[..2], &named, "robot poses", path).unwrap_err().to_string();
-        assert!(e.contains("1 robot poses name frames without an image: 'im_03.png' (first on line 1)"), "{e}");
+        assert!(e.contains("robot poses of frames without an image (1 of 3): 'im_03.png' (first on line 1)"), "{e}");
         let many: Vec<String> = (0..8).map(|i| format!("f{i}")).collect();
         let e = match_to_frames(&many, &named, "robot poses", path).unwrap_err().to_string();
         assert!(e.contains("for 8 of the 8 images: 'f0', 'f1', 'f2', 'f3', 'f4', ...") && !e.contains("f5"), "{e}");
