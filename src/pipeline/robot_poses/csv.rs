@@ -26,6 +26,8 @@ pub const POSE_HEADER: [&str; 8] = ["frame_id", "tx", "ty", "tz", "qx", "qy", "q
 pub(crate) fn csv_rows<'a>(text: &'a str, header: &[&str]) -> Result<Vec<(usize, Vec<&'a str>)>, Bad> {
     let mut rows = Vec::new();
     let mut first = true;
+    // A spreadsheet's byte-order mark is not part of the header.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     for (k, line) in text.lines().enumerate() {
         let line_no = k + 1;
         let body = line.trim();
@@ -98,6 +100,9 @@ mod tests {
         // A quarter turn about z: x goes to y.
         assert!((p[0].pose.rot * Vector3::x() - Vector3::y()).norm() < 1e-15);
         assert!((p[1].pose.rot - nalgebra::Matrix3::identity()).amax() < 1e-15);
+        // A byte-order mark and Windows line ends (a spreadsheet's export).
+        let p = parse_pose_csv("\u{feff}frame_id,tx,ty,tz,qx,qy,qz,qw\r\na,1,2,3,0,0,0,1\r\n").unwrap();
+        assert_eq!((p.len(), p[0].line, p[0].pose.t.z), (1, 2, 3.0));
         // Without a header.
         assert_eq!(parse_pose_csv("a,0,0,0,0,0,0,1\n").unwrap().len(), 1);
         for (bad, line, why) in [

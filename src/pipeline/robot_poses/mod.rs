@@ -71,6 +71,7 @@ impl PoseFormat {
             Some("csv") => return PoseFormat::Csv,
             _ => {}
         }
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let first = text.lines().map(str::trim).find(|l| !l.is_empty() && !l.starts_with('#'));
         match first {
             Some(l) if l.split(',').count() == 8 || l.split(',').next().is_some_and(|f| f.trim() == "frame_id") => {
@@ -180,6 +181,7 @@ mod tests {
         assert_eq!(PoseFormat::detect(p("a.csv"), "1 0 0 0"), PoseFormat::Csv);
         assert_eq!(PoseFormat::detect(p("a.txt"), "# c\n\nframe_id , tx,ty,tz,qx,qy,qz,qw\n"), PoseFormat::Csv);
         assert_eq!(PoseFormat::detect(p("a.txt"), "im_01,0,0,0,0,0,0,1\n"), PoseFormat::Csv);
+        assert_eq!(PoseFormat::detect(p("a"), "\u{feff}frame_id,tx,ty,tz,qx,qy,qz,qw\r\n"), PoseFormat::Csv);
         assert_eq!(PoseFormat::detect(p("a.txt"), "1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\n"), PoseFormat::MatrixRows);
         assert_eq!(PoseFormat::detect(p("poses"), "1,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1\n"), PoseFormat::MatrixRows);
     }
