@@ -27,6 +27,7 @@ pub fn parse_matrix_rows(text: &str) -> std::result::Result<Vec<Transform>, (usi
 /// The poses of the text of such a file with their lines (no frame ids).
 pub(super) fn parse_stamped(text: &str) -> std::result::Result<Vec<StampedPose>, (usize, String)> {
     let mut poses = Vec::new();
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     for (k, line) in text.lines().enumerate() {
         let line_no = k + 1;
         let line = line.trim();
@@ -68,6 +69,7 @@ mod tests {
         assert!((p[0].t - nalgebra::Vector3::new(0.5, 0.1, 0.9)).norm() < 1e-15);
         assert!((p[0].rot[(1, 2)] + 1.0).abs() < 1e-12);
         assert_eq!(parse_stamped(text).unwrap().iter().map(|p| p.line).collect::<Vec<_>>(), [2, 4]);
+        assert_eq!(parse_matrix_rows(&format!("\u{feff}{}", text.replace('\n', "\r\n"))).unwrap(), p);
         for (bad, why) in [
             ("1 0 0 0 0 1 0 0 0 0 1 0 0 0 0", "15 numbers"),
             ("1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 2", "last row"),

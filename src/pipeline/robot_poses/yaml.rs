@@ -69,6 +69,7 @@ fn syntax_error(e: &serde_saphyr::Error) -> Bad {
 
 /// The poses of a pose YAML, in file order.
 pub fn parse_pose_yaml(text: &str) -> Result<Vec<StampedPose>, Bad> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     if text.lines().all(|l| l.trim().is_empty() || l.trim_start().starts_with('#')) {
         return Ok(Vec::new());
     }
@@ -147,6 +148,7 @@ mod tests {
         assert!((p[0].pose.rot * Vector3::x() - Vector3::y()).norm() < 1e-15);
         assert!((p[1].pose.rot * Vector3::y() - Vector3::z()).norm() < 1e-15);
         assert!(parse_pose_yaml("# nothing\n").unwrap().is_empty());
+        assert_eq!(parse_pose_yaml(&format!("\u{feff}{}", text.replace('\n', "\r\n"))).unwrap(), p);
         let pose = |body: &str| format!("poses:\n  - frame: a\n    t: [0, 0, 0]\n    q: [0, 0, 0, 1]\n  - {body}\n");
         for (bad, line, why) in [
             (pose("{frame: b, t: [0, 0], q: [0, 0, 0, 1]}"), 5, "t has 2 numbers"),
