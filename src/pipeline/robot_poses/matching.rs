@@ -64,6 +64,7 @@ fn listed<'a>(names: impl Iterator<Item = &'a str>) -> String {
 /// - Poses with frame ids (CSV, YAML) are matched by [`frame_key`]. An image without a pose is an error naming the
 ///   first [`LISTED_FRAMES`] of them and their count; so is a pose whose frame has no image (a pose file and an
 ///   image folder that disagree are more often a mistake, such as the wrong folder, than a wish).
+/// - Two frames with one key (`7` and `007`) are an error then.
 /// - Poses without ids (4x4 matrix rows) are matched by order, and their count must be the images'.
 pub fn match_to_frames(frames: &[String], poses: &[StampedPose], what: &str, path: &Path) -> Result<Vec<Transform>> {
     let err = |reason: String| pose_file_error(path, (None, reason));
@@ -84,6 +85,14 @@ pub fn match_to_frames(frames: &[String], poses: &[StampedPose], what: &str, pat
     let by_key: HashMap<String, &StampedPose> =
         poses.iter().filter_map(|p| p.frame.as_deref().map(|f| (frame_key(f), p))).collect();
     let keys: Vec<String> = frames.iter().map(|f| frame_key(f)).collect();
+    let mut first_of: HashMap<&str, &str> = HashMap::new();
+    for (f, k) in frames.iter().zip(&keys) {
+        if let Some(first) = first_of.insert(k, f) {
+            return Err(err(format!(
+                "the images' frames '{first}' and '{f}' are one frame: {what} cannot tell them apart"
+            )));
+        }
+    }
     let missing: Vec<&str> =
         frames.iter().zip(&keys).filter(|(_, k)| !by_key.contains_key(*k)).map(|(f, _)| f.as_str()).collect();
     if !missing.is_empty() {
@@ -153,6 +162,8 @@ mod tests {
         assert_eq!(m.iter().map(|t| t.t.x).collect::<Vec<_>>(), [1.0, 2.0, 3.0]);
         let e = match_to_frames(&frames, &ordered[..2], "robot poses", path).unwrap_err().to_string();
         assert!(e.starts_with("p.csv: 2 robot poses for 3 images"), "{e}");
+        let e = match_to_frames(&["7".into(), "007".into()], &named, "robot poses", path).unwrap_err().to_string();
+        assert!(e.contains("frames '7' and '007' are one frame"), "{e}");
         let mixed = [pose(None, 1.0, 1), pose(Some("im_02"), 2.0, 2), pose(None, 3.0, 3)];
         assert!(match_to_frames(&frames, &mixed, "robot poses", path).is_err());
     }
