@@ -100,6 +100,9 @@ pub enum Error {
         /// Where the solver stopped.
         partial: Box<PartialSolve>,
     },
+    /// A numerical solver (the certified hand-eye SDP) that stopped without a solution: its status and why.
+    #[error("solver failed: {0}")]
+    Solver(String),
     /// A parameter name that the camera model does not have.
     #[error("model {model} has no parameter '{name}' (its parameters: {known})")]
     UnknownParam {

@@ -31,6 +31,9 @@ use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::transform::{nearest_rotation, rotation_log, Transform};
 
+#[cfg(feature = "certified")]
+pub mod certified;
+
 /// A motion between two views whose rotation is below this (radians) carries no rotation axis.
 pub const MIN_MOTION_RAD: f64 = 0.02;
 /// Rotation axes whose spread (second over first singular value of `sum a b^T`) is below this are one axis.
