@@ -52,14 +52,17 @@ pub const DEFAULT_SIGMA_ROTATION_RAD: f64 = 0.5 * std::f64::consts::PI / 180.0;
 pub const DEFAULT_SIGMA_TRANSLATION_M: f64 = 0.002;
 
 /// Tight when the second eigenvalue of `Y` is below this fraction of the first. A rank-one optimum leaves the
-/// interior-point solution's other eigenvalues at the order of the solver's complementarity gap (measured below
-/// 1e-8 on tight problems); a relaxation that is not tight has a second eigenvalue of the order of the first
-/// (measured 1e-2 and above on loose cases). 1e-5 sits between, three decades from both.
-pub const TIGHT_EIGENVALUE_RATIO: f64 = 1e-5;
-/// Tight when the relative duality gap (cost of the solution minus the SDP's lower bound, over `max(1, |bound|)`)
-/// is below this. The bound is met to the solver's tolerance (1e-10, times the scale of `Q`) on tight problems,
-/// measured below 1e-7; on loose ones the rounded solution costs more than the bound by 1e-2 and more.
-pub const TIGHT_DUALITY_GAP: f64 = 1e-5;
+/// interior-point solution's other eigenvalues at the order of the solver's complementarity gap. Measured on 1,600
+/// seeded sets of 3-5 views with huge noise (1-2 rad, 0.1-0.3 m) and 64 of unrelated random poses: tight cases
+/// reach at most 4.3e-6 (most below 1e-7), loose ones start at 1.1e-2. 1e-4 sits between, 1.4 decades above the
+/// first and 2 below the second.
+pub const TIGHT_EIGENVALUE_RATIO: f64 = 1e-4;
+/// Tight when the relative duality gap (cost of the solution minus the proven lower bound, over
+/// `max(1, |bound|)`) is below this. On the same sets the tight cases reach at most 2.1e-9 (the bound is evaluated
+/// in double precision from polished multipliers, so only rounding remains) and the loose ones start at 4.5e-6.
+/// A gap below this with a large eigenvalue ratio is a loose relaxation whose rounded solution happens to be
+/// nearly optimal: `tight` asks for both.
+pub const TIGHT_DUALITY_GAP: f64 = 1e-6;
 
 /// Weights of the cost: `1 / sigma^2` with `sigma` the noise of the measured poses' rotations (radians) and
 /// translations (metres).
@@ -696,51 +699,52 @@ mod tests {
         }
     }
 
+    /// Few views with huge noise (radians, metres) on the board poses: where a relaxation can be loose.
+    fn huge_noise_case(seed: u64, n: usize, sigma_r: f64, sigma_t: f64) -> (Vec<Transform>, Vec<Transform>) {
+        let mut rng = Rng::new(seed);
+        let x = Transform::new(random_rotation(&mut rng, 3.0), Vector3::new(0.02, -0.1, 0.08));
+        let z = Transform::new(random_rotation(&mut rng, 3.0), Vector3::new(0.8, 0.1, -0.2));
+        let views = board_views(&mut rng, n);
+        let motions = motions_of(&x, &z, &views);
+        (motions, views.iter().map(|c| perturbed(&mut rng, c, sigma_r, sigma_t)).collect())
+    }
+
     #[test]
-    #[ignore]
-    fn scratch_loose_search() {
-        for seed in 0..60u64 {
-            let mut rng = Rng::new(seed);
-            let n = 3 + (seed % 3) as usize;
-            // Random unrelated poses.
-            let motions: Vec<Transform> = (0..n)
-                .map(|_| {
-                    Transform::new(
-                        random_rotation(&mut rng, 3.1),
-                        Vector3::new(rng.normal(), rng.normal(), rng.normal()) * 0.5,
-                    )
-                })
-                .collect();
-            let cams = board_views(&mut rng, n);
-            match solve(&motions, &cams, Weights::default()) {
-                Ok(s) => println!(
-                    "unrelated seed {seed} n {n}: ratio {:.3e} gap {:.3e} cost {:.4e} bound {:.4e} {}",
-                    s.certificate.eigenvalue_ratio,
-                    s.certificate.duality_gap,
-                    s.certificate.rounded_cost,
-                    s.certificate.lower_bound,
-                    s.certificate.solver_status
-                ),
-                Err(e) => println!("unrelated seed {seed}: {e}"),
-            }
-            // Huge noise on few views.
-            let x = Transform::new(random_rotation(&mut rng, 3.0), Vector3::new(0.02, -0.1, 0.08));
-            let z = Transform::new(random_rotation(&mut rng, 3.0), Vector3::new(0.8, 0.1, -0.2));
-            let views = board_views(&mut rng, n);
-            let motions = motions_of(&x, &z, &views);
-            let sr = [0.3, 0.8, 1.5][(seed / 3 % 3) as usize];
-            let noisy: Vec<Transform> = views.iter().map(|c| perturbed(&mut rng, c, sr, 0.1)).collect();
-            match solve(&motions, &noisy, Weights::default()) {
-                Ok(s) => println!(
-                    "noisy {sr} seed {seed} n {n}: ratio {:.3e} gap {:.3e} cost {:.4e} bound {:.4e} {}",
-                    s.certificate.eigenvalue_ratio,
-                    s.certificate.duality_gap,
-                    s.certificate.rounded_cost,
-                    s.certificate.lower_bound,
-                    s.certificate.solver_status
-                ),
-                Err(e) => println!("noisy seed {seed}: {e}"),
-            }
-        }
+    fn a_loose_relaxation_is_reported() {
+        // Found by a seeded search (1,600 sets of 3-5 views with 1-2 rad and 0.1-0.3 m noise, about 1.5% loose):
+        // three views, 1.5 rad and 0.1 m of noise on the board poses.
+        let (motions, measured) = huge_noise_case(41, 3, 1.5, 0.1);
+        let sol = solve(&motions, &measured, Weights::default()).unwrap();
+        let c = &sol.certificate;
+        assert!(!c.tight, "{c:?}");
+        assert!(c.eigenvalue_ratio > 1e-2, "{c:?}");
+        assert!(c.duality_gap > 1e-4, "{c:?}");
+        // The bound is still a bound: the returned solution costs more, and so does the closed form's optimum.
+        assert!(c.lower_bound < c.rounded_cost, "{c:?}");
+        let (cx, cz) = closed_form(Setup::EyeInHand, &motions, &measured).unwrap();
+        let (_, _, lcost) = gauss_newton(&motions, &measured, Weights::default(), cx, cz, 50);
+        assert!(lcost >= c.lower_bound, "{lcost} {c:?}");
+        // The same views with moderate noise are tight again.
+        let (motions, measured) = huge_noise_case(41, 3, 0.05, 0.01);
+        let c = solve(&motions, &measured, Weights::default()).unwrap().certificate;
+        assert!(c.tight, "{c:?}");
+    }
+
+    #[test]
+    fn unrelated_random_poses_can_be_loose() {
+        // Motions and board poses drawn independently: no hand-eye transform fits and the cost is large. Most such
+        // sets are still tight (59 of 60 of 3-5 views in the search); this one (seed 101) is not.
+        let mut rng = Rng::new(101);
+        let motions: Vec<Transform> = (0..4)
+            .map(|_| {
+                let t = Vector3::new(rng.normal(), rng.normal(), rng.normal()) * 0.5;
+                Transform::new(random_rotation(&mut rng, 3.1), t)
+            })
+            .collect();
+        let cams = board_views(&mut rng, 4);
+        let c = solve(&motions, &cams, Weights::default()).unwrap().certificate;
+        assert!(c.rounded_cost > 1e3, "{c:?}");
+        assert!(!c.tight && c.eigenvalue_ratio > 1e-2, "{c:?}");
+        assert!(c.lower_bound < c.rounded_cost, "{c:?}");
     }
 }
