@@ -177,7 +177,7 @@ fn quadratic(motions: &[Transform], cam_from_board: &[Transform], w: Weights) ->
     // H is singular when the motions' rotations share one axis (the translation along it is free).
     let eig = h.symmetric_eigen();
     let min = eig.eigenvalues.iter().copied().fold(f64::INFINITY, f64::min);
-    if !(min > 1e-9 * motions.len() as f64) {
+    if min.is_nan() || min <= 1e-9 * motions.len() as f64 {
         return Err(Error::Degenerate(
             "the robot's motions all rotate about one axis (or not at all): the translations along it are not \
              determined (rotate the gripper about at least two different axes)"
@@ -284,7 +284,7 @@ fn gauss_newton(
         let nx = x.moved(&step.as_slice()[0..6]);
         let nz = z.moved(&step.as_slice()[6..12]);
         let next = cost(motions, cam_from_board, w, &nx, &nz);
-        if !(next < current) {
+        if next.is_nan() || next >= current {
             break;
         }
         (x, z, current) = (nx, nz, next);
@@ -488,7 +488,7 @@ pub fn solve(motions: &[Transform], cam_from_board: &[Transform], weights: Weigh
     order.sort_by(|&i, &j| eig.eigenvalues[j].total_cmp(&eig.eigenvalues[i]));
     let (l1, l2) = (eig.eigenvalues[order[0]], eig.eigenvalues[order[1]]);
     let top = eig.eigenvectors.column(order[0]);
-    if !(top[0].abs() > 1e-12) {
+    if top[0].is_nan() || top[0].abs() <= 1e-12 {
         return Err(Error::Solver("the relaxation's top eigenvector has no homogenising component".into()));
     }
     let v: Vec19 = top / top[0];
