@@ -45,7 +45,8 @@ fn main() {
     }
     times.sort_by(f64::total_cmp);
     println!(
-        "certified hand-eye solve, 20 views, {trials} trials: median {:.2} ms, min {:.2} ms, max {:.2} ms; {tight}/{trials} tight",
+        "certified hand-eye solve, 20 views, {trials} trials: median {:.2} ms, min {:.2} ms, max {:.2} ms; \
+         {tight}/{trials} tight",
         times[times.len() / 2],
         times[0],
         times[times.len() - 1]

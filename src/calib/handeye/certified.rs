@@ -34,10 +34,11 @@
 //! `[1; x]` is the top eigenvector of `Y` scaled to a leading 1; each rotation is projected to SO(3)
 //! ([`nearest_rotation`]) and the translations follow from the linear least squares. Then a few Gauss-Newton steps
 //! on SO(3) x R^3 x SO(3) x R^3 on the same cost polish the last digits that the interior-point solve leaves
-//! (about 1e-8 in the rotations; exact data then give the exact answer to 1e-9, tested); a step is kept only when it lowers
-//! the cost. The [`Certificate`] compares the cost of the returned solution with the SDP's lower bound (its dual
-//! objective) and reports the eigenvalue ratio of `Y`: the relaxation is tight, and the solution globally optimal,
-//! when `Y` is rank one and the bound is attained.
+//! (about 1e-8 in the rotations; exact data then give the exact answer to 1e-9, tested); a step is kept only when
+//! it lowers the cost. The [`Certificate`] compares the cost of the returned solution with the lower bound that
+//! clarabel's dual multipliers prove (polished at the solution and evaluated in double precision, see
+//! `dual_bound`), and reports the eigenvalue ratio of `Y`: the relaxation is tight, and the solution globally
+//! optimal, when `Y` is rank one and the bound is attained.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
