@@ -30,6 +30,8 @@ use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::transform::Transform;
 
+#[cfg(feature = "certified")]
+pub mod certified;
 pub mod closed;
 pub mod estimate;
 pub mod poses;
