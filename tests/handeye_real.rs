@@ -7,8 +7,10 @@ mod common;
 
 use nalgebra::{Matrix3, Vector3};
 use rigcal::board::Board;
+use rigcal::calib::handeye::estimate::CERTIFIED_AVAILABLE;
 use rigcal::calib::handeye::poses::refine_poses;
 use rigcal::calib::handeye::{closed_form, refine, refine_with, ClosedForm, HandEyeView, RefineOptions, Setup};
+use rigcal::calib::handeye::{estimate, EstimateInput, Method};
 use rigcal::calib::{calibrate, CalibOptions};
 use rigcal::camera::ModelKind;
 use rigcal::detect::DetectOptions;
@@ -123,6 +125,29 @@ fn kuka_2_eye_in_hand_agrees_with_opencv() {
         1e3 * fit.noise.translation_m
     );
     assert!(worst.0 < 0.1 && worst.1 < 1.0, "{worst:?}");
+    // The certified solve (with the `certified` feature): tight, and near the pose fit.
+    let input = EstimateInput {
+        setup: Setup::EyeInHand,
+        base_from_gripper: grippers.clone(),
+        cam_from_board: boards.clone(),
+        corners: None,
+        mount: None,
+        method: Method::Certified,
+        intrinsics: false,
+    };
+    match estimate(&input) {
+        Ok(e) => {
+            let c = e.certificate.expect("a certificate");
+            let (dr, dt) = diff(&e.x, &fit.x);
+            eprintln!("certified: {c:?}; {dr:.3} deg {dt:.2} mm from the pose fit");
+            assert!(c.tight, "{c:?}");
+            assert!(dr < 0.1 && dt < 1.0, "{dr} deg {dt} mm");
+        }
+        Err(e) => {
+            assert!(!CERTIFIED_AVAILABLE, "{e}");
+            eprintln!("certified solve not built (feature `certified`): {e}");
+        }
+    }
     // On the corners: a lower reprojection error through the chain than any of OpenCV's X (each with the board
     // pose in the base that suits it best).
     let refined = refine(Setup::EyeInHand, &cal.camera, &he_views, &fit.x, &fit.z, 100).unwrap();

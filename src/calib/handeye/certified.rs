@@ -666,7 +666,8 @@ mod tests {
             assert!(c.tight, "trial {trial}: {c:?}");
             assert!(c.lower_bound <= c.rounded_cost + 1e-6 * c.rounded_cost, "{c:?}");
             // The closed form, polished by Gauss-Newton on the same cost, reaches the same minimum.
-            let (cx, cz) = closed_form(Setup::EyeInHand, crate::calib::handeye::ClosedForm::Park, &motions, &measured).unwrap();
+            let (cx, cz) =
+                closed_form(Setup::EyeInHand, crate::calib::handeye::ClosedForm::Park, &motions, &measured).unwrap();
             let (lx, lz, lcost) = gauss_newton(&motions, &measured, w, cx, cz, 50);
             assert!(rot_err(&sol.x.rot, &lx.rot) < 1e-7, "{:e}", rot_err(&sol.x.rot, &lx.rot));
             assert!(rot_err(&sol.z.rot, &lz.rot) < 1e-7);
@@ -723,7 +724,8 @@ mod tests {
         // The bound is still a bound: the returned solution costs more, and so does a local optimum from a start
         // well off it (the closed forms refuse three views this noisy: their motions look like one axis).
         assert!(c.lower_bound < c.rounded_cost, "{c:?}");
-        let (sx, sz) = (sol.x.moved(&[0.3, -0.2, 0.4, 0.05, 0.0, -0.05]), sol.z.moved(&[-0.2, 0.3, 0.1, 0.0, 0.05, 0.0]));
+        let (sx, sz) =
+            (sol.x.moved(&[0.3, -0.2, 0.4, 0.05, 0.0, -0.05]), sol.z.moved(&[-0.2, 0.3, 0.1, 0.0, 0.05, 0.0]));
         let (_, _, lcost) = gauss_newton(&motions, &measured, Weights::default(), sx, sz, 50);
         assert!(lcost >= c.lower_bound, "{lcost} {c:?}");
         // The same views with moderate noise are tight again.
