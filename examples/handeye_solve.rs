@@ -8,12 +8,17 @@
 //!   `rigcal_ml.json` is the corner-based maximum likelihood; `rigcal_<method>_poses.json` the pose-only methods on
 //!   the solvePnP poses of `corners/target_poses.csv` (when the Python script has written it).
 //!
+//! - `rigcal_oracle.json` in each poses trial: maximum likelihood on the poses with the true noise levels, started
+//!   at the true `X` and `Z` (not a method: the reference an efficient estimator reaches on the trial).
+//!
 //! usage: cargo run --release --example handeye_solve -- DIR
 
 use std::path::{Path, PathBuf};
 
 use rigcal::board::{Board, BoardSize};
+use rigcal::calib::handeye::poses::{refine_poses, PoseNoise};
 use rigcal::calib::handeye::{Method, Setup};
+use rigcal::transform::Transform;
 use rigcal::calibfile::{CalibrationFile, CameraEntry, Provenance, SCHEMA_VERSION};
 use rigcal::camera::{Camera, ModelKind};
 use rigcal::pipeline::handeye::{run, HandEyePlan, HandEyeSource};
@@ -81,6 +86,30 @@ fn camera_file(dir: &Path, tmp: &Path) -> PathBuf {
     path
 }
 
+/// A transform `{R (rows), t}` of a JSON value.
+fn transform(v: &serde_json::Value) -> Transform {
+    let r = &v["R"];
+    let rot = nalgebra::Matrix3::from_fn(|i, j| r[i][j].as_f64().unwrap());
+    let t = nalgebra::Vector3::from_fn(|i, _| v["t"][i].as_f64().unwrap());
+    Transform::new(rot, t)
+}
+
+/// The oracle of a poses trial (see the module documentation).
+fn oracle(setup: Setup, t: &Path) {
+    let truth = json(&t.join("truth.json"));
+    let (x, z) = (transform(&truth["x"]), transform(&truth["z"]));
+    let robot = rigcal::pipeline::robot_poses::read_poses(&t.join("robot_poses.txt")).unwrap();
+    let cams = rigcal::pipeline::robot_poses::read_target_poses(&t.join("target_poses.csv")).unwrap();
+    let motions: Vec<Transform> = robot.iter().map(|g| setup.motion(&g.pose)).collect();
+    let cams: Vec<Transform> = cams.iter().map(|c| c.pose).collect();
+    let noise = PoseNoise {
+        rotation_rad: truth["rot_noise_deg"].as_f64().unwrap().to_radians(),
+        translation_m: truth["trans_noise_m"].as_f64().unwrap(),
+    };
+    let fit = refine_poses(&motions, &cams, &x, &z, Some(noise), false).unwrap();
+    write_x(&t.join("rigcal_oracle.json"), &rigcal::pipeline::rig::ReportPose::from(&fit.x.to_isometry()));
+}
+
 fn main() {
     let dir = PathBuf::from(std::env::args().nth(1).expect("usage: handeye_solve DIR"));
     let methods = ["ml", "tsai", "park", "daniilidis", "andreff", "shah"]
@@ -95,6 +124,7 @@ fn main() {
             .unwrap_or_default();
         trials.sort();
         for t in &trials {
+            oracle(setup, t);
             for m in &methods {
                 let method = Method::parse(m).unwrap();
                 let p = plan(setup, t, HandEyeSource::TargetPoses(t.join("target_poses.csv")), method);
