@@ -18,10 +18,10 @@ use std::path::{Path, PathBuf};
 use rigcal::board::{Board, BoardSize};
 use rigcal::calib::handeye::poses::{refine_poses, PoseNoise};
 use rigcal::calib::handeye::{Method, Setup};
-use rigcal::transform::Transform;
 use rigcal::calibfile::{CalibrationFile, CameraEntry, Provenance, SCHEMA_VERSION};
 use rigcal::camera::{Camera, ModelKind};
 use rigcal::pipeline::handeye::{run, HandEyePlan, HandEyeSource};
+use rigcal::transform::Transform;
 
 fn json(path: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));

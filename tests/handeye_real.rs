@@ -20,7 +20,10 @@ use rigcal::transform::Transform;
 
 /// OpenCV 5.1's `gripper_from_cam` on this set (rotation rows, translation in metres), by method, from
 /// `bench/handeye_kuka_opencv.py`.
-const OPENCV: [(&str, [[f64; 3]; 3], [f64; 3]); 4] = [
+/// A method's name, rotation rows and translation.
+type Named = (&'static str, [[f64; 3]; 3], [f64; 3]);
+
+const OPENCV: [Named; 4] = [
     (
         "tsai",
         [
@@ -144,7 +147,9 @@ fn kuka_2_eye_in_hand_agrees_with_opencv() {
             assert!(dr < 0.1 && dt < 1.0, "{dr} deg {dt} mm");
         }
         Err(e) => {
-            assert!(!CERTIFIED_AVAILABLE, "{e}");
+            if CERTIFIED_AVAILABLE {
+                panic!("the certified solve failed: {e}");
+            }
             eprintln!("certified solve not built (feature `certified`): {e}");
         }
     }
@@ -164,9 +169,9 @@ fn kuka_2_eye_in_hand_agrees_with_opencv() {
     );
     assert!(worst.1 < 1.0, "{worst:?}");
     let known_x = RefineOptions { x_known: true, ..Default::default() };
-    for k in 0..4 {
+    for (k, (name, _, _)) in OPENCV.iter().enumerate() {
         let theirs = refine_with(Setup::EyeInHand, &cal.camera, &he_views, &opencv(k), &refined.z, &known_x).unwrap();
-        eprintln!("OpenCV {:11} chain RMS {:.4} px (its best board)", OPENCV[k].0, theirs.rms_px);
-        assert!(refined.rms_px < theirs.rms_px, "{}: {} >= {}", OPENCV[k].0, refined.rms_px, theirs.rms_px);
+        eprintln!("OpenCV {name:11} chain RMS {:.4} px (its best board)", theirs.rms_px);
+        assert!(refined.rms_px < theirs.rms_px, "{name}: {} >= {}", refined.rms_px, theirs.rms_px);
     }
 }

@@ -96,6 +96,22 @@ fn exact_target_poses_give_the_exact_answer_with_every_method_in_both_setups() {
             assert!(dr < 1e-9 && dt < 1e-9, "{name} {method}: {dr:e} rad {dt:e} m");
             assert!(r["warnings"].as_array().unwrap().is_empty(), "{name} {method}: {}", r["warnings"]);
         }
+        // The certified solve: exact with the `certified` feature, else refused saying so.
+        let o = run_poses(&f, name, &["--method", "certified"]);
+        if o.status.success() {
+            let r = report(&f.json);
+            assert_eq!(r["certificate"]["tight"], true, "{}", r["certificate"]);
+            let t: Vec<f64> = r[if setup == SynthSetup::EyeInHand { "gripper_from_cam" } else { "base_from_cam" }]["t"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
+            assert!((Vector3::new(t[0], t[1], t[2]) - set.x.t).norm() < 1e-9, "{name}: {t:?}");
+        } else {
+            assert_eq!(o.status.code(), Some(2));
+            assert!(text(&o).contains("`certified` feature"), "{}", text(&o));
+        }
     }
 }
 

@@ -288,8 +288,11 @@ fn need<'a, T>(v: &'a Option<T>, what: &str, source: &str) -> Result<&'a T> {
     v.as_ref().ok_or_else(|| Error::InvalidArgument(format!("{source} needs {what}")))
 }
 
+/// A view's board pose and its corners' RMS with it, pixels.
+type OwnPose = (Transform, Option<f64>);
+
 /// Each view's board pose with the camera fixed.
-fn pose_views(camera: &Camera, views: &[CalibView]) -> Result<Vec<Option<(Transform, Option<f64>)>>> {
+fn pose_views(camera: &Camera, views: &[CalibView]) -> Result<Vec<Option<OwnPose>>> {
     let mut opts = CalibOptions::new(camera.model, camera.width, camera.height);
     opts.initial = Some(camera.params.clone());
     opts.fixed = camera.model.param_names().iter().map(|n| FixedParam::at(n, camera.param(n).unwrap_or(0.0))).collect();
@@ -608,7 +611,7 @@ pub fn run(plan: &HandEyePlan) -> Result<HandEyeOutcome> {
         closed_forms: est
             .closed_forms
             .iter()
-            .map(|(m, r)| (m.name().to_string(), r.as_ref().ok().and_then(|x| pose(x))))
+            .map(|(m, r)| (m.name().to_string(), r.as_ref().ok().and_then(&pose)))
             .collect(),
         certificate: CertificateReport::new(est.certificate.as_ref(), plan.method, known_mount),
         pose_noise: PoseNoiseReport {

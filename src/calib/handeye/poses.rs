@@ -263,7 +263,7 @@ pub fn refine_poses(
         Error::Degenerate("the board poses do not determine the hand-eye transforms (singular system)".into())
     })?;
     let std = |k: usize| covariance[(k, k)].max(0.0).sqrt();
-    let x_inverse_std = std::array::from_fn(|k| std(k));
+    let x_inverse_std = std::array::from_fn(&std);
     let z_std = std::array::from_fn(|k| if z_known { 0.0 } else { std(6 + k) });
     let x = state.0.inverse();
     Ok(PoseFit {
