@@ -45,6 +45,7 @@ fn plan(setup: Setup, dir: &Path, source: HandEyeSource, method: Method) -> Hand
         method,
         invert_poses: false,
         intrinsics: false,
+        robot_noise: None,
     }
 }
 

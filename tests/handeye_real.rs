@@ -137,6 +137,7 @@ fn kuka_2_eye_in_hand_agrees_with_opencv() {
         mount: None,
         method: Method::Certified,
         intrinsics: false,
+        robot_noise: None,
     };
     match estimate(&input) {
         Ok(e) => {
@@ -169,6 +170,18 @@ fn kuka_2_eye_in_hand_agrees_with_opencv() {
     );
     assert!(worst.1 < 1.0, "{worst:?}");
     let known_x = RefineOptions { x_known: true, ..Default::default() };
+    // The corners with a noise model of the robot's poses (at the pose fit's estimate): the pixels fit to their own
+    // noise (0.079 px) and the robot's poses take the rest, so X lands with the pose-based estimates.
+    let rn = RefineOptions { robot_noise: Some(fit.noise), ..Default::default() };
+    let r = refine_with(Setup::EyeInHand, &cal.camera, &he_views, &fit.x, &fit.z, &rn).unwrap();
+    let w = (0..4).map(|k| diff(&r.x, &opencv(k))).fold((0.0f64, 0.0f64), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+    let c = refine_with(Setup::EyeInHand, &cal.camera, &he_views, &r.x, &r.z, &known_x).unwrap();
+    eprintln!(
+        "corner ML with robot noise: worst of OpenCV's four {:.3} deg {:.2} mm; pixels {:.4} px; chain RMS with the \
+         measured robot poses {:.4} px",
+        w.0, w.1, r.rms_px, c.rms_px
+    );
+    assert!(w.0 < 0.1 && r.rms_px < 0.1, "{w:?} {}", r.rms_px);
     for (k, (name, _, _)) in OPENCV.iter().enumerate() {
         let theirs = refine_with(Setup::EyeInHand, &cal.camera, &he_views, &opencv(k), &refined.z, &known_x).unwrap();
         eprintln!("OpenCV {name:11} chain RMS {:.4} px (its best board)", theirs.rms_px);

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::{Parser, ValueEnum};
 use rigcal::board::{Board, BoardSize};
+use rigcal::calib::handeye::poses::PoseNoise;
 use rigcal::calib::handeye::{ClosedForm, Method, Setup};
 use rigcal::detect::DetectOptions;
 use rigcal::pipeline::handeye::{self, HandEyePlan, HandEyeSource, MountSource};
@@ -89,6 +90,10 @@ pub struct Args {
     /// Estimate the camera's parameters jointly with the hand-eye transforms (corners and images only).
     #[arg(long)]
     intrinsics: bool,
+    /// A noise model of the robot's poses for the corner fit, DEG,MM per axis (for example 0.03,0.4): each view's
+    /// robot pose becomes an unknown held near the measured one.
+    #[arg(long, value_parser = parse_noise)]
+    robot_noise: Option<PoseNoise>,
     /// The poses file holds gripper_from_base (the inverse of base_from_gripper).
     #[arg(long)]
     invert_poses: bool,
@@ -104,6 +109,18 @@ pub struct Args {
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+}
+
+/// `DEG,MM`: a robot-pose noise model.
+fn parse_noise(s: &str) -> std::result::Result<PoseNoise, String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let bad = || format!("'{s}': expected DEG,MM (two positive numbers, for example 0.03,0.4)");
+    let [d, m] = parts.as_slice() else { return Err(bad()) };
+    let (d, m): (f64, f64) = (d.trim().parse().map_err(|_| bad())?, m.trim().parse().map_err(|_| bad())?);
+    if !(d > 0.0 && m > 0.0 && d.is_finite() && m.is_finite()) {
+        return Err(bad());
+    }
+    Ok(PoseNoise { rotation_rad: d.to_radians(), translation_m: m / 1e3 })
 }
 
 /// `rigcal handeye`.
@@ -149,6 +166,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         },
         invert_poses: args.invert_poses,
         intrinsics: args.intrinsics,
+        robot_noise: args.robot_noise,
     };
     let outcome = handeye::run(&plan)?;
     outcome.write(&args.out, args.report.as_deref())?;

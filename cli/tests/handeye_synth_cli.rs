@@ -260,4 +260,42 @@ fn corners_are_used_through_the_chain() {
     let (dr, dt) = errors(&x, &cs.set.x);
     assert!(dr.to_degrees() < 0.05 && dt < 0.5e-3, "{} deg {dt} m", dr.to_degrees());
     file.camera("cam0").unwrap();
+    // With a robot-pose noise model (these robot poses are exact: a small one changes little).
+    let mut args: Vec<String> = vec![
+        "handeye",
+        "--setup",
+        "eye-in-hand",
+        "--robot-poses",
+        robot.to_str().unwrap(),
+        "--corners",
+        corners.to_str().unwrap(),
+        "--calib",
+        calib.to_str().unwrap(),
+        "--board",
+        &board,
+        "--square",
+        &square,
+        "-o",
+        out.to_str().unwrap(),
+        "--report",
+        json.to_str().unwrap(),
+        "--robot-noise",
+        "0.005,0.05",
+    ]
+    .into_iter()
+    .map(String::from)
+    .collect();
+    let o = rigcal(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", text(&o));
+    let r = report(&json);
+    assert!((r["robot_noise"]["translation_mm"].as_f64().unwrap() - 0.05).abs() < 1e-12, "{}", r["robot_noise"]);
+    let x = from_iso(&CalibrationFile::load(&out).unwrap().transform("gripper", "cam0").unwrap());
+    let (dr, dt) = errors(&x, &cs.set.x);
+    assert!(dr.to_degrees() < 0.1 && dt < 1e-3, "{} deg {dt} m", dr.to_degrees());
+    // A malformed model is refused by the parser.
+    let last = args.len() - 1;
+    args[last] = "0.005".into();
+    let o = rigcal(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("DEG,MM"), "{}", text(&o));
 }

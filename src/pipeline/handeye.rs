@@ -80,6 +80,8 @@ pub struct HandEyePlan {
     pub invert_poses: bool,
     /// Estimate the camera's parameters jointly (corners only).
     pub intrinsics: bool,
+    /// A noise model of the robot's poses for the corner fit (per axis).
+    pub robot_noise: Option<crate::calib::handeye::poses::PoseNoise>,
 }
 
 /// A view's pose residual: how far its measured board pose is from the chain's.
@@ -238,6 +240,8 @@ pub struct HandEyeReport {
     pub certificate: CertificateReport,
     /// The noise of the board poses estimated by the pose fit.
     pub pose_noise: PoseNoiseReport,
+    /// The robot-pose noise model of the corner fit, when one was given.
+    pub robot_noise: Option<PoseNoiseReport>,
     /// RMS of every corner through the hand-eye chain, pixels (null without corners).
     pub rms_px: Option<f64>,
     /// The known mount against the data (known-mount only).
@@ -473,9 +477,17 @@ pub fn run(plan: &HandEyePlan) -> Result<HandEyeOutcome> {
         mount,
         method: plan.method,
         intrinsics: plan.intrinsics,
+        robot_noise: plan.robot_noise,
     };
     if plan.intrinsics && input.corners.is_none() {
         return Err(Error::InvalidArgument("the intrinsics can be estimated jointly only from corners".into()));
+    }
+    if plan.robot_noise.is_some() && input.corners.is_none() {
+        return Err(Error::InvalidArgument(
+            "a robot-pose noise model is for the corner fit (images or --corners); with poses alone the pose fit \
+             already weighs every view's inconsistency"
+                .into(),
+        ));
     }
     let est = estimate(&input)?;
     let (x, z) = (est.x, est.z);
@@ -618,6 +630,10 @@ pub fn run(plan: &HandEyePlan) -> Result<HandEyeOutcome> {
             rotation_deg: est.pose_fit.noise.rotation_rad.to_degrees(),
             translation_mm: 1e3 * est.pose_fit.noise.translation_m,
         },
+        robot_noise: plan.robot_noise.map(|n| PoseNoiseReport {
+            rotation_deg: n.rotation_rad.to_degrees(),
+            translation_mm: 1e3 * n.translation_m,
+        }),
         rms_px,
         mount_check,
         views: report_views,

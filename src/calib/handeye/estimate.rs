@@ -83,6 +83,8 @@ pub struct EstimateInput<'a> {
     pub method: Method,
     /// Estimate the camera's parameters jointly (corners only).
     pub intrinsics: bool,
+    /// A noise model of the robot's poses for the corner fit ([`RefineOptions::robot_noise`]).
+    pub robot_noise: Option<PoseNoise>,
 }
 
 /// An estimate.
@@ -242,7 +244,12 @@ pub fn estimate(input: &EstimateInput) -> Result<Estimate> {
     let mut z_std = ml.then_some(pose_fit.z_std);
     let mut corner_fit = None;
     if let (true, Some((camera, views))) = (ml, &input.corners) {
-        let opts = RefineOptions { z_known, intrinsics: input.intrinsics, ..RefineOptions::default() };
+        let opts = RefineOptions {
+            z_known,
+            intrinsics: input.intrinsics,
+            robot_noise: input.robot_noise,
+            ..RefineOptions::default()
+        };
         let r = refine_with(input.setup, camera, views, &x, &z, &opts)?;
         if !r.converged {
             warnings.push("the corner refinement did not converge".into());
@@ -349,6 +356,7 @@ mod tests {
             mount: None,
             method,
             intrinsics: false,
+            robot_noise: None,
         }
     }
 

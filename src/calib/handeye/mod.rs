@@ -24,7 +24,7 @@
 use nalgebra::{Vector2, Vector3};
 
 use super::loss::Loss;
-use super::observation::{CameraBlock, Link, Observation, Problem, State};
+use super::observation::{CameraBlock, Link, Observation, Prior, Problem, State};
 use super::params::{FixedParam, ParamLayout};
 use crate::camera::Camera;
 use crate::error::{Error, Result};
@@ -106,8 +106,11 @@ pub fn closed_form(
     closed::solve(method, &motions, cam_from_board)
 }
 
+/// Smallest pixel noise (per axis, pixels) the robot-noise model weighs the pixels with.
+pub const MIN_PIXEL_SIGMA: f64 = 1e-3;
+
 /// What the corner-based refinement estimates.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RefineOptions {
     /// `X` stays at the start (only `Z` moves: the best board for a given `X`, to score someone else's `X`).
     pub x_known: bool,
@@ -115,13 +118,18 @@ pub struct RefineOptions {
     pub z_known: bool,
     /// The camera's parameters move too (the intrinsics calibrated jointly with the hand-eye transforms).
     pub intrinsics: bool,
+    /// The robot's poses have this noise per axis (of `gripper_from_base` eye-in-hand, `base_from_gripper`
+    /// eye-to-hand: rotation about its output axes in radians, translation in metres): each view's robot pose is
+    /// then an unknown held near the measured one by a prior, and the pixels' noise is estimated from their
+    /// residuals to weigh the two. `None`: the robot's poses are exact.
+    pub robot_noise: Option<poses::PoseNoise>,
     /// Iteration limit.
     pub max_iterations: usize,
 }
 
 impl Default for RefineOptions {
     fn default() -> Self {
-        RefineOptions { x_known: false, z_known: false, intrinsics: false, max_iterations: 100 }
+        RefineOptions { x_known: false, z_known: false, intrinsics: false, robot_noise: None, max_iterations: 100 }
     }
 }
 
@@ -174,32 +182,90 @@ pub fn refine_with(
         globals.push(*z);
         Link::Global(globals.len() - 1)
     };
-    let observations = views
+    // The robot's poses: known, or (with a noise model) unknowns held near the measured ones by priors.
+    let first_robot = globals.len();
+    let robot_link = |k: usize, v: &HandEyeView| -> Link {
+        match opts.robot_noise {
+            Some(_) => Link::Global(first_robot + k),
+            None => Link::Known(setup.motion(&v.base_from_gripper).inverse()),
+        }
+    };
+    if opts.robot_noise.is_some() {
+        globals.extend(views.iter().map(|v| setup.motion(&v.base_from_gripper).inverse()));
+    }
+    let observations: Vec<Observation> = views
         .iter()
-        .map(|v| Observation {
+        .enumerate()
+        .map(|(k, v)| Observation {
             camera: 0,
-            chain: vec![x_link, Link::Known(setup.motion(&v.base_from_gripper).inverse()), z_link],
+            chain: vec![x_link, robot_link(k, v), z_link],
             object: v.object,
             image: v.image,
             active: vec![true; v.image.len()],
         })
         .collect();
     let num_globals = globals.len();
-    let problem = Problem::new(
-        vec![CameraBlock { model: camera.model.model(), layout }],
-        observations,
-        num_globals,
-        0,
-        Loss::Squared,
-    )?;
-    let start = State { params: vec![camera.params.clone()], globals, frames: Vec::new() };
-    let sol = problem.solve(start, opts.max_iterations)?;
-    if sol.residuals.is_empty() {
-        return Err(Error::Degenerate("a corner does not project through the hand-eye chain".into()));
+    let unknown_dof = 6 * first_robot + free_params;
+    let corners: usize = observations.iter().map(|o| o.image.len()).sum();
+    let build = |pixel_sigma: f64| -> Result<Problem> {
+        let problem = Problem::new(
+            vec![CameraBlock { model: camera.model.model(), layout: layout.clone() }],
+            observations.clone(),
+            num_globals,
+            0,
+            Loss::Squared,
+        )?;
+        let Some(noise) = opts.robot_noise else { return Ok(problem) };
+        // Pixels carry unit weight, so the priors' deviations are the robot's over the pixels' (per axis).
+        let priors = views
+            .iter()
+            .enumerate()
+            .map(|(k, v)| Prior::Global {
+                global: first_robot + k,
+                value: setup.motion(&v.base_from_gripper).inverse(),
+                sigma_rot: noise.rotation_rad / pixel_sigma,
+                sigma_t: noise.translation_m / pixel_sigma,
+            })
+            .collect();
+        problem.with_priors(priors)
+    };
+    let mut state = State { params: vec![camera.params.clone()], globals, frames: Vec::new() };
+    // The pixels' noise, per axis: estimated from the pixel residuals when the robot's poses have a noise model
+    // (it sets the balance between the two), else irrelevant to the estimate.
+    let mut pixel_sigma = 1.0;
+    let rounds = if opts.robot_noise.is_some() { 8 } else { 1 };
+    let mut last = None;
+    for _ in 0..rounds {
+        let problem = build(pixel_sigma)?;
+        let sol = problem.solve(state.clone(), opts.max_iterations)?;
+        if sol.residuals.is_empty() {
+            return Err(Error::Degenerate("a corner does not project through the hand-eye chain".into()));
+        }
+        state = sol.state.clone();
+        let pixel_ss: f64 = sol.residuals.iter().flatten().flatten().map(|r| r.norm_squared()).sum();
+        let dof = (2 * corners).saturating_sub(unknown_dof).max(1);
+        // Floored at a thousandth of a pixel: on exact corners the priors keep a weight and the robot's poses stay
+        // determined.
+        let next = (pixel_ss / dof as f64).sqrt().max(MIN_PIXEL_SIGMA);
+        let settled = (next / pixel_sigma - 1.0).abs() < 1e-3;
+        last = Some((problem, sol, pixel_ss, next));
+        if opts.robot_noise.is_none() || settled {
+            break;
+        }
+        pixel_sigma = next;
     }
-    let corners = problem.corners();
-    let dof = (2 * corners).saturating_sub(6 * num_globals + free_params);
-    let sigma2 = if dof > 0 { 2.0 * sol.final_cost / dof as f64 } else { 0.0 };
+    let (problem, sol, pixel_ss, pixel_sigma) = last.ok_or_else(|| Error::Degenerate("no solve ran".into()))?;
+    // The covariance: (J^T J)^-1 in units of unit-weight pixels, times the pixels' variance.
+    let sigma2 = if opts.robot_noise.is_some() {
+        pixel_sigma * pixel_sigma
+    } else {
+        let dof = (2 * corners).saturating_sub(unknown_dof);
+        if dof > 0 {
+            2.0 * sol.final_cost / dof as f64
+        } else {
+            0.0
+        }
+    };
     let cov = sol
         .cov_global
         .as_ref()
@@ -228,7 +294,7 @@ pub fn refine_with(
         x_inverse_std,
         z_std,
         camera: refined,
-        rms_px: (2.0 * sol.final_cost / corners.max(1) as f64).sqrt(),
+        rms_px: (pixel_ss / corners.max(1) as f64).sqrt(),
         iterations: sol.iterations,
         converged: sol.converged,
     })
@@ -297,6 +363,7 @@ mod tests {
                 (RefineOptions { z_known: true, ..Default::default() }, start_x, z, &cam),
                 (RefineOptions { x_known: true, ..Default::default() }, x, start_z, &cam),
                 (RefineOptions { intrinsics: true, ..Default::default() }, start_x, start_z, &off),
+                (RefineOptions { robot_noise: Some(Default::default()), ..Default::default() }, start_x, start_z, &cam),
             ] {
                 let r = refine_with(setup, camera, &hv, &start_x, &start_z, &opts).unwrap();
                 assert!(rotation_log(&(r.x.rot * x.rot.transpose())).norm() < 1e-9, "{setup:?} {opts:?}");
