@@ -182,9 +182,13 @@ fn kuka_2_eye_in_hand_agrees_with_opencv() {
         w.0, w.1, r.rms_px, c.rms_px
     );
     assert!(w.0 < 0.1 && r.rms_px < 0.1, "{w:?} {}", r.rms_px);
+    // The pose fit's X (within 0.1 degrees and 1 mm of OpenCV's four) also fits the corners better than theirs.
+    let pose_x = refine_with(Setup::EyeInHand, &cal.camera, &he_views, &fit.x, &fit.z, &known_x).unwrap();
+    eprintln!("pose ML X  chain RMS {:.4} px (its best board)", pose_x.rms_px);
     for (k, (name, _, _)) in OPENCV.iter().enumerate() {
         let theirs = refine_with(Setup::EyeInHand, &cal.camera, &he_views, &opencv(k), &refined.z, &known_x).unwrap();
         eprintln!("OpenCV {name:11} chain RMS {:.4} px (its best board)", theirs.rms_px);
         assert!(refined.rms_px < theirs.rms_px, "{name}: {} >= {}", refined.rms_px, theirs.rms_px);
+        assert!(pose_x.rms_px < theirs.rms_px, "{name}: {} >= {}", pose_x.rms_px, theirs.rms_px);
     }
 }
