@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use common::{assert_no_panic, rigcal, text};
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
-use rigcal::calibfile::{CalibrationFile, CameraEntry, Provenance, SCHEMA_VERSION};
+use rigcal::calibfile::{CalibrationFile, CameraEntry, Provenance, TransformEntry, SCHEMA_VERSION};
 use rigcal::synth::handeye::{generate, generate_with_corners, HandEyeCornerConfig, HandEyeSynthConfig, SynthSetup};
 use rigcal::transform::{rotation_log, Transform};
 
@@ -189,6 +189,40 @@ fn a_known_mount_gives_the_camera_in_the_base_and_checks_the_mount() {
     // The mount against a free estimate from the same data: near, with the free estimate's noise.
     let m = &rep["mount_check"];
     assert!(m["rotation_deg"].as_f64().unwrap() < 0.5 && m["translation_mm"].as_f64().unwrap() < 5.0, "{m}");
+    // The mount from the calibration file's frames (seed 002's joint6_from_board), no --mount.
+    let calib = f.robot.with_file_name("cam.yaml");
+    let mut file = CalibrationFile {
+        rigcal_calibration: SCHEMA_VERSION,
+        cameras: vec![CameraEntry::new("cam0", &rigcal::synth::handeye::default_camera(), None, None)],
+        provenance: Provenance {
+            rigcal_version: "test".into(),
+            date: "2026-12-15T00:00:00Z".into(),
+            board: None,
+            views_used: 0,
+            views_total: 0,
+            rms_px: 0.0,
+        },
+        rectification: Vec::new(),
+        transforms: Vec::new(),
+    };
+    file.transforms.push(TransformEntry::new("joint6", "board", &set.z.to_isometry(), None));
+    file.save(&calib).unwrap();
+    let o = run_poses(&f, "known-mount", &["--calib", calib.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = CalibrationFile::load(&f.out).unwrap();
+    let x2 = from_iso(&out.transform("base", "cam0").unwrap());
+    assert!(errors(&x2, &x).0 < 1e-9 && errors(&x2, &x).1 < 1e-9, "{:?}", errors(&x2, &x));
+    // The mount came from the file: kept as it was, not written again as gripper_from_board.
+    assert!(out.transform("joint6", "board").is_ok());
+    assert!(out.transforms.iter().all(|t| !(t.to == "gripper" && t.from == "board")));
+    // Neither --mount nor a mount in the file: the error says what to give.
+    std::fs::remove_file(&f.out).ok();
+    let bare = f.robot.with_file_name("bare.yaml");
+    file.transforms.clear();
+    file.save(&bare).unwrap();
+    let o = run_poses(&f, "known-mount", &["--calib", bare.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("joint6_from_board") && text(&o).contains("--mount"), "{}", text(&o));
     // --mount belongs to known-mount only.
     let o = run_poses(&f, "eye-to-hand", &["--mount", mount.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
