@@ -313,6 +313,21 @@ def print_table(title: str, v: dict) -> None:
         )
 
 
+def certificates(root: Path) -> dict:
+    """How many of rigcal's certified solves ran and were tight, per setup and method file."""
+    out: dict = {}
+    for setup in SETUPS:
+        for f in sorted(root.glob(f"{setup}/trial_*/rigcal_*.json")):
+            c = json.loads(f.read_text()).get("certificate")
+            if not isinstance(c, dict):
+                continue
+            e = out.setdefault(f"{f.stem[len('rigcal_'):]} {setup}", {"files": 0, "computed": 0, "tight": 0})
+            e["files"] += 1
+            e["computed"] += int(bool(c.get("computed")))
+            e["tight"] += int(c.get("tight") is True)
+    return out
+
+
 def main() -> int:
     import cv2
 
@@ -343,6 +358,9 @@ def main() -> int:
                 continue
             result["variants"][key] = v
             print_table(key, v)
+    result["certificates"] = certificates(root)
+    for key, c in result["certificates"].items():
+        print(f"certificates of rigcal_{key}: {c['computed']} computed, {c['tight']} tight of {c['files']} trials")
     out = a.json or root / "opencv.json"
     out.write_text(json.dumps(result, indent=1) + "\n")
     print(f"\nwrote {out}")

@@ -29,7 +29,12 @@ fn json(path: &Path) -> serde_json::Value {
 }
 
 fn write_x(path: &Path, x: &rigcal::pipeline::rig::ReportPose) {
-    let v = serde_json::json!({"x": {"R": x.r, "t": x.t}});
+    write_x_with(path, x, serde_json::Value::Null);
+}
+
+/// `{"x": {R, t}, "certificate": ...}`.
+fn write_x_with(path: &Path, x: &rigcal::pipeline::rig::ReportPose, certificate: serde_json::Value) {
+    let v = serde_json::json!({"x": {"R": x.r, "t": x.t}, "certificate": certificate});
     std::fs::write(path, serde_json::to_string_pretty(&v).unwrap()).unwrap();
 }
 
@@ -55,7 +60,7 @@ fn solve(p: &HandEyePlan, out: &Path) {
         Ok(o) => {
             let r = &o.report;
             let x = r.gripper_from_cam.as_ref().or(r.base_from_cam.as_ref()).expect("a camera transform");
-            write_x(out, x);
+            write_x_with(out, x, serde_json::to_value(&r.certificate).unwrap());
         }
         Err(e) => eprintln!("{}: {e}", out.display()),
     }
