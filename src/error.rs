@@ -34,6 +34,18 @@ pub enum Error {
         /// Its value.
         value: f64,
     },
+    /// A parameter outside the range its model allows (EUCM's `alpha` outside [0, 1], Mei's `xi` below 0, ...).
+    #[error("model {model}: parameter {name} = {value} is outside its range {range}")]
+    ParamOutOfRange {
+        /// The model's name.
+        model: &'static str,
+        /// The parameter's name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// The allowed range, in words.
+        range: &'static str,
+    },
     /// A board specification that cannot be used.
     #[error("invalid board '{spec}': {reason}")]
     InvalidBoard {

@@ -16,15 +16,19 @@
 
 mod double_sphere;
 pub mod dual;
+mod eucm;
 mod fast;
 mod kannala_brandt;
+mod mei;
 mod param_map;
 mod pinhole_radtan;
 mod pinhole_skew;
 
 pub use double_sphere::DoubleSphere;
+pub use eucm::Eucm;
 pub use fast::FastProjection;
 pub use kannala_brandt::KannalaBrandt;
+pub use mei::Mei;
 pub use param_map::ParamMap;
 pub use pinhole_radtan::PinholeRadtan;
 pub use pinhole_skew::PinholeSkew;
@@ -50,6 +54,7 @@ pub const MODELS: &[ModelInfo] = &[
         pinhole: pinhole_of_first_four,
         linear_start: &["k1", "k2"],
         fast_f32: Some(PinholeRadtan::fast_k1k2),
+        check: None,
     },
     ModelInfo {
         name: "pinhole-radtan4",
@@ -66,6 +71,7 @@ pub const MODELS: &[ModelInfo] = &[
         pinhole: pinhole_of_first_four,
         linear_start: &["k1", "k2"],
         fast_f32: Some(PinholeRadtan::fast_radtan4),
+        check: None,
     },
     ModelInfo {
         name: "pinhole-radtan5",
@@ -82,6 +88,7 @@ pub const MODELS: &[ModelInfo] = &[
         pinhole: pinhole_of_first_four,
         linear_start: &["k1", "k2"],
         fast_f32: Some(PinholeRadtan::fast_radtan5),
+        check: None,
     },
     ModelInfo {
         name: "pinhole-rational8",
@@ -98,6 +105,7 @@ pub const MODELS: &[ModelInfo] = &[
         pinhole: pinhole_of_first_four,
         linear_start: &["k1", "k2"],
         fast_f32: Some(PinholeRadtan::fast_rational8),
+        check: None,
     },
     ModelInfo {
         name: "pinhole-k1k2-skew",
@@ -114,6 +122,7 @@ pub const MODELS: &[ModelInfo] = &[
         pinhole: PinholeSkew::pinhole,
         linear_start: &["k1", "k2"],
         fast_f32: None,
+        check: None,
     },
     ModelInfo {
         name: "kannala-brandt",
@@ -137,6 +146,7 @@ pub const MODELS: &[ModelInfo] = &[
         pinhole: pinhole_of_first_four,
         linear_start: &["k1", "k2"],
         fast_f32: Some(KannalaBrandt::fast_f32),
+        check: None,
     },
     ModelInfo {
         name: "double-sphere",
@@ -152,6 +162,47 @@ pub const MODELS: &[ModelInfo] = &[
         pinhole: DoubleSphere::pinhole,
         linear_start: &[],
         fast_f32: None,
+        check: None,
+    },
+    ModelInfo {
+        name: "eucm",
+        params: &["fx", "fy", "cx", "cy", "alpha", "beta"],
+        description: "extended unified model EUCM, wide-angle and fisheye lenses (Khomutenko, Garcia, Martinet 2016)",
+        model: &Eucm,
+        central: true,
+        examples: &[
+            ModelExample { params: &[380.0, 381.0, 320.0, 240.0, 0.63, 1.1], width: 640, height: 480 },
+            ModelExample { params: &[300.0, 301.0, 320.0, 240.0, 0.3, 0.9], width: 640, height: 480 },
+        ],
+        start: Eucm::start,
+        pinhole: pinhole_of_first_four,
+        linear_start: &[],
+        fast_f32: None,
+        check: Some(Eucm::check),
+    },
+    ModelInfo {
+        name: "mei",
+        params: &["xi", "fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2"],
+        description: "Mei unified omnidirectional, radial-tangential distortion (OpenCV omnidir, Kalibr omni-radtan)",
+        model: &Mei,
+        central: true,
+        examples: &[
+            ModelExample {
+                params: &[1.6, 754.0, 752.0, 400.0, 274.0, -0.05, 0.01, 0.0005, -0.0003],
+                width: 800,
+                height: 503,
+            },
+            ModelExample {
+                params: &[0.9, 560.0, 561.0, 320.0, 240.0, -0.2, 0.05, 0.001, -0.001],
+                width: 640,
+                height: 480,
+            },
+        ],
+        start: Mei::start,
+        pinhole: Mei::pinhole,
+        linear_start: &[],
+        fast_f32: None,
+        check: Some(Mei::check),
     },
 ];
 
@@ -184,6 +235,10 @@ pub struct ModelExample {
 /// Builds a model's fast `f32` map projection for a parameter vector (`None` when these parameters have none).
 pub type FastF32Fn = fn(&[f64]) -> Option<Box<dyn FastProjection>>;
 
+/// Checks a parameter vector (registry order) against the model's ranges: the index of the first parameter out
+/// of range and its allowed range in words (`"[0, 1]"`, `">= 0"`), or `None` when every parameter is allowed.
+pub type ParamCheckFn = fn(&[f64]) -> Option<(usize, &'static str)>;
+
 /// One row of the model registry: everything about one model.
 pub struct ModelInfo {
     /// Its name in files and on the command line.
@@ -207,6 +262,9 @@ pub struct ModelInfo {
     pub linear_start: &'static [&'static str],
     /// The optional fast `f32` projection for undistortion and rectification maps.
     pub fast_f32: Option<FastF32Fn>,
+    /// The optional check of a parameter vector's ranges, run by [`Camera::new`] (so also when a calibration file
+    /// is read): `None` when every finite value is allowed.
+    pub check: Option<ParamCheckFn>,
 }
 
 impl ModelInfo {
@@ -450,13 +508,21 @@ pub struct Camera {
 }
 
 impl Camera {
-    /// Builds a camera, checking the parameter count.
+    /// Builds a camera, checking the parameter count, that every parameter is finite and the model's ranges.
     pub fn new(model: ModelKind, params: Vec<f64>, width: u32, height: u32) -> Result<Self> {
         if params.len() != model.num_params() {
             return Err(Error::ParamCount { model: model.name(), expected: model.num_params(), got: params.len() });
         }
         if let Some(bad) = params.iter().position(|p| !p.is_finite()) {
             return Err(Error::InvalidParam { name: model.param_names()[bad].to_string(), value: params[bad] });
+        }
+        if let Some((bad, range)) = model.info().check.and_then(|check| check(&params)) {
+            return Err(Error::ParamOutOfRange {
+                model: model.name(),
+                name: model.param_names()[bad],
+                value: params[bad],
+                range,
+            });
         }
         Ok(Self { model, params, width, height })
     }

@@ -47,4 +47,5 @@ pub(crate) static OFFSET_PINHOLE: ModelInfo = ModelInfo {
     pinhole,
     linear_start: &[],
     fast_f32: None,
+    check: None,
 };
