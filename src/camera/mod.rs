@@ -187,15 +187,16 @@ pub const MODELS: &[ModelInfo] = &[
         model: &Mei,
         central: true,
         examples: &[
+            // The ros-fisheye-8x6 lens as Mei fits it.
             ModelExample {
-                params: &[1.6, 754.0, 752.0, 400.0, 274.0, -0.05, 0.01, 0.0005, -0.0003],
+                params: &[0.9065, 553.27, 551.49, 400.36, 268.81, -0.4714, 0.1611, 0.0049, -0.00077],
                 width: 800,
                 height: 503,
             },
             ModelExample {
-                params: &[0.9, 560.0, 561.0, 320.0, 240.0, -0.2, 0.05, 0.001, -0.001],
-                width: 640,
-                height: 480,
+                params: &[1.6, 754.0, 752.0, 400.0, 274.0, -0.05, 0.01, 0.0005, -0.0003],
+                width: 800,
+                height: 503,
             },
         ],
         start: Mei::start,
