@@ -53,7 +53,7 @@ impl Eucm {
         if !(0.0..=1.0).contains(&p[ALPHA]) {
             return Some((ALPHA, "[0, 1]"));
         }
-        if !(p[BETA] > 0.0) {
+        if p[BETA].is_nan() || p[BETA] <= 0.0 {
             return Some((BETA, "> 0"));
         }
         None
@@ -80,7 +80,7 @@ impl CameraModel for Eucm {
             return None;
         }
         let den = alpha * d + (1.0 - alpha) * z;
-        if !(den > 0.0) {
+        if den.is_nan() || den <= 0.0 {
             return None;
         }
         let inv = 1.0 / den;
@@ -120,7 +120,7 @@ impl CameraModel for Eucm {
         let r2 = mx * mx + my * my;
         // alpha > 1/2: the image of the domain is the disc r2 <= 1 / (beta (2 alpha - 1)).
         let disc = 1.0 - (2.0 * alpha - 1.0) * beta * r2;
-        if !(disc >= 0.0) {
+        if disc.is_nan() || disc < 0.0 {
             return None;
         }
         let mz = (1.0 - beta * alpha * alpha * r2) / (alpha * disc.sqrt() + 1.0 - alpha);

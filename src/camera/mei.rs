@@ -60,7 +60,7 @@ impl Mei {
 
     /// The parameter check (registry row): `xi >= 0`. The index of the bad parameter and its allowed range.
     pub fn check(p: &[f64]) -> Option<(usize, &'static str)> {
-        (!(p[XI] >= 0.0)).then_some((XI, ">= 0"))
+        (p[XI].is_nan() || p[XI] < 0.0).then_some((XI, ">= 0"))
     }
 }
 
@@ -78,7 +78,7 @@ impl CameraModel for Mei {
             return None;
         }
         let den = p.z + xi * n;
-        if !(den > 0.0) {
+        if den.is_nan() || den <= 0.0 {
             return None;
         }
         let inv = 1.0 / den;
@@ -117,7 +117,7 @@ impl CameraModel for Mei {
         let (x, y) = (d.x / d.z, d.y / d.z);
         let r2 = x * x + y * y;
         let disc = 1.0 + (1.0 - xi * xi) * r2;
-        if !(disc >= 0.0) {
+        if disc.is_nan() || disc < 0.0 {
             return None;
         }
         let lambda = (xi + disc.sqrt()) / (1.0 + r2);

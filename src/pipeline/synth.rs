@@ -4,7 +4,7 @@ use std::path::Path;
 
 use nalgebra::{Isometry3, Matrix3};
 
-use crate::camera::{Camera, ModelKind};
+use crate::camera::{Camera, ModelKind, PinholeStart};
 use crate::error::{Error, Result};
 use crate::synth::SynthPlan;
 use crate::transform::RigidFile;
@@ -35,8 +35,9 @@ pub fn read_transforms(path: &Path) -> Result<Vec<Isometry3<f64>>> {
 }
 
 /// The default parameters of `model` at `width x height`: the default set's camera (calib_sets/default) scaled
-/// to the size, its distortion where the model has the same names and 0 elsewhere; for Kannala-Brandt the fisheye
-/// of the ros-fisheye-8x6 data set (OpenCV fisheye fit, 800x503), scaled.
+/// to the size, as the model's start from that pinhole (its registry hook: `xi = 1` and the focal lengths doubled
+/// for Mei, `alpha = 1/2, beta = 1` for EUCM, ...), its distortion where the model has the same names; for
+/// Kannala-Brandt the fisheye of the ros-fisheye-8x6 data set (OpenCV fisheye fit, 800x503), scaled.
 pub fn default_params(model: ModelKind, width: u32, height: u32) -> Vec<f64> {
     let (w, h) = (f64::from(width), f64::from(height));
     if model == ModelKind::KannalaBrandt {
@@ -46,13 +47,19 @@ pub fn default_params(model: ModelKind, width: u32, height: u32) -> Vec<f64> {
     let plan = SynthPlan::default_mono();
     let d: &Camera = &plan.cameras[0].camera;
     let (sx, sy) = (w / f64::from(d.width), h / f64::from(d.height));
-    let mut p = vec![0.0; model.num_params()];
-    p[0] = d.params[0] * sx;
-    p[1] = d.params[1] * sx;
-    p[2] = d.params[2] * sx;
-    p[3] = d.params[3] * sy;
-    for (name, v) in model.param_names().iter().zip(p.iter_mut()).skip(4) {
-        *v = d.param(name).unwrap_or(0.0);
+    let pinhole = [d.params[0] * sx, d.params[1] * sx, d.params[2] * sx, d.params[3] * sy];
+    let start = PinholeStart { fx: pinhole[0], fy: pinhole[1], cx: pinhole[2], cy: pinhole[3], skew: 0.0 };
+    let mut p = model.start(&start).unwrap_or_else(|| {
+        let mut p = vec![0.0; model.num_params()];
+        p[..4].copy_from_slice(&pinhole);
+        p
+    });
+    for (name, v) in model.param_names().iter().zip(p.iter_mut()) {
+        if !["fx", "fy", "cx", "cy"].contains(name) {
+            if let Some(x) = d.param(name) {
+                *v = x;
+            }
+        }
     }
     p
 }
@@ -85,5 +92,11 @@ mod tests {
         let p = default_params(ModelKind::PinholeK1k2, 1280, 960);
         assert_eq!(p.len(), ModelKind::PinholeK1k2.num_params());
         assert!((p[0] - 1040.0).abs() < 1e-9 && p[4] == -0.28);
+        // Every model's default is a camera of that model, imaging the optical axis at the image centre.
+        for model in ModelKind::all() {
+            let cam = Camera::new(model, default_params(model, 800, 600), 800, 600).unwrap();
+            let c = cam.project(&nalgebra::Vector3::z()).unwrap();
+            assert!((c.x - 400.0).abs() < 40.0 && (c.y - 300.0).abs() < 30.0, "{model}: {c}");
+        }
     }
 }
