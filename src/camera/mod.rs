@@ -16,14 +16,18 @@
 
 mod double_sphere;
 pub mod dual;
+mod equiangular;
 mod fast;
+mod fov;
 mod kannala_brandt;
 mod param_map;
 mod pinhole_radtan;
 mod pinhole_skew;
 
 pub use double_sphere::DoubleSphere;
+pub use equiangular::Equiangular;
 pub use fast::FastProjection;
+pub use fov::Fov;
 pub use kannala_brandt::KannalaBrandt;
 pub use param_map::ParamMap;
 pub use pinhole_radtan::PinholeRadtan;
@@ -150,6 +154,41 @@ pub const MODELS: &[ModelInfo] = &[
         ],
         start: DoubleSphere::start,
         pinhole: DoubleSphere::pinhole,
+        linear_start: &[],
+        fast_f32: None,
+    },
+    ModelInfo {
+        name: "fov",
+        params: &["fx", "fy", "cx", "cy", "omega"],
+        description:
+            "FOV, one-parameter fisheye r_d = atan(2 r tan(omega/2)) / omega (Devernay, Faugeras 2001; Kalibr fov)",
+        model: &Fov,
+        central: true,
+        examples: &[
+            // A wide lens (the image corners at about 77 degrees), a near-pinhole one (the series branches) and a
+            // strongly compressed one.
+            ModelExample { params: &[262.3, 261.8, 322.1, 238.4, 0.92], width: 640, height: 480 },
+            ModelExample { params: &[500.0, 502.0, 318.2, 241.7, 1e-3], width: 640, height: 480 },
+            ModelExample { params: &[520.0, 519.0, 321.0, 239.2, 2.0], width: 640, height: 480 },
+        ],
+        start: Fov::start,
+        pinhole: Fov::pinhole,
+        linear_start: &[],
+        fast_f32: None,
+    },
+    ModelInfo {
+        name: "equiangular",
+        params: &["fx", "fy", "cx", "cy"],
+        description: "equiangular, u = cx + fx atan(X/Z), v = cy + fy atan(Y/Z), pixels per radian (seed 003 eq. 3)",
+        model: &Equiangular,
+        central: true,
+        examples: &[
+            // 100 degrees across the width; 170 degrees across it (corners near the 90-degree limit).
+            ModelExample { params: &[366.7, 366.0, 320.3, 239.1], width: 640, height: 480 },
+            ModelExample { params: &[215.7, 214.0, 319.1, 240.6], width: 640, height: 480 },
+        ],
+        start: pinhole_start::<4>,
+        pinhole: pinhole_of_first_four,
         linear_start: &[],
         fast_f32: None,
     },
