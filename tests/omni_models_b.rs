@@ -1,0 +1,141 @@
+//! The FOV and equiangular models (issue 9): noise-free synthetic round trips through the mono solver, and the real
+//! fisheye sets (`../shared/data`, skipping with a notice when absent).
+
+mod common;
+
+use std::path::PathBuf;
+
+use rigcal::board::{Board, BoardSize};
+use rigcal::calib::{calibrate, views_from_detections, CalibOptions, CalibView, Calibration};
+use rigcal::camera::{Camera, ModelKind};
+use rigcal::detect::{detect_files, DetectOptions};
+use rigcal::synth::{generate_poses, project_corners};
+
+/// Renders the corners of `views` generated board poses through `camera` (exact, noise-free), calibrates with the
+/// camera's model from the closed form, and returns the calibration.
+fn round_trip(camera: &Camera, views: usize, seed: u64) -> Calibration {
+    let board = Board::new("9x6".parse().unwrap(), 0.03).unwrap();
+    let poses = generate_poses(camera, &board, views, 50.0, seed).unwrap();
+    let object = board.corners();
+    let views: Vec<CalibView> = poses
+        .iter()
+        .enumerate()
+        .map(|(i, pose)| CalibView {
+            name: format!("view_{i:03}"),
+            object: object.clone(),
+            image: project_corners(camera, &board, pose).into_iter().map(|p| p.expect("corner projects")).collect(),
+        })
+        .collect();
+    calibrate(&views, &CalibOptions::new(camera.model, camera.width, camera.height)).unwrap()
+}
+
+fn assert_recovers(truth: &Camera, cal: &Calibration) {
+    eprintln!(
+        "{}: RMS {:.2e} px, {} iterations, estimated {:?} (true {:?})",
+        truth.model, cal.rms_px, cal.solver.iterations, cal.camera.params, truth.params
+    );
+    assert_eq!(cal.views_used(), cal.views.len());
+    for (k, (&e, &t)) in cal.camera.params.iter().zip(&truth.params).enumerate() {
+        assert!(
+            (e - t).abs() <= 1e-6 * t.abs(),
+            "{}: {} = {e} vs {t} (relative {:.1e})",
+            truth.model,
+            truth.model.param_names()[k],
+            (e - t).abs() / t.abs()
+        );
+    }
+    assert!(cal.rms_px < 1e-6, "{}", cal.rms_px);
+}
+
+#[test]
+fn fov_noise_free_renders_give_back_the_parameters() {
+    let fov = ModelKind::from_name("fov").unwrap();
+    // A wide lens: the image corners about 75 degrees off axis.
+    let truth = Camera::new(fov, vec![281.4, 280.2, 321.7, 238.9, 0.97], 640, 480).unwrap();
+    let corner = truth.unproject(&nalgebra::Vector2::new(0.0, 0.0)).unwrap().direction;
+    assert!(corner.z.acos().to_degrees() > 70.0, "{}", corner.z.acos().to_degrees());
+    assert_recovers(&truth, &round_trip(&truth, 15, 7));
+}
+
+#[test]
+fn equiangular_noise_free_renders_give_back_the_parameters() {
+    let eq = ModelKind::from_name("equiangular").unwrap();
+    // 150 degrees across the width (the seed's fx = fy = w / eps), a slightly different fy.
+    let fx = 640.0 / 150f64.to_radians();
+    let truth = Camera::new(eq, vec![fx, fx * 1.003, 318.4, 242.2], 640, 480).unwrap();
+    assert_recovers(&truth, &round_trip(&truth, 15, 11));
+}
+
+/// Detects the board in every image of a data set (precise preset) and returns its views.
+fn detected_views(set: &str, board: &str, square: f64) -> Option<(Vec<CalibView>, u32, u32)> {
+    let dir = common::data_dir(set)?;
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("read data dir")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| rigcal::imageio::has_image_extension(p))
+        .collect();
+    files.sort();
+    let size: BoardSize = board.parse().unwrap();
+    let b = Board::new(size, square).unwrap();
+    let report = detect_files(&files, size, &DetectOptions::precise(), &|_| {}).expect("detect");
+    let d = views_from_detections(&report, &b).expect("boards found");
+    Some((d.views, d.width, d.height))
+}
+
+/// Calibrates the views with the named model from the closed form.
+fn calibrate_with(name: &str, views: &[CalibView], w: u32, h: u32) -> Calibration {
+    let cal = calibrate(views, &CalibOptions::new(ModelKind::from_name(name).unwrap(), w, h))
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+    eprintln!(
+        "{name}: {}/{} views, RMS {:.4} px, {:?}, warnings {:?}",
+        cal.views_used(),
+        views.len(),
+        cal.rms_px,
+        cal.camera.params,
+        cal.warnings
+    );
+    cal
+}
+
+/// The largest angle from the optical axis of the rays of the measured corners, through a calibration, degrees.
+fn widest_corner_deg(cal: &Calibration, views: &[CalibView]) -> f64 {
+    views
+        .iter()
+        .flat_map(|v| v.image.iter())
+        .map(|px| cal.camera.unproject(px).expect("a measured corner unprojects").direction.z.acos().to_degrees())
+        .fold(0.0, f64::max)
+}
+
+/// fish_1 (15 views, 8x6, 32.5 mm): the image circle reaches past 90 degrees, but the detected corners do not
+/// (84 degrees at most through rigcal's Kannala-Brandt fit), so both 90-degree models take every view; FOV fits
+/// at about twice Kannala-Brandt's RMS, equiangular (one angle per image axis, not a radial fisheye) fails to fit.
+#[test]
+fn fish_1_with_fov_and_equiangular() {
+    let Some((views, w, h)) = detected_views("ocamcalib-fisheye/fish_1", "8x6", 0.0325) else { return };
+    assert_eq!(views.len(), 15);
+    let kb = calibrate_with("kannala-brandt", &views, w, h);
+    let widest = widest_corner_deg(&kb, &views);
+    eprintln!("fish_1: widest corner {widest:.1} degrees from the axis (Kannala-Brandt)");
+    assert!(widest < 90.0, "{widest}");
+    let fov = calibrate_with("fov", &views, w, h);
+    assert_eq!(fov.views_used(), 15);
+    assert!(fov.rms_px > kb.rms_px && fov.rms_px < 1.0, "fov {} vs kannala-brandt {}", fov.rms_px, kb.rms_px);
+    assert!(widest_corner_deg(&fov, &views) < 90.0);
+    let eq = calibrate_with("equiangular", &views, w, h);
+    assert!(eq.rms_px > 10.0, "equiangular {}", eq.rms_px);
+}
+
+/// ros-fisheye-8x6 (24 views, a fisheye of moderate field): FOV's RMS against rigcal's Kannala-Brandt.
+#[test]
+fn ros_fisheye_with_fov() {
+    let Some((views, w, h)) = detected_views("ros-fisheye-8x6/mono", "8x6", 0.039) else { return };
+    let kb = calibrate_with("kannala-brandt", &views, w, h);
+    let fov = calibrate_with("fov", &views, w, h);
+    let eq = calibrate_with("equiangular", &views, w, h);
+    eprintln!(
+        "ros-fisheye: RMS kannala-brandt {:.4}, fov {:.4}, equiangular {:.4} px",
+        kb.rms_px, fov.rms_px, eq.rms_px
+    );
+    assert_eq!((kb.views_used(), fov.views_used()), (24, 24));
+    assert!(fov.rms_px < 0.6 && fov.rms_px > kb.rms_px, "fov {} vs kannala-brandt {}", fov.rms_px, kb.rms_px);
+}
