@@ -121,6 +121,8 @@ fn fish_1_with_fov_and_equiangular() {
     assert_eq!(fov.views_used(), 15);
     assert!(fov.rms_px > kb.rms_px && fov.rms_px < 1.0, "fov {} vs kannala-brandt {}", fov.rms_px, kb.rms_px);
     assert!(widest_corner_deg(&fov, &views) < 90.0);
+    // Far enough from 90 degrees: no warning about the edge of the domain.
+    assert!(fov.warnings.is_empty(), "{:?}", fov.warnings);
     let eq = calibrate_with("equiangular", &views, w, h);
     assert!(eq.rms_px > 10.0, "equiangular {}", eq.rms_px);
 }
@@ -138,4 +140,72 @@ fn ros_fisheye_with_fov() {
     );
     assert_eq!((kb.views_used(), fov.views_used()), (24, 24));
     assert!(fov.rms_px < 0.6 && fov.rms_px > kb.rms_px, "fov {} vs kannala-brandt {}", fov.rms_px, kb.rms_px);
+}
+
+/// Views of a Kannala-Brandt lens (equidistant, 150 px per radian, 640x480): 12 generated ones and three boards
+/// beside the camera whose corners reach 95 to 99 degrees from the axis (all inside the image); exact corners.
+fn past_ninety_set() -> (Camera, Vec<CalibView>) {
+    use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+    let truth =
+        Camera::new(ModelKind::KannalaBrandt, vec![150.0, 150.0, 320.0, 240.0, 0.0, 0.0, 0.0, 0.0], 640, 480).unwrap();
+    let board = Board::new("9x6".parse().unwrap(), 0.03).unwrap();
+    let mut poses = generate_poses(&truth, &board, 12, 50.0, 3).unwrap();
+    let object = board.corners();
+    let centre = object.iter().fold(Vector3::zeros(), |a, c| a + c) / object.len() as f64;
+    // Boards facing the camera, their centres 78, -80 and 76 degrees off axis, 0.35 m away.
+    for deg in [78f64, -80.0, 76.0] {
+        let a = deg.to_radians();
+        let d = Vector3::new(a.sin(), 0.0, a.cos());
+        let r = Matrix3::from_columns(&[Vector3::new(a.cos(), 0.0, -a.sin()), Vector3::y(), d]);
+        let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
+        poses.push(Isometry3::from_parts(Translation3::from(d * 0.35 - rot * centre), rot));
+    }
+    let widest: Vec<f64> = poses
+        .iter()
+        .map(|pose| {
+            object
+                .iter()
+                .map(|c| (pose * Point3::from(*c)).coords)
+                .map(|p| p.xy().norm().atan2(p.z).to_degrees())
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    assert!(widest[..12].iter().all(|&w| w < 85.0) && widest[12..].iter().all(|&w| w > 94.0), "{widest:?}");
+    let views = poses
+        .iter()
+        .enumerate()
+        .map(|(i, pose)| CalibView {
+            name: format!("view_{i:03}"),
+            object: object.clone(),
+            image: project_corners(&truth, &board, pose)
+                .into_iter()
+                .map(|p| p.filter(|p| truth.contains(p)).expect("corner in the image"))
+                .collect(),
+        })
+        .collect();
+    (truth, views)
+}
+
+/// A lens that sees past 90 degrees, calibrated with FOV: the fit bends the poses of the views beyond 90 degrees
+/// and would pass silently (RMS 1.2 px, every view used); the calibration's warning names those views. The true
+/// model gets no such warning.
+#[test]
+fn fov_warns_about_views_past_ninety_degrees() {
+    let (truth, views) = past_ninety_set();
+    let calibrate_from = |name: &str, start: Vec<f64>| {
+        let mut opts = CalibOptions::new(ModelKind::from_name(name).unwrap(), 640, 480);
+        // From a start (Zhang's closed form refuses these views for every model: see the report).
+        opts.initial = Some(start);
+        let cal = calibrate(&views, &opts).unwrap();
+        eprintln!("{name}: {}/15 views, RMS {:.3} px, warnings {:?}", cal.views_used(), cal.rms_px, cal.warnings);
+        cal
+    };
+    let kb = calibrate_from("kannala-brandt", truth.params.clone());
+    assert!(kb.rms_px < 1e-6 && kb.warnings.is_empty(), "{:?}", kb.warnings);
+    // FOV with 2 tan(omega / 2) = 1 is the equidistant lens up to 90 degrees.
+    let fov = calibrate_from("fov", vec![150.0, 150.0, 320.0, 240.0, 2.0 * 0.5f64.atan()]);
+    let w: Vec<&String> = fov.warnings.iter().filter(|w| w.contains("past 90 degrees")).collect();
+    assert_eq!(w.len(), 1, "{:?}", fov.warnings);
+    assert!(w[0].contains("model fov") && w[0].contains("view_013"), "{}", w[0]);
+    assert!(!w[0].contains("view_000") && !w[0].contains("view_011"), "{}", w[0]);
 }

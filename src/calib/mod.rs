@@ -731,6 +731,7 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
             dropped_corners: st.active.iter().enumerate().filter(|(_, &a)| !a).map(|(k, _)| k).collect(),
         });
     }
+    warnings.extend(edge_of_domain_warning(&camera, views, &results));
     Ok(Calibration {
         camera,
         std,
@@ -750,5 +751,51 @@ pub fn calibrate(views: &[CalibView], opts: &CalibOptions) -> Result<Calibration
         },
         loss: opts.loss,
         warnings,
+    })
+}
+
+/// Corners closer than this to 90 degrees from the optical axis (through the calibrated model and the view's pose)
+/// are at the edge of the domain of a model that cannot image rays at or past 90 degrees.
+pub const EDGE_OF_DOMAIN_DEG: f64 = 2.0;
+
+/// For a model that images no ray at 90 degrees from the optical axis (FOV, equiangular, the pinhole models: probed
+/// by projecting `(1, 0, 0)` and `(0, 1, 0)`), the warning that names the views whose corners reach the edge of its
+/// domain or whose measured corners lie outside the image of it: the lens then probably sees past 90 degrees and
+/// the fit bends the board poses to hide it.
+fn edge_of_domain_warning(camera: &Camera, views: &[CalibView], results: &[ViewResult]) -> Option<String> {
+    if camera.project(&Vector3::x()).is_some() || camera.project(&Vector3::y()).is_some() {
+        return None;
+    }
+    let limit = (90.0 - EDGE_OF_DOMAIN_DEG).to_radians().cos();
+    let mut named = Vec::new();
+    let mut widest: f64 = 0.0;
+    let mut outside = 0usize;
+    for (v, r) in views.iter().zip(results) {
+        let not_unprojected = v.image.iter().filter(|px| camera.unproject(px).is_none()).count();
+        let mut edge = false;
+        if let Some(pose) = &r.cam_from_board {
+            for p in &v.object {
+                let q = pose * nalgebra::Point3::from(*p);
+                let n = q.coords.norm();
+                if n > 0.0 {
+                    widest = widest.max((q.z / n).clamp(-1.0, 1.0).acos().to_degrees());
+                    edge |= q.z < limit * n;
+                }
+            }
+        }
+        if edge || not_unprojected > 0 {
+            outside += not_unprojected;
+            named.push(v.name.clone());
+        }
+    }
+    (!named.is_empty()).then(|| {
+        format!(
+            "model {} cannot image rays at or past 90 degrees from the optical axis, and views {} reach the edge of \
+             its domain (corners up to {widest:.1} degrees from the axis; {outside} measured corner(s) outside the \
+             image of the domain): the lens probably sees past 90 degrees and these views' poses are bent to fit; \
+             use a fisheye model (kannala-brandt, double-sphere) or leave these views out",
+            camera.model,
+            named.join(", ")
+        )
     })
 }

@@ -30,7 +30,7 @@ pub struct Equiangular;
 impl CameraModel for Equiangular {
     fn project(&self, params: &[f64], p: &Vector3<f64>, jac: Option<&mut ProjectJacobians>) -> Option<Vector2<f64>> {
         let (fx, fy, cx, cy) = (params[0], params[1], params[2], params[3]);
-        if !(p.z > 0.0) {
+        if p.z.is_nan() || p.z <= 0.0 {
             return None;
         }
         let (x, y) = (p.x / p.z, p.y / p.z);
@@ -73,7 +73,7 @@ impl CameraModel for Equiangular {
     }
 
     fn project_dual(&self, params: &[Dual], p: &[Dual; 3]) -> Option<[Dual; 2]> {
-        if !(p[2].re > 0.0) {
+        if p[2].re.is_nan() || p[2].re <= 0.0 {
             return None;
         }
         // atan(X / Z) = atan2(X, Z) for Z > 0.
@@ -109,7 +109,7 @@ mod tests {
         assert!(Equiangular.project(&p, &Vector3::new(0.0, 1.0, -0.1), None).is_none());
         assert!(Equiangular.project(&p, &Vector3::new(1.0, 0.0, 1e-9), None).is_some());
         // Pixels at angles of 90 degrees and beyond along either axis do not unproject.
-        assert!(Equiangular.unproject(&p, &Vector2::new(320.0 + 200.0 * 1.5707, 240.0)).is_some());
+        assert!(Equiangular.unproject(&p, &Vector2::new(320.0 + 200.0 * FRAC_PI_2 * 0.9999, 240.0)).is_some());
         assert!(Equiangular.unproject(&p, &Vector2::new(320.0 + 200.0 * FRAC_PI_2 * 1.0001, 240.0)).is_none());
         assert!(Equiangular.unproject(&p, &Vector2::new(320.0, 240.0 - 201.0 * FRAC_PI_2 * 1.0001)).is_none());
         assert!(Equiangular.unproject(&[0.0, 201.0, 320.0, 240.0], &Vector2::new(1.0, 1.0)).is_none());

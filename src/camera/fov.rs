@@ -176,7 +176,7 @@ impl CameraModel for Fov {
         let rd = (xd * xd + yd * yd).sqrt();
         let w = rd * omega;
         // Beyond r_d omega = pi / 2 no ray in front of the camera projects (NaN fails too).
-        if !(w < FRAC_PI_2) {
+        if w.is_nan() || w >= FRAC_PI_2 {
             return None;
         }
         // r_u / r_d = tan(w) / (2 tan(omega / 2) r_d) = (tan(w) / w) / s, with tan(w) / w -> 1 at w -> 0.
