@@ -209,3 +209,36 @@ fn fov_warns_about_views_past_ninety_degrees() {
     assert!(w[0].contains("model fov") && w[0].contains("view_013"), "{}", w[0]);
     assert!(!w[0].contains("view_000") && !w[0].contains("view_011"), "{}", w[0]);
 }
+
+/// Both models go through the calibration file and come back equal, and project the same.
+#[test]
+fn calibration_file_round_trip() {
+    use rigcal::calibfile::{CalibrationFile, CameraEntry, Provenance, SCHEMA_VERSION};
+    let cams = [
+        Camera::new(ModelKind::from_name("fov").unwrap(), vec![281.4, 280.2, 321.7, 238.9, 0.97], 640, 480).unwrap(),
+        Camera::new(ModelKind::from_name("equiangular").unwrap(), vec![244.46, 245.2, 318.4, 242.2], 640, 480).unwrap(),
+    ];
+    let file = CalibrationFile {
+        rigcal_calibration: SCHEMA_VERSION,
+        cameras: vec![CameraEntry::new("a", &cams[0], None, None), CameraEntry::new("b", &cams[1], None, None)],
+        provenance: Provenance {
+            rigcal_version: "0.1.0".into(),
+            date: "2026-12-15T08:00:00Z".into(),
+            board: None,
+            views_used: 15,
+            views_total: 15,
+            rms_px: 0.5,
+        },
+        rectification: Vec::new(),
+        transforms: Vec::new(),
+    };
+    let text = file.to_yaml().unwrap();
+    assert!(text.contains("model: fov") && text.contains("omega: 0.97") && text.contains("model: equiangular"));
+    let back = CalibrationFile::from_yaml(&text, std::path::Path::new("mem.yaml")).unwrap();
+    for (name, cam) in ["a", "b"].iter().zip(&cams) {
+        let c = back.camera(name).unwrap();
+        assert_eq!(&c, cam);
+        let p = nalgebra::Vector3::new(0.4, -0.3, 1.1);
+        assert_eq!(c.project(&p), cam.project(&p));
+    }
+}
