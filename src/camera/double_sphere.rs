@@ -45,6 +45,12 @@ impl DoubleSphere {
         Some(vec![s.fx, s.fy, s.cx, s.cy, 0.0, 0.5])
     }
 
+    /// The parameter check (registry row): `alpha` in `[0, 1]` (the paper's range; outside it the model is not a
+    /// projection through the second sphere). The index of the bad parameter and its allowed range.
+    pub fn check(p: &[f64]) -> Option<(usize, &'static str)> {
+        (!(0.0..=1.0).contains(&p[ALPHA])).then_some((ALPHA, "[0, 1]"))
+    }
+
     /// The pinhole near the optical axis (registry row): `fx / (1 + xi)`, `fy / (1 + xi)`, `cx`, `cy`.
     pub fn pinhole(p: &[f64]) -> PinholeStart {
         let s = 1.0 / (1.0 + p[XI]);
@@ -171,6 +177,18 @@ mod tests {
         assert!(DoubleSphere.project(&pinhole, &Vector3::new(1.0, 0.0, 0.0), None).is_none());
         let px = DoubleSphere.project(&pinhole, &Vector3::new(0.2, -0.1, 2.0), None).unwrap();
         assert!((px - Vector2::new(320.0 + 30.0, 240.0 - 15.5)).norm() < 1e-12, "{px}");
+    }
+
+    #[test]
+    fn alpha_outside_zero_one_is_refused_by_name() {
+        let kind = crate::camera::ModelKind::from_name("double-sphere").unwrap();
+        for alpha in [-0.1, 1.2, f64::NAN] {
+            let e = crate::camera::Camera::new(kind, vec![300.0, 300.0, 320.0, 240.0, -0.2, alpha], 640, 480)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("alpha") && (alpha.is_nan() || e.contains("[0, 1]")), "{e}");
+        }
+        assert!(crate::camera::Camera::new(kind, vec![300.0, 300.0, 320.0, 240.0, -0.2, 0.6], 640, 480).is_ok());
     }
 
     #[test]

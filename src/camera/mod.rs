@@ -166,7 +166,7 @@ pub const MODELS: &[ModelInfo] = &[
         pinhole: DoubleSphere::pinhole,
         linear_start: &[],
         fast_f32: None,
-        check: None,
+        check: Some(DoubleSphere::check),
     },
     ModelInfo {
         name: "eucm",
