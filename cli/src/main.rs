@@ -14,6 +14,7 @@ mod args;
 mod calibrate_cmd;
 mod detect_cmd;
 mod handeye_cmd;
+mod project_cmd;
 mod rectify_cmd;
 mod rig_cmd;
 mod synth_cmd;
@@ -46,6 +47,10 @@ enum Command {
     Handeye(handeye_cmd::Args),
     /// Render synthetic checkerboard views with exact ground truth.
     Synth(synth_cmd::Args),
+    /// Project points `x y z` (camera frame, metres; one a line) of a file or stdin to pixels `u v`.
+    Project(project_cmd::ProjectArgs),
+    /// Unproject pixels `u v` (one a line) of a file or stdin to unit ray directions `x y z`.
+    Unproject(project_cmd::UnprojectArgs),
     /// List the camera models and their parameters.
     Models,
 }
@@ -60,6 +65,8 @@ fn main() -> ExitCode {
         Command::Handeye(a) => handeye_cmd::run(a),
         Command::Rig(a) => rig_cmd::run_rig(a),
         Command::Stereo(a) => rig_cmd::run_stereo(a),
+        Command::Project(a) => project_cmd::run_project(a),
+        Command::Unproject(a) => project_cmd::run_unproject(a),
         Command::Models => {
             for m in rigcal::camera::MODELS {
                 out!("{:<20} {:<55} {}", m.name, m.params.join(" "), m.description);

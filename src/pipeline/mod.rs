@@ -8,6 +8,7 @@
 //!   with its epipolar errors, the rig report ([`rig::RigReport`]) and the rig calibration file.
 //! - [`files`]: calibration files made from calibrations (the file format itself is [`crate::calibfile`]).
 //! - [`rectify`]: rectified images of a pair of a calibration file's cameras ([`rectify::RectifyPlan`]).
+//! - [`project`]: projection and unprojection of listed points and pixels (`rigcal project`, `rigcal unproject`).
 //! - [`synth`]: inputs of the renderer (transform lists, the default camera of a model and size).
 //! - [`handeye`]: hand-eye extrinsics from images, robot poses ([`robot_poses`]) and a calibration file
 //!   ([`handeye::HandEyePlan`] -> [`handeye::run`]), the report and the file with the named transforms.
@@ -35,6 +36,7 @@ pub mod files;
 pub mod handeye;
 pub mod inputs;
 pub mod mono;
+pub mod project;
 pub mod rectify;
 pub mod rig;
 pub mod robot_poses;
