@@ -256,7 +256,7 @@ mod tests {
                 // in r^2 over a short range): the fit reaches its rays to a few 1e-8 px along a flat valley, not
                 // its parameters.
                 let tol = if kind == ModelKind::PinholeRational8 { 1e-7 } else { 1e-9 };
-                if !(fit.rms_px < tol) {
+                if fit.rms_px.is_nan() || fit.rms_px >= tol {
                     bad.push(format!("{kind} example {i}: rms {:.3e} px", fit.rms_px));
                 }
             }
