@@ -244,6 +244,25 @@ mod tests {
     }
 
     #[test]
+    fn the_ros_fisheye_lens_converts_between_fisheye_models() {
+        // Mei's first registry example is the ros-fisheye-8x6 lens as Mei fits it (800x503), with tangential terms
+        // p1 p2 that no radially symmetric model has; its radial part alone converts to a fraction of a pixel.
+        let full = example("mei", 0);
+        let mut radial = full.clone();
+        radial.params[7..9].fill(0.0);
+        for (to, tol) in [("kannala-brandt", 0.01), ("double-sphere", 0.2), ("eucm", 0.2)] {
+            let fit = fit_model(&radial, ModelKind::from_name(to).unwrap(), 75.0).unwrap();
+            let with_tangential = fit_model(&full, ModelKind::from_name(to).unwrap(), 75.0).unwrap();
+            eprintln!(
+                "mei (ros-fisheye) -> {to} over 75 degrees: radial part rms {:.4} px (max {:.4}), with p1 p2 rms {:.4} \
+                 px (max {:.4}), {} samples",
+                fit.rms_px, fit.max_px, with_tangential.rms_px, with_tangential.max_px, fit.samples
+            );
+            assert!(fit.rms_px < tol && with_tangential.rms_px > fit.rms_px, "{to}: {fit:?} {with_tangential:?}");
+        }
+    }
+
+    #[test]
     fn every_model_fitted_to_itself_is_exact() {
         let mut bad = Vec::new();
         for kind in ModelKind::all() {
