@@ -148,11 +148,10 @@ pub fn fit_model(from: &Camera, to: ModelKind, max_angle_deg: f64) -> Result<Mod
     let unseen: Vec<&Sample> = samples.iter().filter(|s| start.project(&s.ray).is_none()).collect();
     if !unseen.is_empty() {
         let first = unseen.iter().map(|s| angle_deg(&s.ray)).fold(f64::INFINITY, f64::min);
-        let widest = samples.iter().map(|s| angle_deg(&s.ray)).fold(0.0, f64::max);
+        let widest = unseen.iter().map(|s| angle_deg(&s.ray)).fold(0.0, f64::max);
         return Err(Error::InvalidArgument(format!(
-            "model fit {} -> {to}: model {to} cannot image {} of the {} sample rays (from {first:.1} degrees off \
-             the axis; the source images rays up to {widest:.1} degrees within the requested {max_angle_deg} \
-             degrees): fit over a smaller field of view",
+            "model fit {} -> {to}: model {to} cannot image {} of the {} sample rays, those from {first:.1} to \
+             {widest:.1} degrees off the axis: fit over a smaller field of view (below {first:.1} degrees)",
             from.model,
             unseen.len(),
             samples.len()
@@ -286,8 +285,11 @@ mod tests {
     #[test]
     fn a_pinhole_cannot_take_a_fisheye_past_90_degrees() {
         let kb = example("kannala-brandt", 1);
-        let e = fit_model(&kb, ModelKind::PinholeK1k2, 100.0).unwrap_err().to_string();
-        assert!(e.contains("cannot image") && e.contains("smaller field of view"), "{e}");
+        for to in ["pinhole-k1k2", "fov", "equiangular"] {
+            let e = fit_model(&kb, ModelKind::from_name(to).unwrap(), 100.0).unwrap_err().to_string();
+            assert!(e.contains("cannot image") && e.contains("smaller field of view"), "{to}: {e}");
+            eprintln!("{e}");
+        }
         // Within 60 degrees it can, if not well.
         let fit = fit_model(&kb, ModelKind::PinholeK1k2, 60.0).unwrap();
         assert!(fit.rms_px.is_finite() && fit.samples > 0, "{fit:?}");
