@@ -25,6 +25,7 @@ mod mei;
 mod param_map;
 mod pinhole_radtan;
 mod pinhole_skew;
+pub mod scaramuzza;
 
 pub use double_sphere::DoubleSphere;
 pub use equiangular::Equiangular;
@@ -36,6 +37,7 @@ pub use mei::Mei;
 pub use param_map::ParamMap;
 pub use pinhole_radtan::PinholeRadtan;
 pub use pinhole_skew::PinholeSkew;
+pub use scaramuzza::Scaramuzza;
 
 use std::fmt;
 use std::hash::{Hash, Hasher};
@@ -245,6 +247,33 @@ pub const MODELS: &[ModelInfo] = &[
         linear_start: &[],
         fast_f32: None,
         check: None,
+    },
+    ModelInfo {
+        name: "scaramuzza",
+        params: &["cx", "cy", "c", "d", "e", "a0", "k2", "k3", "k4"],
+        description:
+            "Scaramuzza / OCamCalib polynomial f(rho) = a0 (1 + k2 s^2 + k3 s^3 + k4 s^4), s = rho / a0, affine c d e",
+        model: &Scaramuzza,
+        central: true,
+        examples: &[
+            // The fish_1 lens as py-OCamCalib fits it (d set to 0: a pinhole start cannot express it) and a
+            // wide-angle lens.
+            ModelExample {
+                params: &[543.99, 377.65, 1.0033, 0.0, 0.00015, 337.72, -0.4133, 0.1574, -0.1159],
+                width: 1032,
+                height: 778,
+            },
+            ModelExample {
+                params: &[322.1, 238.4, 0.998, 0.0, -0.0004, 250.0, -0.2, 0.02, -0.01],
+                width: 640,
+                height: 480,
+            },
+        ],
+        start: Scaramuzza::start,
+        pinhole: Scaramuzza::pinhole,
+        linear_start: &[],
+        fast_f32: None,
+        check: Some(Scaramuzza::check),
     },
 ];
 

@@ -1,0 +1,608 @@
+//! Scaramuzza's omnidirectional polynomial model, as OCamCalib (Scaramuzza, Martinelli, Siegwart 2006): a pixel's
+//! ray is `(x, y, f(rho))` with `(x, y)` its offset from the distortion centre through an affine map and `f` a
+//! polynomial in `rho = |(x, y)|` without a linear term.
+//!
+//! In rigcal's frame (x right, y down, z forward) and with the polynomial scaled by `a0` so that every parameter
+//! is of order one:
+//! ```text
+//! s = rho / a0,  phi(s) = 1 + k2 s^2 + k3 s^3 + k4 s^4,  f(rho) = a0 phi(rho / a0)
+//! unprojection:  (x, y) = A^-1 (u - cx, v - cy),  ray = (x, y, f(rho)) / |(x, y, f(rho))|
+//! projection:    s solves  r phi(s) = Z s  (r = sqrt(X^2 + Y^2)),  (x, y) = a0 s (X, Y) / r
+//!                u = cx + x + e y,  v = cy + d x + c y        (A = [1 e; d c] on (x, y))
+//! ```
+//! Parameter order: `cx cy c d e a0 k2 k3 k4`. OCamCalib's polynomial `ss = [a0', 0, a2', a3', a4']` is
+//! `a0' = -a0`, `a2' = -k2 / a0`, `a3' = -k3 / a0^2`, `a4' = -k4 / a0^3` (so `f(rho) = a0 + a2 rho^2 + a3 rho^3 +
+//! a4 rho^4` with `a_i = -ss_i`); OCamCalib's `c d e` are rigcal's as they are, its centre `(xc, yc)` is
+//! `(row, column) = (cy, cx)`.
+//!
+//! Axis conventions: OCamCalib's camera frame has its first axis along the image rows (down), its second along the
+//! columns (right) and its third, their cross product, pointing backwards (its `ss0` is negative: the scene is at
+//! negative third coordinate); its affine map is `(row - xc, col - yc) = [c d; e 1] (x_o, y_o)`. rigcal's ray is
+//! `(x, y, z) = (y_o, x_o, -z_o)` (a rotation: two axes swapped and one negated), which gives the formulas above.
+//! OCamCalib's `world2cam` takes `theta = atan(z_o / |(x_o, y_o)|)`, the angle from the axis minus 90 degrees.
+//!
+//! Valid domain: `a0 > 0`, `c > 0`, `c - d e > 0`, and `s` below the first positive root `s_max` of
+//! `phi(s) - s phi'(s) = 1 - k2 s^2 - 2 k3 s^3 - 3 k4 s^4`, where the angle from the axis `atan2(s, phi(s))`
+//! stops growing with `s` (without a root the angle grows to 180 degrees, or to 90 for a constant `phi`). Rays at
+//! a larger angle, and pixels beyond `rho = a0 s_max`, are invalid. The check hook refuses a polynomial that folds
+//! before the image's top-left corner `(-0.5, -0.5)` (for a centred camera, its half diagonal), naming its
+//! highest non-zero coefficient.
+//!
+//! Projection: OCamCalib projects with a second polynomial, the inverse `rho(theta)` fitted to the first. Here the
+//! projection solves `r phi(s) = Z s` exactly instead (Newton's method safeguarded by bisection in the bracket
+//! `[0, s_max]`, 4 to 6 steps from the equidistant seed `s = theta`, to the last bit), because a fitted inverse
+//! is only as good as its tolerance (0.01 px) while the model laws and the solver need projection and
+//! unprojection to agree to 1e-8 px and Jacobians consistent with the projection; the Jacobians follow from the
+//! implicit function theorem. The inverse polynomial is still fitted, automatically and to a stated tolerance
+//! ([`inverse_polynomial`]), for OCamCalib's `calib_results.txt` ([`write_ocamcalib`], [`read_ocamcalib`]).
+//!
+//! Near the axis the model is the pinhole `fx = a0`, `fy = c a0`, skew `e a0`, `cx`, `cy` (and `d a0` from
+//! `X / Z` to `v`, which a pinhole start cannot express: the start sets `d = 0`). It starts from a pinhole with
+//! `a0 = fx`, `c = fy / fx`, `e = skew / fx`, `d = 0`, `k2 = -1/4`, `k3 = k4 = 0`: the stereographic projection
+//! `rho = 2 a0 tan(theta / 2)` (`f = a0 - rho^2 / (4 a0)`), which images every direction but straight back, so a
+//! fisheye's widest corners project from the start.
+//! Reference: D. Scaramuzza, A. Martinelli, R. Siegwart, "A Toolbox for Easily Calibrating Omnidirectional
+//! Cameras", IROS 2006; OCamCalib's C functions `cam2world` / `world2cam` and its `calib_results.txt`.
+
+use std::cell::Cell;
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::path::Path;
+
+use nalgebra::{DMatrix, DVector, Matrix2, Matrix2x3, Vector2, Vector3};
+
+use super::dual::{values, Dual};
+use super::{Camera, CameraModel, ModelKind, PinholeStart, ProjectJacobians, Ray};
+use crate::error::{Error, Result};
+
+/// Scaramuzza's polynomial model (OCamCalib).
+#[derive(Debug)]
+pub struct Scaramuzza;
+
+const CX: usize = 0;
+const CY: usize = 1;
+const C: usize = 2;
+const D: usize = 3;
+const E: usize = 4;
+const A0: usize = 5;
+/// Index of `k2`; `k3` and `k4` follow.
+const K2: usize = 6;
+
+/// `phi(s)` and `phi'(s)`.
+fn phi(k: [f64; 3], s: f64) -> (f64, f64) {
+    let s2 = s * s;
+    (1.0 + k[0] * s2 + k[1] * s2 * s + k[2] * s2 * s2, 2.0 * k[0] * s + 3.0 * k[1] * s2 + 4.0 * k[2] * s2 * s)
+}
+
+fn ks(p: &[f64]) -> [f64; 3] {
+    [p[K2], p[K2 + 1], p[K2 + 2]]
+}
+
+/// The polynomial's one-to-one range: `s_max` (infinite without a fold) and the largest angle from the axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Domain {
+    s_max: f64,
+    theta_max: f64,
+}
+
+/// `g(s) = phi(s) - s phi'(s)`, positive where the angle grows with `s`.
+fn g(k: [f64; 3], s: f64) -> f64 {
+    let s2 = s * s;
+    1.0 - k[0] * s2 - 2.0 * k[1] * s2 * s - 3.0 * k[2] * s2 * s2
+}
+
+fn compute_domain(k: [f64; 3]) -> Domain {
+    // Coefficients of g: 1, 0, -k2, -2 k3, -3 k4. Fujiwara's bound on the modulus of its roots.
+    let c = [1.0, 0.0, -k[0], -2.0 * k[1], -3.0 * k[2]];
+    let Some(n) = (1..5).rev().find(|&i| c[i] != 0.0) else {
+        return Domain { s_max: f64::INFINITY, theta_max: FRAC_PI_2 };
+    };
+    let mut bound = 0.0f64;
+    for i in 1..=n {
+        let ratio = (c[n - i] / c[n]).abs() / if i == n { 2.0 } else { 1.0 };
+        bound = bound.max(ratio.powf(1.0 / i as f64));
+    }
+    let bound = 2.0 * bound;
+    // The first sign change of g on (0, bound], refined by bisection.
+    let steps = 400;
+    let mut lo = 0.0;
+    for i in 1..=steps {
+        let hi = bound * i as f64 / steps as f64;
+        if g(k, hi) <= 0.0 {
+            let (mut a, mut b) = (lo, hi);
+            for _ in 0..200 {
+                let m = 0.5 * (a + b);
+                if m <= a || m >= b {
+                    break;
+                }
+                if g(k, m) > 0.0 {
+                    a = m
+                } else {
+                    b = m
+                }
+            }
+            let (f, _) = phi(k, a);
+            return Domain { s_max: a, theta_max: a.atan2(f) };
+        }
+        lo = hi;
+    }
+    // No root: g > 0 for every s > 0, so the leading coefficient of phi is negative (phi -> -infinity).
+    Domain { s_max: f64::INFINITY, theta_max: PI }
+}
+
+thread_local! {
+    /// The domain of the last polynomial asked for on this thread (the solver asks for the same one many times).
+    static LAST: Cell<Option<([u64; 3], Domain)>> = const { Cell::new(None) };
+}
+
+fn domain(k: [f64; 3]) -> Domain {
+    let key = k.map(f64::to_bits);
+    if let Some((last, d)) = LAST.get() {
+        if last == key {
+            return d;
+        }
+    }
+    let d = compute_domain(k);
+    LAST.set(Some((key, d)));
+    d
+}
+
+/// The affine map's parameters are in range: `c > 0`, `c - d e > 0`, `a0 > 0`, finite.
+fn affine_ok(p: &[f64]) -> bool {
+    p[C] > 0.0 && p[C] - p[D] * p[E] > 0.0 && p[A0] > 0.0 && p[..K2 + 3].iter().all(|v| v.is_finite())
+}
+
+/// The scaled radius `s` of the ray at angle `theta` from the axis (`sin`, `cos` given), `None` beyond the domain.
+fn solve_s(k: [f64; 3], dom: Domain, sin_t: f64, cos_t: f64) -> Option<f64> {
+    let theta = sin_t.atan2(cos_t);
+    if !(theta < dom.theta_max) {
+        return None;
+    }
+    // h(s) = sin phi(s) - cos s: positive below the root, negative above it (within the domain).
+    let h = |s: f64| {
+        let (f, df) = phi(k, s);
+        (sin_t * f - cos_t * s, sin_t * df - cos_t)
+    };
+    let mut hi = dom.s_max;
+    if hi.is_infinite() {
+        hi = 1.0;
+        while h(hi).0 > 0.0 {
+            hi *= 2.0;
+            if hi > 1e12 {
+                return None;
+            }
+        }
+    }
+    let mut lo = 0.0;
+    let mut s = theta.clamp(lo, hi);
+    for _ in 0..200 {
+        let (v, dv) = h(s);
+        if v == 0.0 {
+            return Some(s);
+        }
+        if v > 0.0 {
+            lo = s
+        } else {
+            hi = s
+        }
+        let newton = s - v / dv;
+        let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+        if (next - s).abs() <= 1e-16 * s.abs().max(1e-300) || next == lo || next == hi {
+            return Some(next);
+        }
+        s = next;
+    }
+    Some(s)
+}
+
+impl Scaramuzza {
+    /// The start from a pinhole (registry row): `a0 = fx`, `c = fy / fx`, `e = skew / fx`, `d = 0`, the
+    /// stereographic `k2 = -1/4`, `k3 = k4 = 0`.
+    pub fn start(s: &PinholeStart) -> Option<Vec<f64>> {
+        (s.fx > 0.0 && s.fy > 0.0).then(|| vec![s.cx, s.cy, s.fy / s.fx, 0.0, s.skew / s.fx, s.fx, -0.25, 0.0, 0.0])
+    }
+
+    /// The pinhole near the axis (registry row): `fx = a0`, `fy = c a0`, `skew = e a0`, the centre.
+    pub fn pinhole(p: &[f64]) -> PinholeStart {
+        PinholeStart { fx: p[A0], fy: p[C] * p[A0], cx: p[CX], cy: p[CY], skew: p[E] * p[A0] }
+    }
+
+    /// The parameter check (registry row): `a0 > 0`, `c > 0` with `c - d e > 0`, and a polynomial whose angle
+    /// grows with the radius out to the image's top-left corner `(-0.5, -0.5)` (named by its highest non-zero
+    /// coefficient).
+    pub fn check(p: &[f64]) -> Option<(usize, &'static str)> {
+        if p[A0].is_nan() || p[A0] <= 0.0 {
+            return Some((A0, "> 0"));
+        }
+        if p[C].is_nan() || p[C] <= 0.0 || p[C] - p[D] * p[E] <= 0.0 {
+            return Some((C, "> 0 (with c - d e > 0)"));
+        }
+        let corner = offset(p, &Vector2::new(-0.5, -0.5))?;
+        let s_corner = corner.norm() / p[A0];
+        if domain(ks(p)).s_max <= s_corner {
+            let last = (K2..K2 + 3).rev().find(|&i| p[i] != 0.0).unwrap_or(K2);
+            return Some((last, "a polynomial monotonic out to the image corner (0, 0)"));
+        }
+        None
+    }
+
+    /// The angle from the axis of the widest ray the polynomial images (radians; `pi` when it images every
+    /// direction but straight back).
+    pub fn max_angle(params: &[f64]) -> f64 {
+        domain(ks(params)).theta_max
+    }
+}
+
+/// `(x, y) = A^-1 (u - cx, v - cy)`; `None` for a singular affine map.
+fn offset(p: &[f64], pixel: &Vector2<f64>) -> Option<Vector2<f64>> {
+    let det = p[C] - p[D] * p[E];
+    if !(det > 0.0) {
+        return None;
+    }
+    let (du, dv) = (pixel.x - p[CX], pixel.y - p[CY]);
+    Some(Vector2::new((p[C] * du - p[E] * dv) / det, (dv - p[D] * du) / det))
+}
+
+impl CameraModel for Scaramuzza {
+    fn project(&self, params: &[f64], p: &Vector3<f64>, jac: Option<&mut ProjectJacobians>) -> Option<Vector2<f64>> {
+        if !affine_ok(params) {
+            return None;
+        }
+        let (c, d, e, a0) = (params[C], params[D], params[E], params[A0]);
+        let k = ks(params);
+        let dom = domain(k);
+        let (x, y, z) = (p.x, p.y, p.z);
+        let r = (x * x + y * y).sqrt();
+        let n = (r * r + z * z).sqrt();
+        if !(n > 0.0 && n.is_finite()) {
+            return None;
+        }
+        let s = solve_s(k, dom, r / n, z / n)?;
+        let a = Matrix2::new(1.0, e, d, c);
+        if r == 0.0 {
+            // On the axis (Z > 0): the centre; near it x = a0 X / Z, y = a0 Y / Z.
+            if let Some(jac) = jac {
+                let dxy = Matrix2x3::new(a0 / z, 0.0, 0.0, 0.0, a0 / z, 0.0);
+                jac.d_point = a * dxy;
+                jac.d_params.fill(0.0);
+                jac.d_params[(0, CX)] = 1.0;
+                jac.d_params[(1, CY)] = 1.0;
+            }
+            return Some(Vector2::new(params[CX], params[CY]));
+        }
+        let (ux, uy) = (x / r, y / r);
+        let (ox, oy) = (a0 * s * ux, a0 * s * uy);
+        let px = Vector2::new(params[CX] + ox + e * oy, params[CY] + d * ox + c * oy);
+        if let Some(jac) = jac {
+            // F(s) = r phi(s) - Z s = 0: ds = -(dF) / F_s.
+            let (f, df) = phi(k, s);
+            let fs = r * df - z;
+            let ds_dp = [-(f * ux) / fs, -(f * uy) / fs, s / fs];
+            let r3 = r * r * r;
+            // d (x, y) / d (X, Y, Z).
+            let dxy = Matrix2x3::new(
+                a0 * (ds_dp[0] * ux + s * y * y / r3),
+                a0 * (ds_dp[1] * ux - s * x * y / r3),
+                a0 * ds_dp[2] * ux,
+                a0 * (ds_dp[0] * uy - s * x * y / r3),
+                a0 * (ds_dp[1] * uy + s * x * x / r3),
+                a0 * ds_dp[2] * uy,
+            );
+            jac.d_point = a * dxy;
+            let dp = &mut jac.d_params;
+            dp.fill(0.0);
+            dp[(0, CX)] = 1.0;
+            dp[(1, CY)] = 1.0;
+            dp[(1, C)] = oy;
+            dp[(1, D)] = ox;
+            dp[(0, E)] = oy;
+            dp[(0, A0)] = (ox + e * oy) / a0;
+            dp[(1, A0)] = (d * ox + c * oy) / a0;
+            let mut sj = s * s;
+            for j in 0..3 {
+                let ds = -r * sj / fs;
+                let o = a * Vector2::new(a0 * ds * ux, a0 * ds * uy);
+                dp.set_column(K2 + j, &o);
+                sj *= s;
+            }
+        }
+        Some(px)
+    }
+
+    fn unproject(&self, params: &[f64], pixel: &Vector2<f64>) -> Option<Ray> {
+        if !affine_ok(params) {
+            return None;
+        }
+        let k = ks(params);
+        let o = offset(params, pixel)?;
+        let s = o.norm() / params[A0];
+        if !(s < domain(k).s_max) {
+            return None;
+        }
+        let (f, _) = phi(k, s);
+        let dir = Vector3::new(o.x / params[A0], o.y / params[A0], f);
+        let n = dir.norm();
+        if !(n > 0.0 && n.is_finite()) {
+            return None;
+        }
+        Some(Ray::central(dir / n))
+    }
+
+    fn project_dual(&self, params: &[Dual], p: &[Dual; 3]) -> Option<[Dual; 2]> {
+        let re = values(params);
+        let pr = Vector3::new(p[0].re, p[1].re, p[2].re);
+        self.project(&re, &pr, None)?;
+        let r_re = (pr.x * pr.x + pr.y * pr.y).sqrt();
+        if r_re == 0.0 {
+            return None;
+        }
+        let n = pr.norm();
+        let k = ks(&re);
+        let s0 = solve_s(k, domain(k), r_re / n, pr.z / n)?;
+        let [x, y, z] = *p;
+        let r = (x * x + y * y).sqrt();
+        // One Newton step from the exact root over dual numbers carries the exact derivative of s.
+        let sd = Dual::c(s0);
+        let s2 = sd * sd;
+        let phi_d = 1.0 + params[K2] * s2 + params[K2 + 1] * s2 * sd + params[K2 + 2] * s2 * s2;
+        let big_f = r * phi_d - z * sd;
+        let (_, df) = phi(k, s0);
+        let fs = r_re * df - pr.z;
+        let s = sd - big_f * (1.0 / fs);
+        let a0 = params[A0];
+        let ox = a0 * s * x / r;
+        let oy = a0 * s * y / r;
+        Some([params[CX] + ox + params[E] * oy, params[CY] + params[D] * ox + params[C] * oy])
+    }
+}
+
+/// OCamCalib's inverse polynomial `invpol` of a camera: `rho = sum invpol[i] t^i` with `t` OCamCalib's angle
+/// (the angle from the axis minus 90 degrees), fitted by least squares over the angles the image sees, its degree
+/// raised until the largest error over a dense check is below the tolerance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InversePolynomial {
+    /// Coefficients, constant first.
+    pub coeffs: Vec<f64>,
+    /// Largest radius error over the check (pixels).
+    pub max_error_px: f64,
+    /// The largest angle from the axis fitted (radians).
+    pub max_angle: f64,
+}
+
+/// Fits OCamCalib's inverse polynomial of a Scaramuzza camera to `tolerance_px` over the angles of its image (from
+/// the axis to the widest image corner, or the polynomial's fold). Errors for another model or when no degree up
+/// to 24 reaches the tolerance.
+pub fn inverse_polynomial(cam: &Camera, tolerance_px: f64) -> Result<InversePolynomial> {
+    let p = &cam.params;
+    if cam.model.name() != "scaramuzza" {
+        return Err(Error::InvalidArgument(format!("inverse polynomial of a {} camera (needs scaramuzza)", cam.model)));
+    }
+    let k = ks(p);
+    let dom = domain(k);
+    let (w, h) = (cam.width as f64 - 0.5, cam.height as f64 - 0.5);
+    let mut s_img = 0.0f64;
+    for corner in [(-0.5, -0.5), (w, -0.5), (-0.5, h), (w, h)] {
+        let o = offset(p, &Vector2::new(corner.0, corner.1))
+            .ok_or_else(|| Error::InvalidArgument("singular affine map".into()))?;
+        s_img = s_img.max(o.norm() / p[A0]);
+    }
+    let s_top = s_img.min(dom.s_max * (1.0 - 1e-9));
+    let theta_top = s_top.atan2(phi(k, s_top).0);
+    // Samples (t, rho) uniform in the radius and in the angle.
+    let m = 2000;
+    let mut samples = Vec::with_capacity(2 * m + 2);
+    for i in 0..=m {
+        let s = s_top * i as f64 / m as f64;
+        samples.push((s.atan2(phi(k, s).0) - FRAC_PI_2, p[A0] * s));
+        let theta = theta_top * i as f64 / m as f64;
+        let s = solve_s(k, dom, theta.sin(), theta.cos()).ok_or_else(|| {
+            Error::InvalidArgument("inverse polynomial: an angle of the image does not project".into())
+        })?;
+        samples.push((theta - FRAC_PI_2, p[A0] * s));
+    }
+    for degree in 1..=24 {
+        let a = DMatrix::from_fn(samples.len(), degree + 1, |i, j| samples[i].0.powi(j as i32));
+        let b = DVector::from_iterator(samples.len(), samples.iter().map(|s| s.1));
+        let Ok(sol) = a.clone().svd(true, true).solve(&b, 1e-15) else { continue };
+        let max = (&a * &sol - &b).amax();
+        if max <= tolerance_px {
+            return Ok(InversePolynomial {
+                coeffs: sol.iter().copied().collect(),
+                max_error_px: max,
+                max_angle: theta_top,
+            });
+        }
+    }
+    Err(Error::InvalidArgument(format!("inverse polynomial: no degree up to 24 fits to {tolerance_px} px")))
+}
+
+/// The model of this file's registry row.
+fn kind() -> ModelKind {
+    ModelKind::from_name("scaramuzza").expect("the scaramuzza row is in the registry")
+}
+
+/// Writes a Scaramuzza camera as OCamCalib's `calib_results.txt` (its C-convention text: direct polynomial,
+/// inverse polynomial fitted to `0.01` px, centre as row and column from 0, affine `c d e`, height and width).
+pub fn write_ocamcalib(path: &Path, cam: &Camera) -> Result<()> {
+    let text = ocamcalib_text(cam)?;
+    std::fs::write(path, text).map_err(|source| Error::Io { path: path.to_path_buf(), source })
+}
+
+/// The text of [`write_ocamcalib`].
+pub fn ocamcalib_text(cam: &Camera) -> Result<String> {
+    let inv = inverse_polynomial(cam, 0.01)?;
+    let p = &cam.params;
+    let a0 = p[A0];
+    let ss = [-a0, 0.0, -p[K2] / a0, -p[K2 + 1] / (a0 * a0), -p[K2 + 2] / (a0 * a0 * a0)];
+    let list = |v: &[f64]| v.iter().map(|x| format!(" {x:e}")).collect::<String>();
+    Ok(format!(
+        "#polynomial coefficients for the DIRECT mapping function (ocam_model.ss in MATLAB). These are used by \
+         cam2world\n\n{}{}\n\n#polynomial coefficients for the inverse mapping function (ocam_model.invpol in \
+         MATLAB). These are used by world2cam\n\n{}{}\n\n#center: \"row\" and \"column\", starting from 0 (C \
+         convention)\n\n{:e} {:e}\n\n#affine parameters \"c\", \"d\", \"e\"\n\n{:e} {:e} {:e}\n\n#image size: \
+         \"height\" and \"width\"\n\n{} {}\n",
+        ss.len(),
+        list(&ss),
+        inv.coeffs.len(),
+        list(&inv.coeffs),
+        p[CY],
+        p[CX],
+        p[C],
+        p[D],
+        p[E],
+        cam.height,
+        cam.width
+    ))
+}
+
+/// Reads OCamCalib's `calib_results.txt` as a Scaramuzza camera (the inverse polynomial is ignored: rigcal
+/// projects with the direct one). The direct polynomial must have at most 5 coefficients, the linear one zero.
+pub fn read_ocamcalib(path: &Path) -> Result<Camera> {
+    let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+    parse_ocamcalib(&text).map_err(|reason| Error::Parse { path: path.to_path_buf(), reason })
+}
+
+/// Parses the text of `calib_results.txt`; the reason on failure.
+pub fn parse_ocamcalib(text: &str) -> std::result::Result<Camera, String> {
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let mut next = |what: &str| -> std::result::Result<(usize, Vec<f64>), String> {
+        let (i, l) = lines.next().ok_or_else(|| format!("missing the {what} line"))?;
+        let v = l
+            .split_whitespace()
+            .map(|t| t.parse::<f64>().map_err(|_| format!("line {}: '{t}' in the {what} is not a number", i + 1)))
+            .collect::<std::result::Result<Vec<_>, _>>()?;
+        Ok((i + 1, v))
+    };
+    let counted = |(line, v): (usize, Vec<f64>), what: &str| -> std::result::Result<Vec<f64>, String> {
+        let n = v.first().copied().unwrap_or(0.0);
+        if n < 1.0 || n.fract() != 0.0 || v.len() != n as usize + 1 {
+            return Err(format!("line {line}: the {what} should be a count followed by that many coefficients"));
+        }
+        Ok(v[1..].to_vec())
+    };
+    let ss = counted(next("direct polynomial")?, "direct polynomial")?;
+    counted(next("inverse polynomial")?, "inverse polynomial")?;
+    let (line, centre) = next("centre")?;
+    let (aline, affine) = next("affine parameters")?;
+    let (sline, size) = next("image size")?;
+    if centre.len() != 2 {
+        return Err(format!("line {line}: the centre should be two numbers (row, column)"));
+    }
+    if affine.len() != 3 {
+        return Err(format!("line {aline}: the affine parameters should be three numbers (c, d, e)"));
+    }
+    if size.len() != 2 || size.iter().any(|s| *s < 1.0 || s.fract() != 0.0 || *s > u32::MAX as f64) {
+        return Err(format!("line {sline}: the image size should be two positive integers (height, width)"));
+    }
+    if ss.len() > 5 || ss.len() < 1 || ss.get(1).is_some_and(|a1| *a1 != 0.0) {
+        return Err("the direct polynomial should have 1 to 5 coefficients with the linear one zero \
+                    (rigcal's scaramuzza model is a0 + a2 rho^2 + a3 rho^3 + a4 rho^4)"
+            .into());
+    }
+    let a = |i: usize| ss.get(i).copied().unwrap_or(0.0);
+    let a0 = -a(0);
+    let params = vec![
+        centre[1],
+        centre[0],
+        affine[0],
+        affine[1],
+        affine[2],
+        a0,
+        -a(2) * a0,
+        -a(3) * a0 * a0,
+        -a(4) * a0 * a0 * a0,
+    ];
+    Camera::new(kind(), params, size[1] as u32, size[0] as u32).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fish_1 lens as py-OCamCalib fits it, in rigcal's parameters.
+    const FISH: [f64; 9] = [543.99, 377.65, 1.0033, 0.0, 0.00015, 337.72, -0.4133, 0.1574, -0.1159];
+
+    fn at_angle(theta: f64) -> Vector3<f64> {
+        Vector3::new(theta.sin(), 0.0, theta.cos())
+    }
+
+    #[test]
+    fn projection_inverts_the_polynomial_to_the_last_bits() {
+        for i in 1..200 {
+            let theta = i as f64 / 200.0 * 1.7;
+            let px = Scaramuzza.project(&FISH, &at_angle(theta), None).unwrap();
+            let ray = Scaramuzza.unproject(&FISH, &px).unwrap();
+            assert!((ray.direction - at_angle(theta)).norm() < 1e-13, "{theta}");
+        }
+        // Stereographic: rho = 2 a0 tan(theta / 2).
+        let stereo = [320.0, 240.0, 1.0, 0.0, 0.0, 300.0, -0.25, 0.0, 0.0];
+        for theta in [0.1, 1.0, 2.0, 3.0] {
+            let px = Scaramuzza.project(&stereo, &at_angle(theta), None).unwrap();
+            assert!((px.x - 320.0 - 600.0 * (theta / 2.0).tan()).abs() < 1e-9 * px.x, "{theta}");
+        }
+        assert!(Scaramuzza.project(&stereo, &Vector3::new(0.0, 0.0, -1.0), None).is_none());
+        assert!(Scaramuzza.project(&stereo, &Vector3::zeros(), None).is_none());
+    }
+
+    #[test]
+    fn domain_ends_where_the_angle_stops_growing() {
+        // phi = 1 + 0.5 s^2: g = 1 - 0.5 s^2 folds at s = sqrt(2), angle atan2(sqrt 2, 2).
+        let p = [320.0, 240.0, 1.0, 0.0, 0.0, 200.0, 0.5, 0.0, 0.0];
+        let dom = compute_domain(ks(&p));
+        assert!((dom.s_max - 2f64.sqrt()).abs() < 1e-12, "{dom:?}");
+        assert!((dom.theta_max - 2f64.sqrt().atan2(2.0)).abs() < 1e-12);
+        assert!(Scaramuzza.project(&p, &at_angle(dom.theta_max - 1e-6), None).is_some());
+        assert!(Scaramuzza.project(&p, &at_angle(dom.theta_max + 1e-6), None).is_none());
+        assert!(Scaramuzza.unproject(&p, &Vector2::new(320.0 + 200.0 * 1.414, 240.0)).is_some());
+        assert!(Scaramuzza.unproject(&p, &Vector2::new(320.0 + 200.0 * 1.415, 240.0)).is_none());
+        // Within the domain the radius grows with the angle.
+        let mut last = -1.0;
+        for i in 0..100 {
+            let u = Scaramuzza.project(&p, &at_angle(dom.theta_max * i as f64 / 100.0), None).unwrap().x;
+            assert!(u > last);
+            last = u;
+        }
+        // A constant phi is the pinhole: up to 90 degrees.
+        assert_eq!(compute_domain([0.0; 3]).theta_max, FRAC_PI_2);
+        assert!(Scaramuzza.project(&[0.0, 0.0, 1.0, 0.0, 0.0, 100.0, 0.0, 0.0, 0.0], &at_angle(1.6), None).is_none());
+    }
+
+    #[test]
+    fn bad_parameters_are_refused_by_the_check() {
+        assert_eq!(Scaramuzza::check(&FISH), None);
+        let mut p = FISH;
+        p[A0] = -1.0;
+        assert_eq!(Scaramuzza::check(&p), Some((A0, "> 0")));
+        assert!(Scaramuzza.project(&p, &Vector3::z(), None).is_none());
+        let mut p = FISH;
+        p[C] = 0.0;
+        assert_eq!(Scaramuzza::check(&p).map(|c| c.0), Some(C));
+        // Folding at 1.41 a0 = 283 px, before the corner at 680 px: named by k2.
+        let folds = [543.99, 377.65, 1.0, 0.0, 0.0, 200.0, 0.5, 0.0, 0.0];
+        assert_eq!(Scaramuzza::check(&folds).map(|c| c.0), Some(K2));
+        let mut p = FISH;
+        p[K2 + 2] = 0.3;
+        assert_eq!(Scaramuzza::check(&p).map(|c| c.0), Some(K2 + 2));
+    }
+
+    #[test]
+    fn the_inverse_polynomial_meets_its_tolerance() {
+        let cam = Camera::new(kind(), FISH.to_vec(), 1032, 778).unwrap();
+        for tol in [0.1, 0.01, 0.001] {
+            let inv = inverse_polynomial(&cam, tol).unwrap();
+            assert!(inv.max_error_px <= tol);
+            // Checked independently, as OCamCalib's world2cam uses it, on angles between the fitted samples.
+            for i in 0..1000 {
+                let theta = (i as f64 + 0.37) / 1000.0 * inv.max_angle;
+                let t = theta - FRAC_PI_2;
+                let rho: f64 = inv.coeffs.iter().rev().fold(0.0, |acc, c| acc * t + c);
+                let px = Scaramuzza.project(
+                    &[0.0, 0.0, 1.0, 0.0, 0.0, FISH[A0], FISH[6], FISH[7], FISH[8]],
+                    &at_angle(theta),
+                    None,
+                );
+                assert!((rho - px.unwrap().x).abs() < 1.5 * tol, "{tol}: {theta}");
+            }
+            eprintln!("tolerance {tol}: degree {}, max error {:.2e}", inv.coeffs.len() - 1, inv.max_error_px);
+        }
+    }
+}
