@@ -250,24 +250,19 @@ pub const MODELS: &[ModelInfo] = &[
     },
     ModelInfo {
         name: "scaramuzza",
-        params: &["cx", "cy", "c", "d", "e", "a0", "k2", "k3", "k4"],
+        params: &["cx", "cy", "c", "e", "a0", "k2", "k3", "k4"],
         description:
-            "Scaramuzza / OCamCalib polynomial f(rho) = a0 (1 + k2 s^2 + k3 s^3 + k4 s^4), s = rho / a0, affine c d e",
+            "Scaramuzza / OCamCalib polynomial f(rho) = a0 (1 + k2 s^2 + k3 s^3 + k4 s^4), s = rho / a0, affine c e",
         model: &Scaramuzza,
         central: true,
         examples: &[
-            // The fish_1 lens as py-OCamCalib fits it (d set to 0: a pinhole start cannot express it) and a
-            // wide-angle lens.
+            // The fish_1 lens as py-OCamCalib fits it and a wide-angle lens.
             ModelExample {
-                params: &[543.99, 377.65, 1.0033, 0.0, 0.00015, 337.72, -0.4133, 0.1574, -0.1159],
+                params: &[543.99, 377.65, 1.0033, 0.00015, 337.72, -0.4133, 0.1574, -0.1159],
                 width: 1032,
                 height: 778,
             },
-            ModelExample {
-                params: &[322.1, 238.4, 0.998, 0.0, -0.0004, 250.0, -0.2, 0.02, -0.01],
-                width: 640,
-                height: 480,
-            },
+            ModelExample { params: &[322.1, 238.4, 0.998, -0.0004, 250.0, -0.2, 0.02, -0.01], width: 640, height: 480 },
         ],
         start: Scaramuzza::start,
         pinhole: Scaramuzza::pinhole,

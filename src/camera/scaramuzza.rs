@@ -6,14 +6,20 @@
 //! is of order one:
 //! ```text
 //! s = rho / a0,  phi(s) = 1 + k2 s^2 + k3 s^3 + k4 s^4,  f(rho) = a0 phi(rho / a0)
-//! unprojection:  (x, y) = A^-1 (u - cx, v - cy),  ray = (x, y, f(rho)) / |(x, y, f(rho))|
+//! unprojection:  y = (v - cy) / c,  x = u - cx - e y,  ray = (x, y, f(rho)) / |(x, y, f(rho))|
 //! projection:    s solves  r phi(s) = Z s  (r = sqrt(X^2 + Y^2)),  (x, y) = a0 s (X, Y) / r
-//!                u = cx + x + e y,  v = cy + d x + c y        (A = [1 e; d c] on (x, y))
+//!                u = cx + x + e y,  v = cy + c y               (A = [1 e; 0 c] on (x, y))
 //! ```
-//! Parameter order: `cx cy c d e a0 k2 k3 k4`. OCamCalib's polynomial `ss = [a0', 0, a2', a3', a4']` is
-//! `a0' = -a0`, `a2' = -k2 / a0`, `a3' = -k3 / a0^2`, `a4' = -k4 / a0^3` (so `f(rho) = a0 + a2 rho^2 + a3 rho^3 +
-//! a4 rho^4` with `a_i = -ss_i`); OCamCalib's `c d e` are rigcal's as they are, its centre `(xc, yc)` is
-//! `(row, column) = (cy, cx)`.
+//! Parameter order: `cx cy c e a0 k2 k3 k4`. In OCamCalib's terms `f(rho) = a0 + a2 rho^2 + a3 rho^3 + a4 rho^4`
+//! with `a2 = k2 / a0`, `a3 = k3 / a0^2`, `a4 = k4 / a0^3`, its `ss = -[a0, 0, a2, a3, a4]` (OCamCalib's `a1 = 0`),
+//! its centre `(xc, yc) = (row, column) = (cy, cx)`, its affine `c d e` = rigcal's `c`, `0`, `e`.
+//!
+//! OCamCalib's third affine parameter `d` is not a parameter here: OCamCalib's map `[c d; e 1]` (three numbers)
+//! and a rotation of the camera frame about the optical axis (the polynomial is symmetric about it) can trade
+//! against each other exactly, a one-parameter family of equal fits that a calibration cannot resolve (rigcal's
+//! solver reports `d e` undetermined). rigcal keeps the triangular part (an RQ decomposition, like a pinhole's
+//! `fx fy skew`); a file with `d != 0` is read as that triangular map with the frame rotated by `atan2(d, c)`
+//! about the axis (reported, [`OcamCalibFile::axis_rotation`]), and rigcal writes `d = 0`.
 //!
 //! Axis conventions: OCamCalib's camera frame has its first axis along the image rows (down), its second along the
 //! columns (right) and its third, their cross product, pointing backwards (its `ss0` is negative: the scene is at
@@ -21,7 +27,7 @@
 //! `(x, y, z) = (y_o, x_o, -z_o)` (a rotation: two axes swapped and one negated), which gives the formulas above.
 //! OCamCalib's `world2cam` takes `theta = atan(z_o / |(x_o, y_o)|)`, the angle from the axis minus 90 degrees.
 //!
-//! Valid domain: `a0 > 0`, `c > 0`, `c - d e > 0`, and `s` below the first positive root `s_max` of
+//! Valid domain: `a0 > 0`, `c > 0`, and `s` below the first positive root `s_max` of
 //! `phi(s) - s phi'(s) = 1 - k2 s^2 - 2 k3 s^3 - 3 k4 s^4`, where the angle from the axis `atan2(s, phi(s))`
 //! stops growing with `s` (without a root the angle grows to 180 degrees, or to 90 for a constant `phi`). Rays at
 //! a larger angle, and pixels beyond `rho = a0 s_max`, are invalid. The check hook refuses a polynomial that folds
@@ -36,9 +42,8 @@
 //! implicit function theorem. The inverse polynomial is still fitted, automatically and to a stated tolerance
 //! ([`inverse_polynomial`]), for OCamCalib's `calib_results.txt` ([`write_ocamcalib`], [`read_ocamcalib`]).
 //!
-//! Near the axis the model is the pinhole `fx = a0`, `fy = c a0`, skew `e a0`, `cx`, `cy` (and `d a0` from
-//! `X / Z` to `v`, which a pinhole start cannot express: the start sets `d = 0`). It starts from a pinhole with
-//! `a0 = fx`, `c = fy / fx`, `e = skew / fx`, `d = 0`, `k2 = -1/4`, `k3 = k4 = 0`: the stereographic projection
+//! Near the axis the model is the pinhole `fx = a0`, `fy = c a0`, skew `e a0`, `cx`, `cy`. It starts from a
+//! pinhole with `a0 = fx`, `c = fy / fx`, `e = skew / fx`, `k2 = -1/4`, `k3 = k4 = 0`: the stereographic projection
 //! `rho = 2 a0 tan(theta / 2)` (`f = a0 - rho^2 / (4 a0)`), which images every direction but straight back, so a
 //! fisheye's widest corners project from the start.
 //! Reference: D. Scaramuzza, A. Martinelli, R. Siegwart, "A Toolbox for Easily Calibrating Omnidirectional
@@ -61,11 +66,10 @@ pub struct Scaramuzza;
 const CX: usize = 0;
 const CY: usize = 1;
 const C: usize = 2;
-const D: usize = 3;
-const E: usize = 4;
-const A0: usize = 5;
+const E: usize = 3;
+const A0: usize = 4;
 /// Index of `k2`; `k3` and `k4` follow.
-const K2: usize = 6;
+const K2: usize = 5;
 
 /// `phi(s)` and `phi'(s)`.
 fn phi(k: [f64; 3], s: f64) -> (f64, f64) {
@@ -146,15 +150,15 @@ fn domain(k: [f64; 3]) -> Domain {
     d
 }
 
-/// The affine map's parameters are in range: `c > 0`, `c - d e > 0`, `a0 > 0`, finite.
+/// The parameters are in range: `c > 0`, `a0 > 0`, finite.
 fn affine_ok(p: &[f64]) -> bool {
-    p[C] > 0.0 && p[C] - p[D] * p[E] > 0.0 && p[A0] > 0.0 && p[..K2 + 3].iter().all(|v| v.is_finite())
+    p[C] > 0.0 && p[A0] > 0.0 && p[..K2 + 3].iter().all(|v| v.is_finite())
 }
 
 /// The scaled radius `s` of the ray at angle `theta` from the axis (`sin`, `cos` given), `None` beyond the domain.
 fn solve_s(k: [f64; 3], dom: Domain, sin_t: f64, cos_t: f64) -> Option<f64> {
     let theta = sin_t.atan2(cos_t);
-    if !(theta < dom.theta_max) {
+    if theta.is_nan() || theta >= dom.theta_max {
         return None;
     }
     // h(s) = sin phi(s) - cos s: positive below the root, negative above it (within the domain).
@@ -195,10 +199,10 @@ fn solve_s(k: [f64; 3], dom: Domain, sin_t: f64, cos_t: f64) -> Option<f64> {
 }
 
 impl Scaramuzza {
-    /// The start from a pinhole (registry row): `a0 = fx`, `c = fy / fx`, `e = skew / fx`, `d = 0`, the
+    /// The start from a pinhole (registry row): `a0 = fx`, `c = fy / fx`, `e = skew / fx`, the
     /// stereographic `k2 = -1/4`, `k3 = k4 = 0`.
     pub fn start(s: &PinholeStart) -> Option<Vec<f64>> {
-        (s.fx > 0.0 && s.fy > 0.0).then(|| vec![s.cx, s.cy, s.fy / s.fx, 0.0, s.skew / s.fx, s.fx, -0.25, 0.0, 0.0])
+        (s.fx > 0.0 && s.fy > 0.0).then(|| vec![s.cx, s.cy, s.fy / s.fx, s.skew / s.fx, s.fx, -0.25, 0.0, 0.0])
     }
 
     /// The pinhole near the axis (registry row): `fx = a0`, `fy = c a0`, `skew = e a0`, the centre.
@@ -206,15 +210,15 @@ impl Scaramuzza {
         PinholeStart { fx: p[A0], fy: p[C] * p[A0], cx: p[CX], cy: p[CY], skew: p[E] * p[A0] }
     }
 
-    /// The parameter check (registry row): `a0 > 0`, `c > 0` with `c - d e > 0`, and a polynomial whose angle
+    /// The parameter check (registry row): `a0 > 0`, `c > 0`, and a polynomial whose angle
     /// grows with the radius out to the image's top-left corner `(-0.5, -0.5)` (named by its highest non-zero
     /// coefficient).
     pub fn check(p: &[f64]) -> Option<(usize, &'static str)> {
         if p[A0].is_nan() || p[A0] <= 0.0 {
             return Some((A0, "> 0"));
         }
-        if p[C].is_nan() || p[C] <= 0.0 || p[C] - p[D] * p[E] <= 0.0 {
-            return Some((C, "> 0 (with c - d e > 0)"));
+        if p[C].is_nan() || p[C] <= 0.0 {
+            return Some((C, "> 0"));
         }
         let corner = offset(p, &Vector2::new(-0.5, -0.5))?;
         let s_corner = corner.norm() / p[A0];
@@ -234,12 +238,11 @@ impl Scaramuzza {
 
 /// `(x, y) = A^-1 (u - cx, v - cy)`; `None` for a singular affine map.
 fn offset(p: &[f64], pixel: &Vector2<f64>) -> Option<Vector2<f64>> {
-    let det = p[C] - p[D] * p[E];
-    if !(det > 0.0) {
+    if p[C].is_nan() || p[C] <= 0.0 {
         return None;
     }
-    let (du, dv) = (pixel.x - p[CX], pixel.y - p[CY]);
-    Some(Vector2::new((p[C] * du - p[E] * dv) / det, (dv - p[D] * du) / det))
+    let y = (pixel.y - p[CY]) / p[C];
+    Some(Vector2::new(pixel.x - p[CX] - p[E] * y, y))
 }
 
 impl CameraModel for Scaramuzza {
@@ -247,7 +250,7 @@ impl CameraModel for Scaramuzza {
         if !affine_ok(params) {
             return None;
         }
-        let (c, d, e, a0) = (params[C], params[D], params[E], params[A0]);
+        let (c, e, a0) = (params[C], params[E], params[A0]);
         let k = ks(params);
         let dom = domain(k);
         let (x, y, z) = (p.x, p.y, p.z);
@@ -257,7 +260,7 @@ impl CameraModel for Scaramuzza {
             return None;
         }
         let s = solve_s(k, dom, r / n, z / n)?;
-        let a = Matrix2::new(1.0, e, d, c);
+        let a = Matrix2::new(1.0, e, 0.0, c);
         if r == 0.0 {
             // On the axis (Z > 0): the centre; near it x = a0 X / Z, y = a0 Y / Z.
             if let Some(jac) = jac {
@@ -271,7 +274,7 @@ impl CameraModel for Scaramuzza {
         }
         let (ux, uy) = (x / r, y / r);
         let (ox, oy) = (a0 * s * ux, a0 * s * uy);
-        let px = Vector2::new(params[CX] + ox + e * oy, params[CY] + d * ox + c * oy);
+        let px = Vector2::new(params[CX] + ox + e * oy, params[CY] + c * oy);
         if let Some(jac) = jac {
             // F(s) = r phi(s) - Z s = 0: ds = -(dF) / F_s.
             let (f, df) = phi(k, s);
@@ -293,10 +296,9 @@ impl CameraModel for Scaramuzza {
             dp[(0, CX)] = 1.0;
             dp[(1, CY)] = 1.0;
             dp[(1, C)] = oy;
-            dp[(1, D)] = ox;
             dp[(0, E)] = oy;
             dp[(0, A0)] = (ox + e * oy) / a0;
-            dp[(1, A0)] = (d * ox + c * oy) / a0;
+            dp[(1, A0)] = c * oy / a0;
             let mut sj = s * s;
             for j in 0..3 {
                 let ds = -r * sj / fs;
@@ -315,7 +317,7 @@ impl CameraModel for Scaramuzza {
         let k = ks(params);
         let o = offset(params, pixel)?;
         let s = o.norm() / params[A0];
-        if !(s < domain(k).s_max) {
+        if s.is_nan() || s >= domain(k).s_max {
             return None;
         }
         let (f, _) = phi(k, s);
@@ -351,7 +353,7 @@ impl CameraModel for Scaramuzza {
         let a0 = params[A0];
         let ox = a0 * s * x / r;
         let oy = a0 * s * y / r;
-        Some([params[CX] + ox + params[E] * oy, params[CY] + params[D] * ox + params[C] * oy])
+        Some([params[CX] + ox + params[E] * oy, params[CY] + params[C] * oy])
     }
 }
 
@@ -421,7 +423,8 @@ fn kind() -> ModelKind {
 }
 
 /// Writes a Scaramuzza camera as OCamCalib's `calib_results.txt` (its C-convention text: direct polynomial,
-/// inverse polynomial fitted to `0.01` px, centre as row and column from 0, affine `c d e`, height and width).
+/// inverse polynomial fitted to `0.01` px, centre as row and column from 0, affine `c d e` with `d = 0`, height
+/// and width).
 pub fn write_ocamcalib(path: &Path, cam: &Camera) -> Result<()> {
     let text = ocamcalib_text(cam)?;
     std::fs::write(path, text).map_err(|source| Error::Io { path: path.to_path_buf(), source })
@@ -447,7 +450,7 @@ pub fn ocamcalib_text(cam: &Camera) -> Result<String> {
         p[CY],
         p[CX],
         p[C],
-        p[D],
+        0.0,
         p[E],
         cam.height,
         cam.width
@@ -456,13 +459,13 @@ pub fn ocamcalib_text(cam: &Camera) -> Result<String> {
 
 /// Reads OCamCalib's `calib_results.txt` as a Scaramuzza camera (the inverse polynomial is ignored: rigcal
 /// projects with the direct one). The direct polynomial must have at most 5 coefficients, the linear one zero.
-pub fn read_ocamcalib(path: &Path) -> Result<Camera> {
+pub fn read_ocamcalib(path: &Path) -> Result<OcamCalibFile> {
     let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
     parse_ocamcalib(&text).map_err(|reason| Error::Parse { path: path.to_path_buf(), reason })
 }
 
 /// Parses the text of `calib_results.txt`; the reason on failure.
-pub fn parse_ocamcalib(text: &str) -> std::result::Result<Camera, String> {
+pub fn parse_ocamcalib(text: &str) -> std::result::Result<OcamCalibFile, String> {
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
     let mut next = |what: &str| -> std::result::Result<(usize, Vec<f64>), String> {
         let (i, l) = lines.next().ok_or_else(|| format!("missing the {what} line"))?;
@@ -493,25 +496,41 @@ pub fn parse_ocamcalib(text: &str) -> std::result::Result<Camera, String> {
     if size.len() != 2 || size.iter().any(|s| *s < 1.0 || s.fract() != 0.0 || *s > u32::MAX as f64) {
         return Err(format!("line {sline}: the image size should be two positive integers (height, width)"));
     }
-    if ss.len() > 5 || ss.len() < 1 || ss.get(1).is_some_and(|a1| *a1 != 0.0) {
+    if ss.len() > 5 || ss.is_empty() || ss.get(1).is_some_and(|a1| *a1 != 0.0) {
         return Err("the direct polynomial should have 1 to 5 coefficients with the linear one zero \
                     (rigcal's scaramuzza model is a0 + a2 rho^2 + a3 rho^3 + a4 rho^4)"
             .into());
     }
     let a = |i: usize| ss.get(i).copied().unwrap_or(0.0);
+    // OCamCalib's affine map on rigcal's (x, y) is [1 e; d c] = t11 [1 e'; 0 c'] R(angle) (an RQ decomposition):
+    // the rotation is one of the camera frame about the axis, the scale t11 goes into a0 (k2..k4 are unchanged).
+    let (c, d, e) = (affine[0], affine[1], affine[2]);
+    let t22 = c.hypot(d);
+    if t22.is_nan() || t22 <= 0.0 {
+        return Err(format!("line {aline}: the affine parameters c = {c}, d = {d} are both zero"));
+    }
+    let (sin, cos) = (d / t22, c / t22);
+    let t11 = cos - e * sin;
+    let t12 = sin + e * cos;
+    if t11.is_nan() || t11 <= 0.0 {
+        return Err(format!("line {aline}: the affine map [c d; e 1] = [{c} {d}; {e} 1] is not orientable"));
+    }
     let a0 = -a(0);
-    let params = vec![
-        centre[1],
-        centre[0],
-        affine[0],
-        affine[1],
-        affine[2],
-        a0,
-        -a(2) * a0,
-        -a(3) * a0 * a0,
-        -a(4) * a0 * a0 * a0,
-    ];
-    Camera::new(kind(), params, size[1] as u32, size[0] as u32).map_err(|e| e.to_string())
+    let params =
+        vec![centre[1], centre[0], t22 / t11, t12 / t11, a0 * t11, -a(2) * a0, -a(3) * a0 * a0, -a(4) * a0 * a0 * a0];
+    let camera = Camera::new(kind(), params, size[1] as u32, size[0] as u32).map_err(|e| e.to_string())?;
+    Ok(OcamCalibFile { camera, axis_rotation: sin.atan2(cos) })
+}
+
+/// A `calib_results.txt` as rigcal reads it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OcamCalibFile {
+    /// The camera.
+    pub camera: Camera,
+    /// The angle (radians) of the rotation about the optical axis from OCamCalib's camera frame (axes mapped to
+    /// rigcal's) to the camera's: `ray = R_z(axis_rotation) (y_o, x_o, -z_o)`. Zero when OCamCalib's `d` is zero
+    /// (files rigcal writes); otherwise `atan2(d, c)`, which is how the `d` that rigcal does not keep is honoured.
+    pub axis_rotation: f64,
 }
 
 #[cfg(test)]
@@ -519,7 +538,7 @@ mod tests {
     use super::*;
 
     /// The fish_1 lens as py-OCamCalib fits it, in rigcal's parameters.
-    const FISH: [f64; 9] = [543.99, 377.65, 1.0033, 0.0, 0.00015, 337.72, -0.4133, 0.1574, -0.1159];
+    const FISH: [f64; 8] = [543.99, 377.65, 1.0033, 0.00015, 337.72, -0.4133, 0.1574, -0.1159];
 
     fn at_angle(theta: f64) -> Vector3<f64> {
         Vector3::new(theta.sin(), 0.0, theta.cos())
@@ -534,7 +553,7 @@ mod tests {
             assert!((ray.direction - at_angle(theta)).norm() < 1e-13, "{theta}");
         }
         // Stereographic: rho = 2 a0 tan(theta / 2).
-        let stereo = [320.0, 240.0, 1.0, 0.0, 0.0, 300.0, -0.25, 0.0, 0.0];
+        let stereo = [320.0, 240.0, 1.0, 0.0, 300.0, -0.25, 0.0, 0.0];
         for theta in [0.1, 1.0, 2.0, 3.0] {
             let px = Scaramuzza.project(&stereo, &at_angle(theta), None).unwrap();
             assert!((px.x - 320.0 - 600.0 * (theta / 2.0).tan()).abs() < 1e-9 * px.x, "{theta}");
@@ -546,7 +565,7 @@ mod tests {
     #[test]
     fn domain_ends_where_the_angle_stops_growing() {
         // phi = 1 + 0.5 s^2: g = 1 - 0.5 s^2 folds at s = sqrt(2), angle atan2(sqrt 2, 2).
-        let p = [320.0, 240.0, 1.0, 0.0, 0.0, 200.0, 0.5, 0.0, 0.0];
+        let p = [320.0, 240.0, 1.0, 0.0, 200.0, 0.5, 0.0, 0.0];
         let dom = compute_domain(ks(&p));
         assert!((dom.s_max - 2f64.sqrt()).abs() < 1e-12, "{dom:?}");
         assert!((dom.theta_max - 2f64.sqrt().atan2(2.0)).abs() < 1e-12);
@@ -563,7 +582,7 @@ mod tests {
         }
         // A constant phi is the pinhole: up to 90 degrees.
         assert_eq!(compute_domain([0.0; 3]).theta_max, FRAC_PI_2);
-        assert!(Scaramuzza.project(&[0.0, 0.0, 1.0, 0.0, 0.0, 100.0, 0.0, 0.0, 0.0], &at_angle(1.6), None).is_none());
+        assert!(Scaramuzza.project(&[0.0, 0.0, 1.0, 0.0, 100.0, 0.0, 0.0, 0.0], &at_angle(1.6), None).is_none());
     }
 
     #[test]
@@ -577,7 +596,7 @@ mod tests {
         p[C] = 0.0;
         assert_eq!(Scaramuzza::check(&p).map(|c| c.0), Some(C));
         // Folding at 1.41 a0 = 283 px, before the corner at 680 px: named by k2.
-        let folds = [543.99, 377.65, 1.0, 0.0, 0.0, 200.0, 0.5, 0.0, 0.0];
+        let folds = [543.99, 377.65, 1.0, 0.0, 200.0, 0.5, 0.0, 0.0];
         assert_eq!(Scaramuzza::check(&folds).map(|c| c.0), Some(K2));
         let mut p = FISH;
         p[K2 + 2] = 0.3;
@@ -596,7 +615,7 @@ mod tests {
                 let t = theta - FRAC_PI_2;
                 let rho: f64 = inv.coeffs.iter().rev().fold(0.0, |acc, c| acc * t + c);
                 let px = Scaramuzza.project(
-                    &[0.0, 0.0, 1.0, 0.0, 0.0, FISH[A0], FISH[6], FISH[7], FISH[8]],
+                    &[0.0, 0.0, 1.0, 0.0, FISH[A0], FISH[5], FISH[6], FISH[7]],
                     &at_angle(theta),
                     None,
                 );
