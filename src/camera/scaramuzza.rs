@@ -35,8 +35,9 @@
 //! highest non-zero coefficient.
 //!
 //! Projection: OCamCalib projects with a second polynomial, the inverse `rho(theta)` fitted to the first. Here the
-//! projection solves `r phi(s) = Z s` exactly instead (Newton's method safeguarded by bisection in the bracket
-//! `[0, s_max]`, 4 to 6 steps from the equidistant seed `s = theta`, to the last bit), because a fitted inverse
+//! projection solves `r phi(s) = Z s` exactly instead (Newton's method on `atan2(s, phi(s)) = theta`, nearly
+//! linear in `s`, safeguarded by bisection in the bracket `[0, s_max]`: 2 to 4 steps from the equidistant seed
+//! `s = theta` to 4 ulps, at most 5 in the tests), because a fitted inverse
 //! is only as good as its tolerance (0.01 px) while the model laws and the solver need projection and
 //! unprojection to agree to 1e-8 px and Jacobians consistent with the projection; the Jacobians follow from the
 //! implicit function theorem. The inverse polynomial is still fitted, automatically and to a stated tolerance
@@ -157,14 +158,21 @@ fn affine_ok(p: &[f64]) -> bool {
 
 /// The scaled radius `s` of the ray at angle `theta` from the axis (`sin`, `cos` given), `None` beyond the domain.
 fn solve_s(k: [f64; 3], dom: Domain, sin_t: f64, cos_t: f64) -> Option<f64> {
+    solve_s_steps(k, dom, sin_t, cos_t).1
+}
+
+/// [`solve_s`] and the number of Newton (or bisection) steps it took.
+fn solve_s_steps(k: [f64; 3], dom: Domain, sin_t: f64, cos_t: f64) -> (usize, Option<f64>) {
+    let mut it = 0;
     let theta = sin_t.atan2(cos_t);
     if theta.is_nan() || theta >= dom.theta_max {
-        return None;
+        return (it, None);
     }
-    // h(s) = sin phi(s) - cos s: positive below the root, negative above it (within the domain).
+    // h(s) = theta - atan2(s, phi(s)): positive below the root, negative above it (within the domain), and
+    // nearly linear in s for lenses near the equidistant one.
     let h = |s: f64| {
         let (f, df) = phi(k, s);
-        (sin_t * f - cos_t * s, sin_t * df - cos_t)
+        (theta - s.atan2(f), -(f - s * df) / (s * s + f * f))
     };
     let mut hi = dom.s_max;
     if hi.is_infinite() {
@@ -172,16 +180,17 @@ fn solve_s(k: [f64; 3], dom: Domain, sin_t: f64, cos_t: f64) -> Option<f64> {
         while h(hi).0 > 0.0 {
             hi *= 2.0;
             if hi > 1e12 {
-                return None;
+                return (it, None);
             }
         }
     }
     let mut lo = 0.0;
     let mut s = theta.clamp(lo, hi);
     for _ in 0..200 {
+        it += 1;
         let (v, dv) = h(s);
         if v == 0.0 {
-            return Some(s);
+            return (it, Some(s));
         }
         if v > 0.0 {
             lo = s
@@ -190,12 +199,12 @@ fn solve_s(k: [f64; 3], dom: Domain, sin_t: f64, cos_t: f64) -> Option<f64> {
         }
         let newton = s - v / dv;
         let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
-        if (next - s).abs() <= 1e-16 * s.abs().max(1e-300) || next == lo || next == hi {
-            return Some(next);
+        if (next - s).abs() <= 4.0 * f64::EPSILON * s.abs().max(1e-300) || next == lo || next == hi {
+            return (it, Some(next));
         }
         s = next;
     }
-    Some(s)
+    (it, Some(s))
 }
 
 impl Scaramuzza {
@@ -560,6 +569,21 @@ mod tests {
         }
         assert!(Scaramuzza.project(&stereo, &Vector3::new(0.0, 0.0, -1.0), None).is_none());
         assert!(Scaramuzza.project(&stereo, &Vector3::zeros(), None).is_none());
+    }
+
+    #[test]
+    fn projection_takes_few_newton_steps() {
+        for p in [FISH, [322.1, 238.4, 0.998, -0.0004, 250.0, -0.2, 0.02, -0.01]] {
+            let (k, dom) = (ks(&p), domain(ks(&p)));
+            let mut most = 0;
+            for i in 1..2000 {
+                let t = i as f64 / 2000.0 * dom.theta_max.min(1.7);
+                let (n, s) = solve_s_steps(k, dom, t.sin(), t.cos());
+                assert!(s.is_some());
+                most = most.max(n);
+            }
+            assert!(most <= 5, "{most}");
+        }
     }
 
     #[test]
