@@ -311,3 +311,42 @@ fn ocamcalib_fish_1_with_scaramuzza() {
         assert!((p[k] - r[k]).abs() < 0.02, "{p:?}");
     }
 }
+
+#[test]
+fn scaramuzza_cameras_go_through_the_calibration_file_and_bad_polynomials_are_refused_with_the_file_named() {
+    use rigcal::calibfile::{load, save, CalibrationFile, CameraEntry, Provenance, SCHEMA_VERSION};
+    let cam = fixture_camera();
+    let file = CalibrationFile {
+        rigcal_calibration: SCHEMA_VERSION,
+        cameras: vec![CameraEntry::new("fisheye", &cam, None, None)],
+        provenance: Provenance {
+            rigcal_version: "0.1.0".into(),
+            date: "2026-12-15T09:00:00Z".into(),
+            board: None,
+            views_used: 15,
+            views_total: 15,
+            rms_px: 0.39,
+        },
+        rectification: Vec::new(),
+        transforms: Vec::new(),
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fisheye.yaml");
+    save(&path, &file).unwrap();
+    let back = load(&path).unwrap();
+    assert_eq!(back, file);
+    assert_eq!(back.camera("fisheye").unwrap(), cam);
+    // A polynomial that folds inside the image (k2 = 1.5: before s = 1, 336 px, with the corner 663 px out), named by
+    // its highest non-zero coefficient; a negative a0.
+    let text = std::fs::read_to_string(&path).unwrap();
+    for (from, to, needle) in
+        [("k2: -0.41", "k2: 1.5", "parameter k4 = -0.115"), ("a0: 336.5", "a0: -336.5", "parameter a0 = -336.5")]
+    {
+        assert!(text.contains(from), "{text}");
+        let bad = dir.path().join("bad.yaml");
+        std::fs::write(&bad, text.replace(from, to)).unwrap();
+        let msg = load(&bad).unwrap_err().to_string();
+        eprintln!("{msg}");
+        assert!(msg.contains("bad.yaml") && msg.contains(needle), "{msg}");
+    }
+}

@@ -233,7 +233,7 @@ impl Scaramuzza {
         let s_corner = corner.norm() / p[A0];
         if domain(ks(p)).s_max <= s_corner {
             let last = (K2..K2 + 3).rev().find(|&i| p[i] != 0.0).unwrap_or(K2);
-            return Some((last, "a polynomial monotonic out to the image corner (0, 0)"));
+            return Some((last, "(the polynomial must stay monotonic out to the image corner (0, 0))"));
         }
         None
     }
