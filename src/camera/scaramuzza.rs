@@ -35,13 +35,13 @@
 //! highest non-zero coefficient.
 //!
 //! Projection: OCamCalib projects with a second polynomial, the inverse `rho(theta)` fitted to the first. Here the
-//! projection solves `r phi(s) = Z s` exactly instead (Newton's method on `atan2(s, phi(s)) = theta`, nearly
-//! linear in `s`, safeguarded by bisection in the bracket `[0, s_max]`: 2 to 4 steps from the equidistant seed
-//! `s = theta` to 4 ulps, at most 5 in the tests), because a fitted inverse
-//! is only as good as its tolerance (0.01 px) while the model laws and the solver need projection and
-//! unprojection to agree to 1e-8 px and Jacobians consistent with the projection; the Jacobians follow from the
-//! implicit function theorem. The inverse polynomial is still fitted, automatically and to a stated tolerance
-//! ([`inverse_polynomial`]), for OCamCalib's `calib_results.txt` ([`write_ocamcalib`], [`read_ocamcalib`]).
+//! projection solves `r phi(s) = Z s` exactly instead (Newton's method on `atan2(s, phi(s)) = theta`, nearly linear
+//! in `s`, safeguarded by bisection in the bracket `[0, s_max]`: 2 to 4 steps from the equidistant seed `s = theta`
+//! to 4 ulps, at most 5 in the tests), because a fitted inverse is only as good as its tolerance (0.01 px) while
+//! the model laws and the solver need projection and unprojection to agree to 1e-8 px and Jacobians consistent with
+//! the projection; the Jacobians follow from the implicit function theorem. The inverse polynomial is still fitted,
+//! automatically and to a stated tolerance ([`inverse_polynomial`]), for OCamCalib's `calib_results.txt`
+//! ([`write_ocamcalib`], [`read_ocamcalib`]).
 //!
 //! Near the axis the model is the pinhole `fx = a0`, `fy = c a0`, skew `e a0`, `cx`, `cy`. It starts from a
 //! pinhole with `a0 = fx`, `c = fy / fx`, `e = skew / fx`, `k2 = -1/4`, `k3 = k4 = 0`: the stereographic projection
@@ -233,7 +233,7 @@ impl Scaramuzza {
         let s_corner = corner.norm() / p[A0];
         if domain(ks(p)).s_max <= s_corner {
             let last = (K2..K2 + 3).rev().find(|&i| p[i] != 0.0).unwrap_or(K2);
-            return Some((last, "(the polynomial must stay monotonic out to the image corner (0, 0))"));
+            return Some((last, "(the polynomial must stay monotonic out to the image corner (-0.5, -0.5))"));
         }
         None
     }
