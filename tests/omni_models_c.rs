@@ -202,7 +202,13 @@ fn noise_free_renders_give_back_the_parameters() {
 type Fish1 = (Vec<(String, Calibration, usize)>, Vec<CalibView>);
 
 fn calibrate_fish_1(models: &[&str]) -> Option<Fish1> {
-    let dir = common::data_dir("ocamcalib-fisheye/fish_1")?;
+    calibrate_set("ocamcalib-fisheye/fish_1", 0.0325, models)
+}
+
+/// Detects the 8x6 board (squares of `square` metres) in every image of a real set and calibrates each model on
+/// the same views.
+fn calibrate_set(set: &str, square: f64, models: &[&str]) -> Option<Fish1> {
+    let dir = common::data_dir(set)?;
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .expect("read data dir")
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -210,16 +216,16 @@ fn calibrate_fish_1(models: &[&str]) -> Option<Fish1> {
         .collect();
     files.sort();
     let size: BoardSize = "8x6".parse().unwrap();
-    let board = Board::new(size, 0.0325).unwrap();
+    let board = Board::new(size, square).unwrap();
     let report = detect_files(&files, size, &DetectOptions::precise(), &|_| {}).expect("detect");
     let d = views_from_detections(&report, &board).expect("boards found");
     let mut out = Vec::new();
     for name in models {
         let kind = ModelKind::from_name(name).unwrap();
         let cal = calibrate(&d.views, &CalibOptions::new(kind, d.width, d.height))
-            .unwrap_or_else(|e| panic!("fish_1: {name}: {e}"));
+            .unwrap_or_else(|e| panic!("{set}: {name}: {e}"));
         eprintln!(
-            "fish_1: {name}: {}/{} views used, RMS {:.4} px, {} iterations, converged {}, params {:?}, warnings {:?}",
+            "{set}: {name}: {}/{} views used, RMS {:.4} px, {} iterations, converged {}, params {:?}, warnings {:?}",
             cal.views_used(),
             files.len(),
             cal.rms_px,
@@ -349,4 +355,19 @@ fn scaramuzza_cameras_go_through_the_calibration_file_and_bad_polynomials_are_re
         eprintln!("{msg}");
         assert!(msg.contains("bad.yaml") && msg.contains(needle), "{msg}");
     }
+}
+
+#[test]
+fn ros_fisheye_with_scaramuzza() {
+    let Some((cals, _)) = calibrate_set("ros-fisheye-8x6/mono", 0.039, &["kannala-brandt", "scaramuzza"]) else {
+        return;
+    };
+    for (name, cal, n) in &cals {
+        assert_eq!((*n, cal.views_used()), (24, 24), "{name}");
+        assert!(cal.solver.converged, "{name}");
+    }
+    let (kb, sc) = (cals[0].1.rms_px, cals[1].1.rms_px);
+    eprintln!("ros-fisheye: Kannala-Brandt RMS {kb:.4}, Scaramuzza RMS {sc:.4} px");
+    // Measured: Kannala-Brandt 0.4590, Scaramuzza 0.4594 px (7 iterations from the stereographic start).
+    assert!(sc <= 1.01 * kb, "{sc} vs Kannala-Brandt {kb}");
 }
