@@ -31,6 +31,8 @@ fn fixture_camera() -> Camera {
     Camera::new(scaramuzza(), FIXTURE_PARAMS.to_vec(), 1032, 778).unwrap()
 }
 
+/// The fixture was written by `write_ocamcalib` from `FIXTURE_PARAMS`; `RIGCAL_WRITE_FIXTURES=1` writes it again
+/// (only after a deliberate change of the format).
 #[test]
 fn the_ocamcalib_fixture_reads_and_writes_back_byte_for_byte() {
     let path = fixture_path();
