@@ -4,7 +4,7 @@
 //! Robot poses are matched to the views by frame name (CSV and YAML pose files) or by order (the 4x4 matrix
 //! file: line k is the k-th image in file-name order), [`super::robot_poses`]. Each view's board pose is fitted
 //! with the file's camera fixed (images, corners) or given (target poses). Then
-//! [`crate::calib::handeye::estimate`]: the closed forms, the certified start (with the `certified` feature),
+//! [`crate::calib::handeye::estimate()`]: the closed forms, the certified start (with the `certified` feature),
 //! maximum likelihood on the poses and, with corners, on the corners. The output file is the input calibration
 //! file (or, with target poses and no calibration file, a file of transforms only) with the transforms added or
 //! replaced: eye-in-hand `CAM_from_gripper` and `base_from_board`, eye-to-hand and known-mount `CAM_from_base`
