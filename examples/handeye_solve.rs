@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use rigcal::board::{Board, BoardSize};
 use rigcal::calib::handeye::poses::{refine_poses, PoseNoise};
 use rigcal::calib::handeye::{Method, Setup};
-use rigcal::calibfile::{CalibrationFile, CameraEntry, Provenance, SCHEMA_VERSION};
+use rigcal::calibfile::{CalibrationFile, CameraEntry, Provenance};
 use rigcal::camera::{Camera, ModelKind};
 use rigcal::pipeline::handeye::{run, HandEyePlan, HandEyeSource};
 use rigcal::transform::Transform;
@@ -73,20 +73,7 @@ fn camera_file(dir: &Path, tmp: &Path) -> PathBuf {
     let params: Vec<f64> = c["params"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     let cam =
         Camera::new(model, params, c["width"].as_u64().unwrap() as u32, c["height"].as_u64().unwrap() as u32).unwrap();
-    let file = CalibrationFile {
-        rigcal_calibration: SCHEMA_VERSION,
-        cameras: vec![CameraEntry::new("cam0", &cam, None, None)],
-        provenance: Provenance {
-            rigcal_version: env!("CARGO_PKG_VERSION").into(),
-            date: rigcal::calibfile::utc_now(),
-            board: None,
-            views_used: 0,
-            views_total: 0,
-            rms_px: 0.0,
-        },
-        rectification: Vec::new(),
-        transforms: Vec::new(),
-    };
+    let file = CalibrationFile::new(vec![CameraEntry::new("cam0", &cam, None, None)], Provenance::now(None, 0, 0, 0.0));
     let path = tmp.join("camera.yaml");
     file.save(&path).unwrap();
     path

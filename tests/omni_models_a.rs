@@ -81,39 +81,8 @@ fn mei_far_from_its_start_needs_more_iterations() {
     assert!(cal.rms_px < 1e-8 && cal.solver.converged);
 }
 
-/// Detects the 8x6 board in every image of a real set and calibrates each model on the same views.
 fn calibrate_real(set: &str, square: f64, models: &[&str]) -> Option<Vec<(String, Calibration, usize)>> {
-    use rigcal::board::BoardSize;
-    use rigcal::calib::views_from_detections;
-    use rigcal::detect::{detect_files, DetectOptions};
-    let dir = common::data_dir(set)?;
-    let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(&dir)
-        .expect("read data dir")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| rigcal::imageio::has_image_extension(p))
-        .collect();
-    files.sort();
-    let size: BoardSize = "8x6".parse().unwrap();
-    let board = Board::new(size, square).unwrap();
-    let report = detect_files(&files, size, &DetectOptions::precise(), &|_| {}).expect("detect");
-    let d = views_from_detections(&report, &board).expect("boards found");
-    let mut out = Vec::new();
-    for name in models {
-        let cal = calibrate(&d.views, &CalibOptions::new(model(name), d.width, d.height))
-            .unwrap_or_else(|e| panic!("{set}: {name}: {e}"));
-        eprintln!(
-            "{set}: {name}: {}/{} views used, RMS {:.4} px, {} iterations, converged {}, params {:?}, warnings {:?}",
-            cal.views_used(),
-            files.len(),
-            cal.rms_px,
-            cal.solver.iterations,
-            cal.solver.converged,
-            cal.camera.params,
-            cal.warnings
-        );
-        out.push((name.to_string(), cal, files.len()));
-    }
-    Some(out)
+    common::calibrate_models(set, square, models).map(|(cals, _)| cals)
 }
 
 #[test]

@@ -3,12 +3,9 @@
 
 mod common;
 
-use std::path::PathBuf;
-
-use rigcal::board::{Board, BoardSize};
-use rigcal::calib::{calibrate, views_from_detections, CalibOptions, CalibView, Calibration};
+use rigcal::board::Board;
+use rigcal::calib::{calibrate, CalibOptions, CalibView, Calibration};
 use rigcal::camera::{Camera, ModelKind};
-use rigcal::detect::{detect_files, DetectOptions};
 use rigcal::synth::{generate_poses, project_corners};
 
 /// Renders the corners of `views` generated board poses through `camera` (exact, noise-free), calibrates with the
@@ -68,18 +65,7 @@ fn equiangular_noise_free_renders_give_back_the_parameters() {
 
 /// Detects the board in every image of a data set (precise preset) and returns its views.
 fn detected_views(set: &str, board: &str, square: f64) -> Option<(Vec<CalibView>, u32, u32)> {
-    let dir = common::data_dir(set)?;
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .expect("read data dir")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| rigcal::imageio::has_image_extension(p))
-        .collect();
-    files.sort();
-    let size: BoardSize = board.parse().unwrap();
-    let b = Board::new(size, square).unwrap();
-    let report = detect_files(&files, size, &DetectOptions::precise(), &|_| {}).expect("detect");
-    let d = views_from_detections(&report, &b).expect("boards found");
-    Some((d.views, d.width, d.height))
+    common::detected_views(set, board, square).map(|(v, w, h, _)| (v, w, h))
 }
 
 /// Calibrates the views with the named model from the closed form.

@@ -7,13 +7,12 @@ mod common;
 use std::path::PathBuf;
 
 use nalgebra::{Vector2, Vector3};
-use rigcal::board::{Board, BoardSize};
-use rigcal::calib::{calibrate, views_from_detections, CalibOptions, CalibView, Calibration, FixedParam};
+use rigcal::board::Board;
+use rigcal::calib::{calibrate, CalibOptions, CalibView, Calibration, FixedParam};
 use rigcal::camera::scaramuzza::{
     inverse_polynomial, ocamcalib_text, parse_ocamcalib, read_ocamcalib, write_ocamcalib,
 };
 use rigcal::camera::{Camera, ModelKind};
-use rigcal::detect::{detect_files, DetectOptions};
 use rigcal::synth::{generate_poses, project_corners};
 
 fn scaramuzza() -> ModelKind {
@@ -199,46 +198,14 @@ fn noise_free_renders_give_back_the_parameters() {
     assert!(cal.rms_px < 1e-6 && cal.solver.converged);
 }
 
-/// Detects the 8x6 board in every fish_1 image and calibrates each model on the same views.
-/// Each model's name, calibration and the number of images; and the detected views.
-type Fish1 = (Vec<(String, Calibration, usize)>, Vec<CalibView>);
+type Fish1 = common::ModelCalibrations;
 
 fn calibrate_fish_1(models: &[&str]) -> Option<Fish1> {
     calibrate_set("ocamcalib-fisheye/fish_1", 0.0325, models)
 }
 
-/// Detects the 8x6 board (squares of `square` metres) in every image of a real set and calibrates each model on
-/// the same views.
 fn calibrate_set(set: &str, square: f64, models: &[&str]) -> Option<Fish1> {
-    let dir = common::data_dir(set)?;
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .expect("read data dir")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| rigcal::imageio::has_image_extension(p))
-        .collect();
-    files.sort();
-    let size: BoardSize = "8x6".parse().unwrap();
-    let board = Board::new(size, square).unwrap();
-    let report = detect_files(&files, size, &DetectOptions::precise(), &|_| {}).expect("detect");
-    let d = views_from_detections(&report, &board).expect("boards found");
-    let mut out = Vec::new();
-    for name in models {
-        let kind = ModelKind::from_name(name).unwrap();
-        let cal = calibrate(&d.views, &CalibOptions::new(kind, d.width, d.height))
-            .unwrap_or_else(|e| panic!("{set}: {name}: {e}"));
-        eprintln!(
-            "{set}: {name}: {}/{} views used, RMS {:.4} px, {} iterations, converged {}, params {:?}, warnings {:?}",
-            cal.views_used(),
-            files.len(),
-            cal.rms_px,
-            cal.solver.iterations,
-            cal.solver.converged,
-            cal.camera.params,
-            cal.warnings
-        );
-        out.push((name.to_string(), cal, files.len()));
-    }
-    Some((out, d.views))
+    common::calibrate_models(set, square, models)
 }
 
 /// py-OCamCalib's fit of fish_1 (`reference/*.json`: taylor_coefficient, distortion_center as (column, row),

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use common::{assert_no_panic, rigcal, text};
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
-use rigcal::calibfile::{CalibrationFile, CameraEntry, Provenance, TransformEntry, SCHEMA_VERSION};
+use rigcal::calibfile::{CalibrationFile, CameraEntry, Provenance, TransformEntry};
 use rigcal::synth::handeye::{generate, generate_with_corners, HandEyeCornerConfig, HandEyeSynthConfig, SynthSetup};
 use rigcal::transform::{rotation_log, Transform};
 
@@ -191,20 +191,10 @@ fn a_known_mount_gives_the_camera_in_the_base_and_checks_the_mount() {
     assert!(m["rotation_deg"].as_f64().unwrap() < 0.5 && m["translation_mm"].as_f64().unwrap() < 5.0, "{m}");
     // The mount from the calibration file's frames (seed 002's joint6_from_board), no --mount.
     let calib = f.robot.with_file_name("cam.yaml");
-    let mut file = CalibrationFile {
-        rigcal_calibration: SCHEMA_VERSION,
-        cameras: vec![CameraEntry::new("cam0", &rigcal::synth::handeye::default_camera(), None, None)],
-        provenance: Provenance {
-            rigcal_version: "test".into(),
-            date: "2026-12-15T00:00:00Z".into(),
-            board: None,
-            views_used: 0,
-            views_total: 0,
-            rms_px: 0.0,
-        },
-        rectification: Vec::new(),
-        transforms: Vec::new(),
-    };
+    let mut file = CalibrationFile::new(
+        vec![CameraEntry::new("cam0", &rigcal::synth::handeye::default_camera(), None, None)],
+        Provenance::now(None, 0, 0, 0.0),
+    );
     file.transforms.push(TransformEntry::new("joint6", "board", &set.z.to_isometry(), None));
     file.save(&calib).unwrap();
     let o = run_poses(&f, "known-mount", &["--calib", calib.to_str().unwrap()]);
@@ -244,22 +234,9 @@ fn corners_are_used_through_the_chain() {
     let robot = dir.path().join("robot.csv");
     pose_csv(&robot, &cs.set.base_from_gripper);
     let calib = dir.path().join("cam.yaml");
-    CalibrationFile {
-        rigcal_calibration: SCHEMA_VERSION,
-        cameras: vec![CameraEntry::new("cam0", &cs.camera, None, None)],
-        provenance: Provenance {
-            rigcal_version: "test".into(),
-            date: "2026-12-15T00:00:00Z".into(),
-            board: None,
-            views_used: 0,
-            views_total: 0,
-            rms_px: 0.0,
-        },
-        rectification: Vec::new(),
-        transforms: Vec::new(),
-    }
-    .save(&calib)
-    .unwrap();
+    CalibrationFile::new(vec![CameraEntry::new("cam0", &cs.camera, None, None)], Provenance::now(None, 0, 0, 0.0))
+        .save(&calib)
+        .unwrap();
     let (out, json) = (dir.path().join("out.yaml"), dir.path().join("he.json"));
     let board = format!("{}x{}", cs.board.cols, cs.board.rows);
     let square = cs.board.square.to_string();

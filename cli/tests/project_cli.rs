@@ -9,7 +9,7 @@ use std::process::{Command, Stdio};
 
 use common::{rigcal, text};
 use nalgebra::Vector3;
-use rigcal::calibfile::{CalibrationFile, CameraEntry, Provenance, SCHEMA_VERSION};
+use rigcal::calibfile::{CalibrationFile, CameraEntry, Provenance};
 use rigcal::camera::{Camera, ModelKind};
 
 /// Models whose registry examples go into the test file, one camera each, named after the model.
@@ -25,20 +25,7 @@ fn camera_file(dir: &Path) -> PathBuf {
             CameraEntry::new(name, &Camera::new(kind, e.params.to_vec(), e.width, e.height).unwrap(), None, None)
         })
         .collect();
-    let file = CalibrationFile {
-        rigcal_calibration: SCHEMA_VERSION,
-        cameras,
-        provenance: Provenance {
-            rigcal_version: "test".into(),
-            date: "2026-12-15T00:00:00Z".into(),
-            board: None,
-            views_used: 0,
-            views_total: 0,
-            rms_px: 0.0,
-        },
-        rectification: Vec::new(),
-        transforms: Vec::new(),
-    };
+    let file = CalibrationFile::new(cameras, Provenance::now(None, 0, 0, 0.0));
     let path = dir.join("cams.yaml");
     file.save(&path).unwrap();
     path

@@ -288,7 +288,32 @@ impl ProvenanceBoard {
     }
 }
 
+impl Provenance {
+    /// Provenance stamped now by this version of rigcal.
+    pub fn now(board: Option<&Board>, views_used: usize, views_total: usize, rms_px: f64) -> Self {
+        Provenance {
+            rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
+            date: utc_now(),
+            board: board.map(ProvenanceBoard::from_board),
+            views_used,
+            views_total,
+            rms_px,
+        }
+    }
+}
+
 impl CalibrationFile {
+    /// A file of these cameras (camera 0 first), without rectifications or transforms, of this schema version.
+    pub fn new(cameras: Vec<CameraEntry>, provenance: Provenance) -> Self {
+        CalibrationFile {
+            rigcal_calibration: SCHEMA_VERSION,
+            cameras,
+            provenance,
+            rectification: Vec::new(),
+            transforms: Vec::new(),
+        }
+    }
+
     /// Reads and checks a calibration file (errors name the file).
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();

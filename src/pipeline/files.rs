@@ -3,31 +3,20 @@
 use crate::board::Board;
 use crate::calib::rig::RigCalibration;
 use crate::calib::Calibration;
-use crate::calibfile::{utc_now, CalibrationFile, CameraEntry, Provenance, ProvenanceBoard, RectificationEntry};
+use crate::calibfile::{CalibrationFile, CameraEntry, Provenance, RectificationEntry};
 use crate::rectify::StereoRectification;
 
-/// Provenance stamped now by this version of rigcal.
 fn provenance(board: Option<&Board>, views_used: usize, views_total: usize, rms_px: f64) -> Provenance {
-    Provenance {
-        rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
-        date: utc_now(),
-        board: board.map(ProvenanceBoard::from_board),
-        views_used,
-        views_total,
-        rms_px,
-    }
+    Provenance::now(board, views_used, views_total, rms_px)
 }
 
 /// The file of a mono calibration: one camera named `name`, with standard deviations and provenance;
 /// `views_without_board` images that gave no view count among the views given.
 pub fn mono_file(cal: &Calibration, name: &str, board: Option<&Board>, views_without_board: usize) -> CalibrationFile {
-    CalibrationFile {
-        rigcal_calibration: crate::calibfile::SCHEMA_VERSION,
-        cameras: vec![CameraEntry::new(name, &cal.camera, Some(&cal.std), None)],
-        provenance: provenance(board, cal.views_used(), cal.views.len() + views_without_board, cal.rms_px),
-        rectification: Vec::new(),
-        transforms: Vec::new(),
-    }
+    CalibrationFile::new(
+        vec![CameraEntry::new(name, &cal.camera, Some(&cal.std), None)],
+        provenance(board, cal.views_used(), cal.views.len() + views_without_board, cal.rms_px),
+    )
 }
 
 /// The file of a rig calibration: every camera with its standard deviations and `cam_from_rig`, the pairs'

@@ -20,7 +20,7 @@ use crate::board::Board;
 use crate::calib::handeye::estimate::{CertificateSummary, CERTIFIED_AVAILABLE};
 use crate::calib::handeye::{estimate, EstimateInput, HandEyeView, Method, Setup};
 use crate::calib::{calibrate, observation, views_from_detections, CalibOptions, CalibView, FixedParam};
-use crate::calibfile::{CalibrationFile, Provenance, TransformEntry, TransformStd, SCHEMA_VERSION};
+use crate::calibfile::{CalibrationFile, Provenance, TransformEntry, TransformStd};
 use crate::camera::Camera;
 use crate::detect::{detect_files, DetectOptions};
 use crate::error::{Error, Result};
@@ -403,20 +403,7 @@ fn load_mount(source: &MountSource, file: Option<&CalibrationFile>, calib: Optio
 }
 
 fn transforms_only_file(views: usize) -> CalibrationFile {
-    CalibrationFile {
-        rigcal_calibration: SCHEMA_VERSION,
-        cameras: Vec::new(),
-        provenance: Provenance {
-            rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
-            date: crate::calibfile::utc_now(),
-            board: None,
-            views_used: views,
-            views_total: views,
-            rms_px: f64::NAN,
-        },
-        rectification: Vec::new(),
-        transforms: Vec::new(),
-    }
+    CalibrationFile::new(Vec::new(), Provenance::now(None, views, views, f64::NAN))
 }
 
 /// Runs a hand-eye calibration (see the module documentation).

@@ -45,3 +45,49 @@ pub fn opencv_stereo_rig_inputs() -> Option<Vec<rigcal::calib::rig::RigCameraInp
     }
     Some(inputs.cameras)
 }
+
+/// The views of a real data set: the board (`COLSxROWS`, squares of `square` metres) detected with the precise
+/// preset in every image of the set's folder (sorted), with the image size and the number of images. `None`
+/// (with a notice) when the data is absent.
+pub fn detected_views(set: &str, board: &str, square: f64) -> Option<(Vec<rigcal::calib::CalibView>, u32, u32, usize)> {
+    use rigcal::detect::{detect_files, DetectOptions};
+    let dir = data_dir(set)?;
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("read data dir")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| rigcal::imageio::has_image_extension(p))
+        .collect();
+    files.sort();
+    let size: rigcal::board::BoardSize = board.parse().unwrap();
+    let b = rigcal::board::Board::new(size, square).unwrap();
+    let report = detect_files(&files, size, &DetectOptions::precise(), &|_| {}).expect("detect");
+    let d = rigcal::calib::views_from_detections(&report, &b).expect("boards found");
+    Some((d.views, d.width, d.height, files.len()))
+}
+
+/// Each model calibrated from the closed form on the same detected views of an 8x6 real set ([`detected_views`]),
+/// printed: (name, calibration, number of images) per model, and the views.
+pub type ModelCalibrations = (Vec<(String, rigcal::calib::Calibration, usize)>, Vec<rigcal::calib::CalibView>);
+
+/// See [`ModelCalibrations`].
+pub fn calibrate_models(set: &str, square: f64, models: &[&str]) -> Option<ModelCalibrations> {
+    use rigcal::calib::{calibrate, CalibOptions};
+    let (views, width, height, images) = detected_views(set, "8x6", square)?;
+    let mut out = Vec::new();
+    for name in models {
+        let kind = rigcal::camera::ModelKind::from_name(name).unwrap();
+        let cal =
+            calibrate(&views, &CalibOptions::new(kind, width, height)).unwrap_or_else(|e| panic!("{set}: {name}: {e}"));
+        eprintln!(
+            "{set}: {name}: {}/{images} views used, RMS {:.4} px, {} iterations, converged {}, params {:?}, warnings {:?}",
+            cal.views_used(),
+            cal.rms_px,
+            cal.solver.iterations,
+            cal.solver.converged,
+            cal.camera.params,
+            cal.warnings
+        );
+        out.push((name.to_string(), cal, images));
+    }
+    Some((out, views))
+}
