@@ -240,7 +240,7 @@ fn corners_are_used_through_the_chain() {
     let (out, json) = (dir.path().join("out.yaml"), dir.path().join("he.json"));
     let board = format!("{}x{}", cs.board.cols, cs.board.rows);
     let square = cs.board.square.to_string();
-    let o = rigcal(&[
+    let mut args: Vec<String> = [
         "handeye",
         "--setup",
         "eye-in-hand",
@@ -258,7 +258,11 @@ fn corners_are_used_through_the_chain() {
         out.to_str().unwrap(),
         "--report",
         json.to_str().unwrap(),
-    ]);
+    ]
+    .into_iter()
+    .map(String::from)
+    .collect();
+    let o = rigcal(&args.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(o.status.success(), "{}", text(&o));
     let r = report(&json);
     assert_eq!(r["input"], "corners");
@@ -272,30 +276,7 @@ fn corners_are_used_through_the_chain() {
     assert!(dr.to_degrees() < 0.05 && dt < 0.5e-3, "{} deg {dt} m", dr.to_degrees());
     file.camera("cam0").unwrap();
     // With a robot-pose noise model (these robot poses are exact: a small one changes little).
-    let mut args: Vec<String> = vec![
-        "handeye",
-        "--setup",
-        "eye-in-hand",
-        "--robot-poses",
-        robot.to_str().unwrap(),
-        "--corners",
-        corners.to_str().unwrap(),
-        "--calib",
-        calib.to_str().unwrap(),
-        "--board",
-        &board,
-        "--square",
-        &square,
-        "-o",
-        out.to_str().unwrap(),
-        "--report",
-        json.to_str().unwrap(),
-        "--robot-noise",
-        "0.005,0.05",
-    ]
-    .into_iter()
-    .map(String::from)
-    .collect();
+    args.extend(["--robot-noise".to_string(), "0.005,0.05".to_string()]);
     let o = rigcal(&args.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(o.status.success(), "{}", text(&o));
     let r = report(&json);
