@@ -96,6 +96,11 @@ fn kuka_2_eye_in_hand_file_and_report() {
     // The gripper moves in the base from image to image: no fixed chain joins them, and the file says so.
     let err = file.transform("base", &name).unwrap_err();
     assert!(err.to_string().contains("no chain of transforms gives base_from_"), "{err}");
+    // The same poses read the other way round: both warnings say so (the inverted fit is hundreds of times better).
+    let o = handeye(&set, &poses, &cam, &out, &["--invert-poses"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert!(t.contains("better inverted") && t.contains("free board poses"), "{t}");
 }
 
 #[test]
