@@ -56,6 +56,17 @@ pub fn nearest_rotation(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
     Some(u * d * vt)
 }
 
+/// The chordal mean of transforms: the rotation nearest (Frobenius) to the sum of the rotations, and the mean
+/// translation; `None` for no transforms.
+pub fn chordal_mean(each: &[Transform]) -> Option<Transform> {
+    if each.is_empty() {
+        return None;
+    }
+    let rot = nearest_rotation(&each.iter().fold(Matrix3::zeros(), |acc, e| acc + e.rot))?;
+    let t = each.iter().fold(Vector3::zeros(), |acc, e| acc + e.t) / each.len() as f64;
+    Some(Transform::new(rot, t))
+}
+
 /// A rotation from an axis-angle vector (axis times angle in radians).
 pub fn rotation_from_axis_angle(w: &Vector3<f64>) -> UnitQuaternion<f64> {
     UnitQuaternion::from_scaled_axis(*w)

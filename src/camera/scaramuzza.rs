@@ -426,17 +426,15 @@ pub fn inverse_polynomial(cam: &Camera, tolerance_px: f64) -> Result<InversePoly
     Err(Error::InvalidArgument(format!("inverse polynomial: no degree up to 24 fits to {tolerance_px} px")))
 }
 
-/// The model of this file's registry row.
-fn kind() -> ModelKind {
-    ModelKind::from_name("scaramuzza").expect("the scaramuzza row is in the registry")
-}
+/// The model of this file's registry row (resolved at compile time, like the registry's named constants).
+const KIND: ModelKind = ModelKind::named("scaramuzza");
 
 /// Writes a Scaramuzza camera as OCamCalib's `calib_results.txt` (its C-convention text: direct polynomial,
 /// inverse polynomial fitted to `0.01` px, centre as row and column from 0, affine `c d e` with `d = 0`, height
 /// and width).
 pub fn write_ocamcalib(path: &Path, cam: &Camera) -> Result<()> {
     let text = ocamcalib_text(cam)?;
-    std::fs::write(path, text).map_err(|source| Error::Io { path: path.to_path_buf(), source })
+    crate::fsutil::write_atomic(path, text.as_bytes())
 }
 
 /// The text of [`write_ocamcalib`].
@@ -527,7 +525,7 @@ pub fn parse_ocamcalib(text: &str) -> std::result::Result<OcamCalibFile, String>
     let a0 = -a(0);
     let params =
         vec![centre[1], centre[0], t22 / t11, t12 / t11, a0 * t11, -a(2) * a0, -a(3) * a0 * a0, -a(4) * a0 * a0 * a0];
-    let camera = Camera::new(kind(), params, size[1] as u32, size[0] as u32).map_err(|e| e.to_string())?;
+    let camera = Camera::new(KIND, params, size[1] as u32, size[0] as u32).map_err(|e| e.to_string())?;
     Ok(OcamCalibFile { camera, axis_rotation: sin.atan2(cos) })
 }
 
@@ -629,7 +627,7 @@ mod tests {
 
     #[test]
     fn the_inverse_polynomial_meets_its_tolerance() {
-        let cam = Camera::new(kind(), FISH.to_vec(), 1032, 778).unwrap();
+        let cam = Camera::new(KIND, FISH.to_vec(), 1032, 778).unwrap();
         for tol in [0.1, 0.01, 0.001] {
             let inv = inverse_polynomial(&cam, tol).unwrap();
             assert!(inv.max_error_px <= tol);

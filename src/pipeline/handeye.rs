@@ -481,7 +481,7 @@ pub fn run(plan: &HandEyePlan) -> Result<HandEyeOutcome> {
     let out_camera = est.corner_fit.as_ref().map(|f| f.camera.clone()).or_else(|| camera.as_ref().map(|c| c.1.clone()));
     let mut warnings = est.warnings.clone();
     // Residuals through the chain, per view.
-    let worst = crate::calib::handeye::estimate::worst_view_indices(&est.pose_fit.residuals);
+    let worst = &est.worst_views;
     let mut all = Vec::new();
     let mut report_views = Vec::new();
     let mut used_pos = 0;

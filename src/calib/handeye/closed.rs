@@ -28,7 +28,7 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Quaternion, UnitQuaternion, Vector3, Vector4};
 
 use crate::error::{Error, Result};
-use crate::transform::{nearest_rotation, rotation_log, Transform};
+use crate::transform::{chordal_mean, nearest_rotation, rotation_log, Transform};
 
 /// A motion between two views whose rotation is below this (radians) carries no rotation axis.
 pub const MIN_MOTION_RAD: f64 = 0.02;
@@ -416,12 +416,7 @@ fn shah(motions: &[Transform], cam_from_board: &[Transform]) -> Result<(Transfor
 /// `Z` from `X` and the views: the mean of `M_i X C_i` (chordal mean of the rotations).
 pub fn mean_z(motions: &[Transform], cam_from_board: &[Transform], x: &Transform) -> Option<Transform> {
     let each: Vec<Transform> = motions.iter().zip(cam_from_board).map(|(g, c)| g.compose(x).compose(c)).collect();
-    if each.is_empty() {
-        return None;
-    }
-    let rot = nearest_rotation(&each.iter().fold(Matrix3::zeros(), |acc, z| acc + z.rot))?;
-    let t = each.iter().fold(Vector3::zeros(), |acc, z| acc + z.t) / each.len() as f64;
-    Some(Transform::new(rot, t))
+    chordal_mean(&each)
 }
 
 /// `(X, Z)` by a closed form from the motions `M_i` and the camera's `C_i = cam_from_board_i` (`M_i X C_i = Z`).
@@ -431,18 +426,38 @@ pub fn solve(
     cam_from_board: &[Transform],
 ) -> Result<(Transform, Transform)> {
     let pairs = motion_pairs(motions, cam_from_board)?;
+    solve_with_pairs(method, motions, cam_from_board, &pairs)
+}
+
+/// One method's `(X, Z)`, or why it failed.
+pub type Solved = Result<(Transform, Transform)>;
+
+/// Every closed form ([`ClosedForm::ALL`] order) on the same motions, the pairs checked and formed once: the
+/// motion checks ([`motion_pairs`]) fail them all alike, so their error is the whole result's; a method can still
+/// fail alone.
+pub fn solve_all(motions: &[Transform], cam_from_board: &[Transform]) -> Result<Vec<(ClosedForm, Solved)>> {
+    let pairs = motion_pairs(motions, cam_from_board)?;
+    Ok(ClosedForm::ALL.iter().map(|&m| (m, solve_with_pairs(m, motions, cam_from_board, &pairs))).collect())
+}
+
+fn solve_with_pairs(
+    method: ClosedForm,
+    motions: &[Transform],
+    cam_from_board: &[Transform],
+    pairs: &[MotionPair],
+) -> Result<(Transform, Transform)> {
     if method == ClosedForm::Shah {
         return shah(motions, cam_from_board);
     }
     let x = match method {
-        ClosedForm::Daniilidis => daniilidis(&pairs)?,
+        ClosedForm::Daniilidis => daniilidis(pairs)?,
         _ => {
             let rot = match method {
-                ClosedForm::Tsai => tsai(&pairs)?,
-                ClosedForm::Andreff => andreff(&pairs)?,
-                _ => park(&pairs)?,
+                ClosedForm::Tsai => tsai(pairs)?,
+                ClosedForm::Andreff => andreff(pairs)?,
+                _ => park(pairs)?,
             };
-            Transform::new(rot, pair_translation(&pairs, &rot)?)
+            Transform::new(rot, pair_translation(pairs, &rot)?)
         }
     };
     let z =

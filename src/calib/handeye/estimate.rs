@@ -13,8 +13,7 @@ use super::poses::{self, PoseFit, PoseNoise};
 use super::{refine_with, HandEye, HandEyeView, RefineOptions, Setup};
 use crate::camera::Camera;
 use crate::error::{Error, Result};
-use crate::transform::{nearest_rotation, Transform};
-use nalgebra::{Matrix3, Vector3};
+use crate::transform::{chordal_mean, Transform};
 
 /// How the transforms are estimated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -107,6 +106,9 @@ pub struct Estimate {
     pub certificate: Option<CertificateSummary>,
     /// The pose fit (the noise levels it estimated), with its residuals replaced by those at the final `X`, `Z`.
     pub pose_fit: PoseFit,
+    /// The views whose pose residual is [`WORST_FACTOR`] times the median or more, worst first (indices into
+    /// the views; [`worst_view_indices`] of the pose fit's residuals).
+    pub worst_views: Vec<usize>,
     /// The corner fit, when corners were used.
     pub corner_fit: Option<HandEye>,
     /// Things worth knowing.
@@ -118,15 +120,6 @@ pub const WORST_FACTOR: f64 = 3.0;
 /// The inverted robot poses fitting this many times better (estimated noise, rotation and translation) gives a
 /// warning that the poses may be written the other way round.
 pub const INVERSE_FACTOR: f64 = 3.0;
-
-fn chordal_mean(each: &[Transform]) -> Option<Transform> {
-    if each.is_empty() {
-        return None;
-    }
-    let rot = nearest_rotation(&each.iter().fold(Matrix3::zeros(), |acc, z| acc + z.rot))?;
-    let t = each.iter().fold(Vector3::zeros(), |acc, z| acc + z.t) / each.len() as f64;
-    Some(Transform::new(rot, t))
-}
 
 #[cfg(feature = "certified")]
 fn certified(motions: &[Transform], cams: &[Transform]) -> Result<(Transform, Transform, CertificateSummary)> {
@@ -175,11 +168,8 @@ pub fn estimate(input: &EstimateInput) -> Result<Estimate> {
         let x = chordal_mean(&each).ok_or_else(|| Error::Degenerate("no view to place the camera from".into()))?;
         ("mount".to_string(), x, z)
     } else {
-        // The closed forms: every one, for the report; the motion checks fail them all alike.
-        closed::motion_pairs(&motions, cams)?;
-        for m in ClosedForm::ALL {
-            closed_forms.push((m, closed::solve(m, &motions, cams)));
-        }
+        // The closed forms: every one, for the report (and the start or the answer among them).
+        closed_forms = closed::solve_all(&motions, cams)?;
         let best_closed = || -> Result<(String, Transform, Transform)> {
             let noise = PoseNoise::default();
             let mut best: Option<(f64, ClosedForm, Transform, Transform)> = None;
@@ -206,7 +196,11 @@ pub fn estimate(input: &EstimateInput) -> Result<Estimate> {
         };
         match input.method {
             Method::Closed(m) => {
-                let (x, z) = closed::solve(m, &motions, cams)?;
+                // Already solved above; solved again only to return its (typed) error when it failed.
+                let (x, z) = match closed_forms.iter().find(|(c, _)| *c == m) {
+                    Some((_, Ok(xz))) => *xz,
+                    _ => closed::solve(m, &motions, cams)?,
+                };
                 (m.name().to_string(), x, z)
             }
             Method::Certified => {
@@ -261,7 +255,8 @@ pub fn estimate(input: &EstimateInput) -> Result<Estimate> {
         corner_fit = Some(r);
     }
     let residuals = poses::residuals(&motions, cams, &x, &z);
-    warnings.extend(worst_views(&residuals));
+    let worst_views = worst_view_indices(&residuals);
+    warnings.extend(worst_views_warning(&residuals, &worst_views));
     if !z_known {
         warnings.extend(inverse_check(input, &pose_fit));
     }
@@ -277,6 +272,7 @@ pub fn estimate(input: &EstimateInput) -> Result<Estimate> {
         start,
         certificate,
         pose_fit: PoseFit { residuals, ..pose_fit },
+        worst_views,
         corner_fit,
         warnings,
     })
@@ -301,8 +297,7 @@ pub fn worst_view_indices(residuals: &[poses::PoseResidual]) -> Vec<usize> {
     bad
 }
 
-fn worst_views(residuals: &[poses::PoseResidual]) -> Option<String> {
-    let bad = worst_view_indices(residuals);
+fn worst_views_warning(residuals: &[poses::PoseResidual], bad: &[usize]) -> Option<String> {
     if bad.is_empty() {
         return None;
     }
@@ -398,7 +393,7 @@ mod tests {
         let (_, _, motions, mut cams) = views(11, 20, 0.5f64.to_radians(), 0.002);
         // A view whose board pose is 3 degrees off.
         cams[6] = Transform::new(
-            cams[6].rot * nalgebra::Rotation3::new(Vector3::new(0.05, 0.0, 0.0)).into_inner(),
+            cams[6].rot * nalgebra::Rotation3::new(nalgebra::Vector3::new(0.05, 0.0, 0.0)).into_inner(),
             cams[6].t,
         );
         let good = estimate(&input(Setup::EyeInHand, motions.clone(), cams.clone(), Method::Ml)).unwrap();
