@@ -42,15 +42,50 @@ pub fn remap_into(src: &GreyImage, map: &UndistortMap, border: f32, out: &mut Gr
         }
         return;
     }
-    let data = &src.data[..];
-    let lim = RemapLimits::new(src.width, src.height);
     let (mx, my) = (&map.map_x, &map.map_y);
     let w = map.width;
+    remap_rows_with(src, w, map.height, border, out, |row, _, _| {
+        Some((&mx[row * w..(row + 1) * w], &my[row * w..(row + 1) * w]))
+    });
+}
+
+/// Bilinear remap of `src` into a `width x height` output whose map rows come from `map_row(row, mx, my)`: a
+/// dense map's rows (returned as slices of the map), or a tiled map evaluated on the fly into the scratch rows
+/// `mx`, `my` (each `width` long; it then returns `None`). Parallel over rows, with one scratch pair of rows per
+/// thread. The caller has checked the map; a source below 2x2 pixels gives the border.
+pub(crate) fn remap_rows_with<'m, F>(
+    src: &GreyImage,
+    width: usize,
+    height: usize,
+    border: f32,
+    out: &mut GreyImage,
+    map_row: F,
+) where
+    F: Fn(usize, &mut [f32], &mut [f32]) -> Option<(&'m [f32], &'m [f32])> + Sync + Send,
+{
+    out.width = width;
+    out.height = height;
+    if src.width < 2 || src.height < 2 {
+        out.data.clear();
+        out.data.resize(width * height, border);
+        return;
+    }
+    let data = &src.data[..];
+    let lim = RemapLimits::new(src.width, src.height);
+    thread_local! {
+        static SCRATCH: std::cell::RefCell<(Vec<f32>, Vec<f32>)> = const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+    }
     // SAFETY: remap_row writes every value of the row it is given.
     unsafe {
-        crate::simd::par_rows_uninit(&mut out.data, w, map.height, |row, line| {
-            let span = row * w..(row + 1) * w;
-            remap_row(data, &lim, &mx[span.clone()], &my[span], line, border);
+        crate::simd::par_rows_uninit(&mut out.data, width, height, |row, line| {
+            SCRATCH.with_borrow_mut(|(mx, my)| {
+                mx.resize(width, 0.0);
+                my.resize(width, 0.0);
+                match map_row(row, mx, my) {
+                    Some((x, y)) => remap_row(data, &lim, x, y, line, border),
+                    None => remap_row(data, &lim, mx, my, line, border),
+                }
+            })
         })
     };
 }
