@@ -65,7 +65,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let remap_dense_ms = median_ms(repeats, || remap_into(&src, &fast, 0.0, &mut out));
             remap_tiled_into(&src, &tiled, 0.0, &mut out);
             let remap_tiled_ms = median_ms(repeats, || remap_tiled_into(&src, &tiled, 0.0, &mut out));
+            let eval_ms = median_ms(repeats, || drop(std::hint::black_box(tiled.to_dense())));
             Ok(serde_json::json!({
+                "tiled_eval_ms": eval_ms,
                 "threads": rayon::current_num_threads(),
                 "exact_dense_build_ms": exact_ms, "fast_dense_build_ms": fast_ms,
                 "tiled_build_ms": build_ms, "tiled_select_ms": select_ms, "minimax_build_ms": minimax_ms,

@@ -18,6 +18,7 @@ mod project_cmd;
 mod rectify_cmd;
 mod rig_cmd;
 mod synth_cmd;
+mod view_cmd;
 
 use std::process::ExitCode;
 
@@ -51,6 +52,8 @@ enum Command {
     Project(project_cmd::ProjectArgs),
     /// Unproject pixels `u v` (one a line) of a file or stdin to unit ray directions `x y z`.
     Unproject(project_cmd::UnprojectArgs),
+    /// A virtual view (perspective, cylindrical, equirectangular) through a camera: seed 000's tiled map, images.
+    View(view_cmd::Args),
     /// List the camera models and their parameters.
     Models,
 }
@@ -67,6 +70,7 @@ fn main() -> ExitCode {
         Command::Stereo(a) => rig_cmd::run_stereo(a),
         Command::Project(a) => project_cmd::run_project(a),
         Command::Unproject(a) => project_cmd::run_unproject(a),
+        Command::View(a) => view_cmd::run(a),
         Command::Models => {
             for m in rigcal::camera::MODELS {
                 out!("{:<20} {:<55} {}", m.name, m.params.join(" "), m.description);

@@ -9,6 +9,8 @@
 //! - [`files`]: calibration files made from calibrations (the file format itself is [`crate::calibfile`]).
 //! - [`rectify`]: rectified images of a pair of a calibration file's cameras ([`rectify::RectifyPlan`]).
 //! - [`project`]: projection and unprojection of listed points and pixels (`rigcal project`, `rigcal unproject`).
+//! - [`view`]: a virtual view through a camera, its tiled map measured against the exact and the dense maps, images
+//!   seen through it (`rigcal view`).
 //! - [`synth`]: inputs of the renderer (transform lists, the default camera of a model and size).
 //! - [`handeye`]: hand-eye extrinsics from images, robot poses ([`robot_poses`]) and a calibration file
 //!   ([`handeye::HandEyePlan`] -> [`handeye::run`]), the report and the file with the named transforms.
@@ -41,6 +43,7 @@ pub mod rectify;
 pub mod rig;
 pub mod robot_poses;
 pub mod synth;
+pub mod view;
 
 use std::path::Path;
 

@@ -21,7 +21,7 @@
 //! summed in `f64`), then Horner's rule in `f32` per pixel, which vectorises. [`remap_tiled`] samples an image
 //! through the tiles without ever holding the dense map.
 //!
-//! [`TiledMap::build_auto`] chooses the order and the tile size: among orders 2 to 5 and tile sizes 8 to 128 the
+//! [`TiledMap::build_auto`] chooses the order and the tile size: among orders 2 to 5 and tile sizes 8 to 256 the
 //! smallest memory (coefficients plus fallback tiles) whose check errors meet half the requested bound. The
 //! bound is then verified at every output pixel against the exact map ([`TiledMap::verify`]), and tiles that miss
 //! it become fallback tiles, so the stated maximum error holds at every pixel.
@@ -39,7 +39,7 @@ use crate::error::{Error, Result};
 /// Lowest and highest polynomial order [`TiledMap::build_auto`] tries.
 pub const ORDERS: std::ops::RangeInclusive<usize> = 2..=5;
 /// Tile sizes [`TiledMap::build_auto`] tries, pixels.
-pub const TILE_SIZES: &[usize] = &[128, 96, 80, 64, 48, 40, 32, 24, 16, 8];
+pub const TILE_SIZES: &[usize] = &[256, 192, 128, 96, 80, 64, 48, 40, 32, 24, 16, 8];
 /// Highest polynomial order a tiled map may have.
 pub const MAX_ORDER: usize = 7;
 
@@ -102,6 +102,8 @@ pub struct TiledMap {
     /// row-major within the tile).
     fallback: Vec<Option<u32>>,
     exact: Vec<f32>,
+    /// Values of fallback tiles counted but not filled (the automatic choice's trial builds).
+    unfilled: usize,
 }
 
 /// A tile's pixel extent.
@@ -188,7 +190,8 @@ fn eval(a: &[f64], n1: usize, s: f64, t: f64) -> f64 {
 impl TiledMap {
     /// Bytes held: the coefficients and the exact values of the fallback tiles (the per-tile index counts too).
     pub fn memory_bytes(&self) -> usize {
-        self.coeffs.len() * 4 + self.exact.len() * 4 + self.fallback.len() * std::mem::size_of::<Option<u32>>()
+        (self.coeffs.len() + self.exact.len() + self.unfilled) * 4
+            + self.fallback.len() * std::mem::size_of::<Option<u32>>()
     }
 
     /// Tiles that keep their exact values.
@@ -209,6 +212,20 @@ impl TiledMap {
         tile: usize,
         fit: TileFit,
         max_error_px: f64,
+    ) -> Result<(Self, TileStats)> {
+        Self::build_with(source, rays, order, tile, fit, max_error_px, true)
+    }
+
+    /// [`TiledMap::build`]; without `fill`, fallback tiles are only counted (their values left empty; the map is
+    /// then for [`TiledMap::memory_bytes`] only), as the automatic choice needs.
+    fn build_with(
+        source: &Camera,
+        rays: &dyn OutputRays,
+        order: usize,
+        tile: usize,
+        fit: TileFit,
+        max_error_px: f64,
+        fill: bool,
     ) -> Result<(Self, TileStats)> {
         require_central(source, "source", "a tiled map")?;
         if !(1..=MAX_ORDER).contains(&order) {
@@ -248,7 +265,7 @@ impl TiledMap {
         let mut coeffs = Vec::with_capacity(fitted.len() * 2 * n1 * n1);
         let mut fallback = Vec::with_capacity(fitted.len());
         let mut exact = Vec::new();
-        let (mut check_max, mut projections) = (0.0f64, 0usize);
+        let (mut check_max, mut projections, mut unfilled) = (0.0f64, 0usize, 0usize);
         for (index, f) in fitted.iter().enumerate() {
             coeffs.extend(f.coeffs.iter().map(|&c| c as f32));
             projections += f.projections;
@@ -258,6 +275,10 @@ impl TiledMap {
             } else {
                 let e = extent(width, height, tile, index % grid[0], index / grid[0]);
                 fallback.push(Some(offset(exact.len())?));
+                if !fill {
+                    unfilled += 2 * e.w * e.h;
+                    continue;
+                }
                 for y in e.y0..e.y0 + e.h {
                     for x in e.x0..e.x0 + e.w {
                         let (u, v) =
@@ -268,7 +289,7 @@ impl TiledMap {
                 projections += e.w * e.h;
             }
         }
-        let map = Self { width, height, tile, grid, order, fit, coeffs, fallback, exact };
+        let map = Self { width, height, tile, grid, order, fit, coeffs, fallback, exact, unfilled };
         let stats = TileStats {
             check_max_px: check_max,
             fallback_tiles: map.fallback_tiles(),
@@ -292,7 +313,8 @@ impl TiledMap {
             let mut last_memory = usize::MAX;
             for &tile in TILE_SIZES {
                 // The choice uses least squares: a minimax fit is at least as good at the check points.
-                let (map, _) = Self::build(source, rays, order, tile, TileFit::LeastSquares, max_error_px / 2.0)?;
+                let (map, _) =
+                    Self::build_with(source, rays, order, tile, TileFit::LeastSquares, max_error_px / 2.0, false)?;
                 let memory = map.memory_bytes();
                 if best.is_none_or(|b| memory < b.0) {
                     best = Some((memory, order, tile));
