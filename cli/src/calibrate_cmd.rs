@@ -27,7 +27,8 @@ pub struct Args {
     /// Square side in metres (poses and the file's provenance use it; intrinsics do not depend on it).
     #[arg(long)]
     square: Option<f64>,
-    /// Camera model (see `rigcal models`).
+    /// Camera model (see `rigcal models`); a comma list (`kannala-brandt,mei,eucm`) fits each to the same views,
+    /// lists them and keeps the best-fitting one (lowest sigma), named in the report (`best_model`, `models`).
     #[arg(long, default_value = "pinhole-radtan5")]
     model: String,
     /// Output calibration file (YAML, written atomically).
@@ -89,7 +90,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
     crate::args::start_threads(args.threads)?;
     // Output folders must exist before any work (and before either file is written).
     check_output_folders(std::iter::once(args.out.as_path()).chain(args.report.as_deref()))?;
-    let model = ModelKind::from_name(&args.model)?;
+    // `--model a,b,...`: the first is the plan's model, the others are compared with it.
+    let kinds = args.model.split(',').map(|m| ModelKind::from_name(m.trim())).collect::<rigcal::Result<Vec<_>>>()?;
+    let Some((&model, compare)) = kinds.split_first() else { bail!("--model needs a model name") };
     let loss = args.loss.as_deref().map(crate::args::parse_loss).transpose()?;
     let mut fixed = parse_fixed(&args.fix)?;
     if args.fix_principal_point {
@@ -137,7 +140,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
     plan.drop_outlier_views = !args.keep_outlier_views;
     plan.drop_outlier_corners = args.drop_outlier_corners;
     plan.name = args.name.clone();
+    plan.compare = compare.to_vec();
     let outcome = mono::run(&plan)?;
+    print_models(&outcome.report);
     // The report first: a calibration file is only written once its report is.
     outcome.write(&args.out, args.report.as_deref())?;
     print_summary(&outcome.calibration, &outcome.missing, &args.out, args.report.as_deref(), args.quiet);
@@ -145,6 +150,25 @@ pub fn run(args: Args) -> Result<ExitCode> {
         print_truth(&outcome.calibration, t)?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The model comparison, when several models were given.
+fn print_models(report: &rigcal::calib::report::CalibReport) {
+    let Some(best) = &report.best_model else { return };
+    for m in &report.models {
+        match (&m.error, m.rms_px, m.sigma_px) {
+            (None, Some(rms), Some(sigma)) => out!(
+                "model {:<16} RMS {rms:.4} px, sigma {sigma:.4} px, {} views, {} parameters{}{}",
+                m.model,
+                m.views_used,
+                m.params,
+                if &m.model == best { "  <- best" } else { "" },
+                m.warnings.iter().map(|w| format!("\n    warning: {w}")).collect::<String>()
+            ),
+            (e, ..) => out!("model {:<16} failed: {}", m.model, e.as_deref().unwrap_or("no result")),
+        }
+    }
+    out!("best-fitting model: {best} (lowest sigma over the views every model used; written to the file)");
 }
 
 fn print_truth(cal: &Calibration, path: &Path) -> Result<()> {

@@ -150,3 +150,47 @@ fn two_views_are_too_few() {
     assert!(text(&o).contains("only 2 usable view(s), calibration needs at least 3"), "{}", text(&o));
     assert!(!out.exists());
 }
+
+/// `--model a,b,...` on fish_1 (15 views): every model fitted to the same views, the best named in the report and
+/// written to the file, the two 90-degree models warned of (they fit clearly worse and cannot image the lens's
+/// whole field). Skips without the data.
+#[test]
+fn several_models_are_compared_and_the_best_is_named_and_kept() {
+    let Some(set) = common::data_dir("ocamcalib-fisheye/fish_1") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let (out, report) = (dir.path().join("cam.yaml"), dir.path().join("report.json"));
+    let models = "kannala-brandt,mei,double-sphere,eucm,scaramuzza,fov,equiangular";
+    let o = rigcal(&[
+        "calibrate",
+        set.to_str().unwrap(),
+        "--board",
+        "8x6",
+        "--square",
+        "0.0325",
+        "--model",
+        models,
+        "-o",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let table = r["models"].as_array().unwrap();
+    assert_eq!(table.iter().map(|m| m["model"].as_str().unwrap()).collect::<Vec<_>>().join(","), models);
+    let best = r["best_model"].as_str().unwrap();
+    let sigma = |m: &serde_json::Value| m["sigma_px"].as_f64().unwrap();
+    let lowest = table.iter().map(sigma).fold(f64::INFINITY, f64::min);
+    let best_row = table.iter().find(|m| m["model"] == best).unwrap();
+    assert_eq!(sigma(best_row), lowest);
+    assert_eq!(r["cameras"][0]["model"].as_str(), Some(best));
+    let file = rigcal::calibfile::CalibrationFile::load(&out).unwrap();
+    assert_eq!(file.camera("cam0").unwrap().model.name(), best);
+    for m in table {
+        assert_eq!(m["views_used"].as_u64(), Some(15), "{m}");
+        let warned = m["warnings"].as_array().unwrap().iter().any(|w| w.as_str().unwrap().contains("90 degrees"));
+        let ninety = matches!(m["model"].as_str(), Some("fov" | "equiangular"));
+        assert_eq!(warned, ninety, "{m}");
+    }
+    assert!(text(&o).contains(&format!("best-fitting model: {best}")), "{}", text(&o));
+}

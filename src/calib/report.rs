@@ -32,6 +32,35 @@ pub struct CalibReport {
     pub solver: ReportSolver,
     /// Things worth knowing that did not stop the calibration.
     pub warnings: Vec<String>,
+    /// With several models (`rigcal calibrate --model a,b,...`): every model fitted to the same views, in the
+    /// order given.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub models: Vec<ModelFitReport>,
+    /// With several models: the best-fitting one (lowest `sigma_px`), whose calibration the rest of the report
+    /// and the calibration file hold.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub best_model: Option<String>,
+}
+
+/// One model of a comparison (`CalibReport::models`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ModelFitReport {
+    /// Registry name.
+    pub model: String,
+    /// RMS reprojection error over its used corners, pixels (`None` when it failed).
+    pub rms_px: Option<f64>,
+    /// Estimated corner noise from its residuals and degrees of freedom, pixels: the figure the models are
+    /// compared by, as it charges each model for its parameters.
+    pub sigma_px: Option<f64>,
+    /// Views it used.
+    pub views_used: usize,
+    /// Its number of intrinsic parameters.
+    pub params: usize,
+    /// Its warnings (a field of view past the model's domain, ...).
+    pub warnings: Vec<String>,
+    /// Why it failed, if it did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
 }
 
 /// One camera.
@@ -219,6 +248,8 @@ impl CalibReport {
                 loss: cal.loss.name(),
             },
             warnings: cal.warnings.clone(),
+            models: Vec::new(),
+            best_model: None,
         }
     }
 }

@@ -5,10 +5,10 @@ use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use crate::board::Board;
-use crate::calib::report::{CalibReport, ReportView};
+use crate::calib::report::{CalibReport, ModelFitReport, ReportView};
 use crate::calib::{calibrate, views_from_detections, CalibOptions, CalibView, Calibration, FixedParam, Loss};
 use crate::calibfile::CalibrationFile;
-use crate::camera::ModelKind;
+use crate::camera::{Camera, ModelKind};
 use crate::detect::{detect_files, DetectOptions};
 use crate::error::{Error, FixedParamError, Result};
 
@@ -93,6 +93,9 @@ pub struct MonoPlan {
     pub drop_outlier_corners: bool,
     /// The camera's name in the report and the file.
     pub name: String,
+    /// Further models to fit to the same views (`rigcal calibrate --model a,b,...`): the report lists every
+    /// model and names the best-fitting one (lowest `sigma_px`), whose calibration is kept.
+    pub compare: Vec<ModelKind>,
 }
 
 impl MonoPlan {
@@ -109,6 +112,7 @@ impl MonoPlan {
             drop_outlier_views: true,
             drop_outlier_corners: false,
             name: "cam0".into(),
+            compare: Vec::new(),
         }
     }
 
@@ -181,20 +185,116 @@ pub fn load_views(plan: &MonoPlan) -> Result<Views> {
     Ok((d.views, d.missing, plan.size.unwrap_or((d.width, d.height)), Some(*board)))
 }
 
-/// Calibrates a camera as the plan says: the views, the calibration, the report and the file.
+/// Calibrates a camera as the plan says: the views, the calibration, the report and the file. With models to
+/// compare, each is fitted to the same views; the best (lowest `sigma_px`) is kept, and the report lists them all.
 pub fn run(plan: &MonoPlan) -> Result<MonoOutcome> {
     plan.check()?;
     let (views, missing, (w, h), board) = load_views(plan)?;
-    let mut opts = CalibOptions::new(plan.model, w, h);
-    opts.fixed = plan.fixed.clone();
-    opts.aspect = plan.aspect;
-    opts.loss = plan.loss;
-    opts.drop_outlier_views = plan.drop_outlier_views;
-    opts.drop_outlier_corners = plan.drop_outlier_corners;
-    let cal = calibrate(&views, &opts)?;
+    let fit = |model: ModelKind| {
+        let mut opts = CalibOptions::new(model, w, h);
+        opts.fixed = plan.fixed.clone();
+        opts.aspect = plan.aspect;
+        opts.loss = plan.loss;
+        opts.drop_outlier_views = plan.drop_outlier_views;
+        opts.drop_outlier_corners = plan.drop_outlier_corners;
+        calibrate(&views, &opts)
+    };
+    if plan.compare.is_empty() {
+        let cal = fit(plan.model)?;
+        let file = super::files::mono_file(&cal, &plan.name, board.as_ref(), missing.len());
+        let report = report(&cal, &plan.name, &missing);
+        return Ok(MonoOutcome { calibration: cal, missing, file, report, board });
+    }
+    let mut models = vec![plan.model];
+    for m in &plan.compare {
+        if !models.contains(m) {
+            models.push(*m);
+        }
+    }
+    let results: Vec<(ModelKind, Result<Calibration>)> = models.iter().map(|&m| (m, fit(m))).collect();
+    let table: Vec<ModelFitReport> = results
+        .iter()
+        .map(|(m, r)| match r {
+            Ok(c) => ModelFitReport {
+                model: m.name().to_string(),
+                rms_px: Some(c.rms_px),
+                sigma_px: Some(c.sigma_px),
+                views_used: c.views_used(),
+                params: m.num_params(),
+                warnings: c.warnings.clone(),
+                error: None,
+            },
+            Err(e) => ModelFitReport {
+                model: m.name().to_string(),
+                rms_px: None,
+                sigma_px: None,
+                views_used: 0,
+                params: m.num_params(),
+                warnings: Vec::new(),
+                error: Some(e.to_string()),
+            },
+        })
+        .collect();
+    // The best: the lowest sigma among the models that used the most views (a model that set views aside is
+    // measured on fewer, easier corners).
+    let most = results.iter().filter_map(|(_, r)| r.as_ref().ok().map(|c| c.views_used())).max();
+    let best = results
+        .into_iter()
+        .filter_map(|(m, r)| r.ok().map(|c| (m, c)))
+        .filter(|(_, c)| Some(c.views_used()) == most)
+        .min_by(|a, b| a.1.sigma_px.total_cmp(&b.1.sigma_px));
+    let Some((best_model, cal)) = best else {
+        let why: Vec<String> =
+            table.iter().map(|t| format!("{}: {}", t.model, t.error.as_deref().unwrap_or("?"))).collect();
+        return Err(Error::InvalidArgument(format!("no model could be calibrated ({})", why.join("; "))));
+    };
+    let mut table = table;
+    comparison_warnings(&mut table, &cal, &views);
     let file = super::files::mono_file(&cal, &plan.name, board.as_ref(), missing.len());
-    let report = report(&cal, &plan.name, &missing);
+    let mut report = report(&cal, &plan.name, &missing);
+    report.models = table;
+    report.best_model = Some(best_model.name().to_string());
     Ok(MonoOutcome { calibration: cal, missing, file, report, board })
+}
+
+/// A model whose sigma exceeds the best one's by this factor is said to fit poorly.
+pub const POOR_FIT_RATIO: f64 = 1.25;
+
+/// Warns, in the comparison table, of every model that fits clearly worse than the best (`cal`): by how much, and,
+/// for a model that cannot image rays at 90 degrees from its axis, how far from the axis the corners reach
+/// through the best model.
+fn comparison_warnings(table: &mut [ModelFitReport], best: &Calibration, views: &[CalibView]) {
+    let widest = views
+        .iter()
+        .flat_map(|v| v.image.iter())
+        .filter_map(|px| best.camera.unproject(px))
+        .map(|r| (r.direction.z / r.direction.norm()).clamp(-1.0, 1.0).acos().to_degrees())
+        .fold(0.0f64, f64::max);
+    for t in table.iter_mut() {
+        let (Some(sigma), Ok(kind)) = (t.sigma_px, ModelKind::from_name(&t.model)) else { continue };
+        if kind == best.camera.model || sigma <= POOR_FIT_RATIO * best.sigma_px {
+            continue;
+        }
+        let probe = Camera::new(kind, kind.info().examples[0].params.to_vec(), 64, 64).ok();
+        let half_sphere = probe.is_some_and(|c| {
+            c.project(&nalgebra::Vector3::x()).is_none() && c.project(&nalgebra::Vector3::y()).is_none()
+        });
+        let domain = if half_sphere {
+            format!(
+                "; it cannot image rays at or past 90 degrees from the optical axis, and the corners reach {widest:.1} \
+                 degrees through {}",
+                best.camera.model
+            )
+        } else {
+            String::new()
+        };
+        t.warnings.push(format!(
+            "fits poorly: sigma {sigma:.4} px is {:.1}x that of the best model ({}, {:.4} px){domain}",
+            sigma / best.sigma_px,
+            best.camera.model,
+            best.sigma_px
+        ));
+    }
 }
 
 /// The report of a calibration, its camera named `name`, with the images that gave no view appended.
