@@ -47,7 +47,7 @@ impl DoubleSphere {
 
     /// The parameter check (registry row): `alpha` in `[0, 1]` (the paper's range; outside it the model is not a
     /// projection through the second sphere). The index of the bad parameter and its allowed range.
-    pub fn check(p: &[f64]) -> Option<(usize, &'static str)> {
+    pub fn check(p: &[f64], _image: (u32, u32)) -> Option<(usize, &'static str)> {
         (!(0.0..=1.0).contains(&p[ALPHA])).then_some((ALPHA, "[0, 1]"))
     }
 

@@ -49,7 +49,7 @@ impl Eucm {
 
     /// The parameter check (registry row): `alpha` in `[0, 1]`, `beta > 0`. The index of the first bad parameter
     /// and its allowed range.
-    pub fn check(p: &[f64]) -> Option<(usize, &'static str)> {
+    pub fn check(p: &[f64], _image: (u32, u32)) -> Option<(usize, &'static str)> {
         if !(0.0..=1.0).contains(&p[ALPHA]) {
             return Some((ALPHA, "[0, 1]"));
         }
@@ -229,13 +229,13 @@ mod tests {
     #[test]
     fn parameters_outside_their_range_are_refused() {
         let mut p = FISHEYE;
-        assert_eq!(Eucm::check(&p), None);
+        assert_eq!(Eucm::check(&p, (640, 480)), None);
         p[ALPHA] = 1.2;
-        assert_eq!(Eucm::check(&p), Some((ALPHA, "[0, 1]")));
+        assert_eq!(Eucm::check(&p, (640, 480)), Some((ALPHA, "[0, 1]")));
         assert!(Eucm.project(&p, &Vector3::new(0.0, 0.0, 1.0), None).is_none());
         p[ALPHA] = 0.5;
         p[BETA] = 0.0;
-        assert_eq!(Eucm::check(&p), Some((BETA, "> 0")));
+        assert_eq!(Eucm::check(&p, (640, 480)), Some((BETA, "> 0")));
         assert!(Eucm.unproject(&p, &Vector2::new(320.0, 240.0)).is_none());
     }
 }

@@ -104,8 +104,8 @@ fn evaluate(
 }
 
 /// Whether the model's range check allows `params`.
-fn allowed(model: ModelKind, params: &[f64]) -> bool {
-    params.iter().all(|p| p.is_finite()) && model.info().check.is_none_or(|check| check(params).is_none())
+fn allowed(model: ModelKind, params: &[f64], image: (u32, u32)) -> bool {
+    params.iter().all(|p| p.is_finite()) && model.info().check.is_none_or(|check| check(params, image).is_none())
 }
 
 /// Fits a camera of model `to` to `from` over the rays within `max_angle_deg` of the optical axis (a half-angle:
@@ -183,7 +183,7 @@ pub fn fit_model(from: &Camera, to: ModelKind, max_angle_deg: f64) -> Result<Mod
             );
             let step = (v_t.transpose() * coeff).component_mul(&scale);
             let trial: Vec<f64> = params.iter().zip(step.iter()).map(|(p, s)| p + s).collect();
-            if allowed(to, &trial) {
+            if allowed(to, &trial, (from.width, from.height)) {
                 if let Some(rt) = evaluate(to, &trial, &samples, None) {
                     let ct = rt.norm_squared();
                     if ct < cost {

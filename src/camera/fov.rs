@@ -101,7 +101,7 @@ impl Fov {
 
     /// The registry's parameter check (run by `Camera::new`, so by every file read): `omega` must lie in
     /// `(0, pi)`; the error names it and its range.
-    pub fn check(p: &[f64]) -> Option<(usize, &'static str)> {
+    pub fn check(p: &[f64], _image: (u32, u32)) -> Option<(usize, &'static str)> {
         let omega = p[OMEGA];
         (!(omega > 0.0 && omega < PI)).then_some((OMEGA, "(0, pi)"))
     }
@@ -250,13 +250,13 @@ mod tests {
             let bad = [500.0, 500.0, 320.0, 240.0, w];
             assert!(Fov.project(&bad, &Vector3::new(0.1, 0.0, 1.0), None).is_none());
             assert!(Fov.unproject(&bad, &Vector2::new(300.0, 200.0)).is_none());
-            assert_eq!(Fov::check(&bad), Some((OMEGA, "(0, pi)")));
+            assert_eq!(Fov::check(&bad, (640, 480)), Some((OMEGA, "(0, pi)")));
             let e =
                 crate::camera::Camera::new(crate::camera::ModelKind::from_name("fov").unwrap(), bad.to_vec(), 640, 480)
                     .unwrap_err()
                     .to_string();
             assert!(e.contains("omega"), "{e}");
         }
-        assert_eq!(Fov::check(&LENS), None);
+        assert_eq!(Fov::check(&LENS, (640, 480)), None);
     }
 }

@@ -59,7 +59,7 @@ impl Mei {
     }
 
     /// The parameter check (registry row): `xi >= 0`. The index of the bad parameter and its allowed range.
-    pub fn check(p: &[f64]) -> Option<(usize, &'static str)> {
+    pub fn check(p: &[f64], _image: (u32, u32)) -> Option<(usize, &'static str)> {
         (p[XI].is_nan() || p[XI] < 0.0).then_some((XI, ">= 0"))
     }
 }
@@ -203,9 +203,9 @@ mod tests {
     #[test]
     fn negative_xi_is_refused() {
         let mut p = FISHEYE;
-        assert_eq!(Mei::check(&p), None);
+        assert_eq!(Mei::check(&p, (640, 480)), None);
         p[XI] = -0.1;
-        assert_eq!(Mei::check(&p), Some((XI, ">= 0")));
+        assert_eq!(Mei::check(&p, (640, 480)), Some((XI, ">= 0")));
         assert!(Mei.project(&p, &Vector3::new(0.0, 0.0, 1.0), None).is_none());
         assert!(Mei.unproject(&p, &Vector2::new(400.0, 274.0)).is_none());
     }

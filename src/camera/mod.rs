@@ -305,7 +305,9 @@ pub type FastF32Fn = fn(&[f64]) -> Option<Box<dyn FastProjection>>;
 
 /// Checks a parameter vector (registry order) against the model's ranges: the index of the first parameter out
 /// of range and its allowed range in words (`"[0, 1]"`, `">= 0"`), or `None` when every parameter is allowed.
-pub type ParamCheckFn = fn(&[f64]) -> Option<(usize, &'static str)>;
+/// The image size `(width, height)` is given for checks over the image (Scaramuzza's polynomial must stay
+/// monotonic out to every image corner).
+pub type ParamCheckFn = fn(&[f64], (u32, u32)) -> Option<(usize, &'static str)>;
 
 /// One row of the model registry: everything about one model.
 pub struct ModelInfo {
@@ -584,7 +586,7 @@ impl Camera {
         if let Some(bad) = params.iter().position(|p| !p.is_finite()) {
             return Err(Error::InvalidParam { name: model.param_names()[bad].to_string(), value: params[bad] });
         }
-        if let Some((bad, range)) = model.info().check.and_then(|check| check(&params)) {
+        if let Some((bad, range)) = model.info().check.and_then(|check| check(&params, (width, height))) {
             return Err(Error::ParamOutOfRange {
                 model: model.name(),
                 name: model.param_names()[bad],

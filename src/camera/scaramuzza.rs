@@ -31,8 +31,7 @@
 //! `phi(s) - s phi'(s) = 1 - k2 s^2 - 2 k3 s^3 - 3 k4 s^4`, where the angle from the axis `atan2(s, phi(s))`
 //! stops growing with `s` (without a root the angle grows to 180 degrees, or to 90 for a constant `phi`). Rays at
 //! a larger angle, and pixels beyond `rho = a0 s_max`, are invalid. The check hook refuses a polynomial that folds
-//! before the image's top-left corner `(-0.5, -0.5)` (for a centred camera, its half diagonal), naming its
-//! highest non-zero coefficient.
+//! before the image's farthest corner, naming its highest non-zero coefficient.
 //!
 //! Projection: OCamCalib projects with a second polynomial, the inverse `rho(theta)` fitted to the first. Here the
 //! projection solves `r phi(s) = Z s` exactly instead (Newton's method on `atan2(s, phi(s)) = theta`, nearly linear
@@ -219,21 +218,24 @@ impl Scaramuzza {
         PinholeStart { fx: p[A0], fy: p[C] * p[A0], cx: p[CX], cy: p[CY], skew: p[E] * p[A0] }
     }
 
-    /// The parameter check (registry row): `a0 > 0`, `c > 0`, and a polynomial whose angle
-    /// grows with the radius out to the image's top-left corner `(-0.5, -0.5)` (named by its highest non-zero
-    /// coefficient).
-    pub fn check(p: &[f64]) -> Option<(usize, &'static str)> {
+    /// The parameter check (registry row): `a0 > 0`, `c > 0`, and a polynomial whose angle grows with the radius
+    /// out to the image's farthest corner (the outer corners `(-0.5, -0.5)` to `(W - 0.5, H - 0.5)` of the image
+    /// `(W, H)`; named by its highest non-zero coefficient).
+    pub fn check(p: &[f64], (w, h): (u32, u32)) -> Option<(usize, &'static str)> {
         if p[A0].is_nan() || p[A0] <= 0.0 {
             return Some((A0, "> 0"));
         }
         if p[C].is_nan() || p[C] <= 0.0 {
             return Some((C, "> 0"));
         }
-        let corner = offset(p, &Vector2::new(-0.5, -0.5))?;
-        let s_corner = corner.norm() / p[A0];
+        let (x1, y1) = (w as f64 - 0.5, h as f64 - 0.5);
+        let mut s_corner = 0.0f64;
+        for (x, y) in [(-0.5, -0.5), (x1, -0.5), (-0.5, y1), (x1, y1)] {
+            s_corner = s_corner.max(offset(p, &Vector2::new(x, y))?.norm() / p[A0]);
+        }
         if domain(ks(p)).s_max <= s_corner {
             let last = (K2..K2 + 3).rev().find(|&i| p[i] != 0.0).unwrap_or(K2);
-            return Some((last, "(the polynomial must stay monotonic out to the image corner (-0.5, -0.5))"));
+            return Some((last, "(the polynomial must stay monotonic out to the farthest image corner)"));
         }
         None
     }
@@ -609,20 +611,26 @@ mod tests {
 
     #[test]
     fn bad_parameters_are_refused_by_the_check() {
-        assert_eq!(Scaramuzza::check(&FISH), None);
+        assert_eq!(Scaramuzza::check(&FISH, (1032, 778)), None);
         let mut p = FISH;
         p[A0] = -1.0;
-        assert_eq!(Scaramuzza::check(&p), Some((A0, "> 0")));
+        assert_eq!(Scaramuzza::check(&p, (1032, 778)), Some((A0, "> 0")));
         assert!(Scaramuzza.project(&p, &Vector3::z(), None).is_none());
         let mut p = FISH;
         p[C] = 0.0;
-        assert_eq!(Scaramuzza::check(&p).map(|c| c.0), Some(C));
+        assert_eq!(Scaramuzza::check(&p, (1032, 778)).map(|c| c.0), Some(C));
         // Folding at 1.41 a0 = 283 px, before the corner at 680 px: named by k2.
         let folds = [543.99, 377.65, 1.0, 0.0, 200.0, 0.5, 0.0, 0.0];
-        assert_eq!(Scaramuzza::check(&folds).map(|c| c.0), Some(K2));
+        assert_eq!(Scaramuzza::check(&folds, (1032, 778)).map(|c| c.0), Some(K2));
+        // Every image corner counts: a centre near the top-left corner puts the far one at the bottom right. Here
+        // the polynomial folds at 1.41 a0 = 283 px, beyond every corner of a 200x200 image (141 px) but before the
+        // far corner of a 1032x778 one (1150 px), while the top-left corner is as near in both.
+        let off_centre = [100.0, 100.0, 1.0, 0.0, 200.0, 0.5, 0.0, 0.0];
+        assert_eq!(Scaramuzza::check(&off_centre, (200, 200)), None);
+        assert_eq!(Scaramuzza::check(&off_centre, (1032, 778)).map(|c| c.0), Some(K2));
         let mut p = FISH;
         p[K2 + 2] = 0.3;
-        assert_eq!(Scaramuzza::check(&p).map(|c| c.0), Some(K2 + 2));
+        assert_eq!(Scaramuzza::check(&p, (1032, 778)).map(|c| c.0), Some(K2 + 2));
     }
 
     #[test]
