@@ -12,6 +12,7 @@ macro_rules! out {
 
 mod args;
 mod calibrate_cmd;
+mod convert_cmd;
 mod detect_cmd;
 mod handeye_cmd;
 mod project_cmd;
@@ -54,6 +55,8 @@ enum Command {
     Unproject(project_cmd::UnprojectArgs),
     /// A virtual view (perspective, cylindrical, equirectangular) through a camera: seed 000's tiled map, images.
     View(view_cmd::Args),
+    /// Convert calibration files to and from other tools' formats (ocamcalib).
+    Convert(convert_cmd::Args),
     /// List the camera models and their parameters.
     Models,
 }
@@ -71,6 +74,7 @@ fn main() -> ExitCode {
         Command::Project(a) => project_cmd::run_project(a),
         Command::Unproject(a) => project_cmd::run_unproject(a),
         Command::View(a) => view_cmd::run(a),
+        Command::Convert(a) => convert_cmd::run(a),
         Command::Models => {
             for m in rigcal::camera::MODELS {
                 out!("{:<20} {:<55} {}", m.name, m.params.join(" "), m.description);

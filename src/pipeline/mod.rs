@@ -9,6 +9,7 @@
 //! - [`files`]: calibration files made from calibrations (the file format itself is [`crate::calibfile`]).
 //! - [`rectify`]: rectified images of a pair of a calibration file's cameras ([`rectify::RectifyPlan`]).
 //! - [`project`]: projection and unprojection of listed points and pixels (`rigcal project`, `rigcal unproject`).
+//! - [`convert`]: calibration files to and from other tools' formats (`rigcal convert`; OCamCalib so far).
 //! - [`view`]: a virtual view through a camera, its tiled map measured against the exact and the dense maps, images
 //!   seen through it (`rigcal view`).
 //! - [`synth`]: inputs of the renderer (transform lists, the default camera of a model and size).
@@ -33,6 +34,7 @@
 //! # }
 //! ```
 
+pub mod convert;
 pub mod detections;
 pub mod files;
 pub mod handeye;
