@@ -102,6 +102,17 @@ fn ros_fisheye_eucm_and_mei_against_kannala_brandt() {
     // with as many parameters, fitted independently) to within 0.001 px, so the shortfall is the model's.
     assert!(eucm <= 1.01 * kb, "eucm {eucm} vs Kannala-Brandt {kb}");
     assert!((eucm - ds).abs() < 1e-3, "eucm {eucm} vs double sphere {ds}");
+    // Started from Kannala-Brandt's calibration (each model fitted to it over the corners' field of view), EUCM
+    // and double sphere end where their own start took them: the shortfall is not a local minimum.
+    let Some((views, w, h, _)) = common::detected_views("ros-fisheye-8x6/mono", "8x6", 0.039) else { return };
+    for (name, own) in [("eucm", eucm), ("double-sphere", ds)] {
+        let fit = rigcal::camera::fit_model(&cals[0].1.camera, model(name), 100.0).unwrap();
+        let mut opts = CalibOptions::new(model(name), w, h);
+        opts.initial = Some(fit.camera.params.clone());
+        let from_kb = calibrate(&views, &opts).unwrap();
+        eprintln!("{name}: from the Kannala-Brandt fit ({:.4} px) RMS {:.6} vs {own:.6}", fit.rms_px, from_kb.rms_px);
+        assert!((from_kb.rms_px - own).abs() < 1e-5, "{name}: {} vs {own}", from_kb.rms_px);
+    }
 }
 
 #[test]
