@@ -66,8 +66,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             remap_tiled_into(&src, &tiled, 0.0, &mut out);
             let remap_tiled_ms = median_ms(repeats, || remap_tiled_into(&src, &tiled, 0.0, &mut out));
             let eval_ms = median_ms(repeats, || drop(std::hint::black_box(tiled.to_dense())));
+            let (mut ex, mut ey) = (vec![0f32; w as usize], vec![0f32; w as usize]);
+            let eval_rows_ms = median_ms(repeats, || {
+                for row in 0..h as usize {
+                    tiled.eval_row(row, &mut ex, &mut ey);
+                    std::hint::black_box((&ex, &ey));
+                }
+            });
             Ok(serde_json::json!({
-                "tiled_eval_ms": eval_ms,
+                "tiled_eval_ms": eval_ms, "tiled_eval_rows_1thread_ms": eval_rows_ms,
                 "threads": rayon::current_num_threads(),
                 "exact_dense_build_ms": exact_ms, "fast_dense_build_ms": fast_ms,
                 "tiled_build_ms": build_ms, "tiled_select_ms": select_ms, "minimax_build_ms": minimax_ms,

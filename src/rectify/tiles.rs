@@ -366,16 +366,7 @@ impl TiledMap {
             }
             let (xc, hx) = Extent::centre_half(e.x0, e.w);
             let (s0, ds) = ((-xc / hx) as f32, (1.0 / hx) as f32);
-            let x0 = e.x0 as f32;
-            match n1 {
-                2 => horner::<2>(&pu, &pv, s0, ds, x0, ox, oy),
-                3 => horner::<3>(&pu, &pv, s0, ds, x0, ox, oy),
-                4 => horner::<4>(&pu, &pv, s0, ds, x0, ox, oy),
-                5 => horner::<5>(&pu, &pv, s0, ds, x0, ox, oy),
-                6 => horner::<6>(&pu, &pv, s0, ds, x0, ox, oy),
-                7 => horner::<7>(&pu, &pv, s0, ds, x0, ox, oy),
-                _ => horner::<8>(&pu, &pv, s0, ds, x0, ox, oy),
-            }
+            tile_row(&[pu, pv], n1, s0, ds, e.x0 as f32, ox, oy);
         }
     }
 
@@ -485,6 +476,26 @@ fn offset(len: usize) -> Result<u32> {
 fn extent(width: usize, height: usize, tile: usize, tx: usize, ty: usize) -> Extent {
     let (x0, y0) = (tx * tile, ty * tile);
     Extent { x0, y0, w: tile.min(width - x0), h: tile.min(height - y0) }
+}
+
+simd_dispatch!(
+    /// [`tile_row_body`], vectorised 8 wide where the CPU has AVX2.
+    fn tile_row(p: &[[f32; MAX_ORDER + 1]; 2], n1: usize, s0: f32, ds: f32, x0: f32, ox: &mut [f32], oy: &mut [f32]) -> () = tile_row_body
+);
+
+/// One tile's part of an output row: Horner's rule of the row's polynomials (`n1` coefficients each) per pixel.
+#[inline(always)]
+fn tile_row_body(p: &[[f32; MAX_ORDER + 1]; 2], n1: usize, s0: f32, ds: f32, x0: f32, ox: &mut [f32], oy: &mut [f32]) {
+    let (pu, pv) = (&p[0], &p[1]);
+    match n1 {
+        2 => horner::<2>(pu, pv, s0, ds, x0, ox, oy),
+        3 => horner::<3>(pu, pv, s0, ds, x0, ox, oy),
+        4 => horner::<4>(pu, pv, s0, ds, x0, ox, oy),
+        5 => horner::<5>(pu, pv, s0, ds, x0, ox, oy),
+        6 => horner::<6>(pu, pv, s0, ds, x0, ox, oy),
+        7 => horner::<7>(pu, pv, s0, ds, x0, ox, oy),
+        _ => horner::<8>(pu, pv, s0, ds, x0, ox, oy),
+    }
 }
 
 /// `u = sum pu[i] s^i`, `v = sum pv[i] s^i` for the pixels `x0 + k` of a tile row, `s = s0 + ds x`.
