@@ -4,6 +4,9 @@
 //! 16-bit values are divided by 257 so that every image is on the 0..255 scale. Images larger than
 //! [`MAX_PIXELS`] (or a side above [`MAX_SIDE`]) are refused before decoding, so a corrupt or hostile header
 //! cannot make us allocate gigabytes.
+//!
+//! [`load_grey_any`] keeps the bytes of an 8-bit grey file as a [`GreyImage8`] (for the `u8` remap of
+//! [`crate::rectify`]) and converts every other kind as [`load_grey`] does.
 
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
@@ -62,8 +65,72 @@ impl GreyImage {
     }
 }
 
+/// An 8-bit grey image, row-major: the pixels of an 8-bit grey file as stored.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GreyImage8 {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Row-major values.
+    pub data: Vec<u8>,
+}
+
+impl GreyImage8 {
+    /// An image filled with one value.
+    pub fn new(width: usize, height: usize, value: u8) -> Self {
+        Self { width, height, data: vec![value; width * height] }
+    }
+    /// The value at column `x`, row `y` (no bounds check beyond the slice's).
+    #[inline]
+    pub fn at(&self, x: usize, y: usize) -> u8 {
+        self.data[y * self.width + x]
+    }
+    /// The same image on the `f32` 0..255 scale (exact).
+    pub fn to_f32(&self) -> GreyImage {
+        GreyImage { width: self.width, height: self.height, data: self.data.iter().map(|&v| v as f32).collect() }
+    }
+    /// An `f32` image's values rounded (half away from zero) and clamped to 0..255, as [`save_grey_png`] writes
+    /// them (NaN gives 0).
+    pub fn from_f32(img: &GreyImage) -> Self {
+        Self { width: img.width, height: img.height, data: img.data.iter().map(|&v| to_u8(v)).collect() }
+    }
+}
+
+/// A value rounded half away from zero and clamped to 0..255 (NaN gives 0).
+#[inline]
+fn to_u8(v: f32) -> u8 {
+    v.round().clamp(0.0, 255.0) as u8
+}
+
+/// A grey image as [`load_grey_any`] reads it.
+#[derive(Clone, Debug, PartialEq)]
+pub enum AnyGrey {
+    /// An 8-bit grey file's pixels, as stored.
+    U8(GreyImage8),
+    /// Any other file (colour, 16-bit, ...), converted as [`load_grey`] does.
+    F32(GreyImage),
+}
+
 /// Reads an image file into a grey image, with a clear error naming the file.
 pub fn load_grey(path: &Path) -> Result<GreyImage> {
+    Ok(to_grey(&decode(path)?))
+}
+
+/// Reads an image file, keeping an 8-bit grey file's bytes ([`AnyGrey::U8`]); every other kind is converted as
+/// [`load_grey`] does ([`AnyGrey::F32`]). Same checks and errors as [`load_grey`].
+pub fn load_grey_any(path: &Path) -> Result<AnyGrey> {
+    Ok(match decode(path)? {
+        DynamicImage::ImageLuma8(g) => {
+            let (width, height) = (g.width() as usize, g.height() as usize);
+            AnyGrey::U8(GreyImage8 { width, height, data: g.into_raw() })
+        }
+        other => AnyGrey::F32(to_grey(&other)),
+    })
+}
+
+/// Decodes an image file after the checks of [`load_grey`].
+fn decode(path: &Path) -> Result<DynamicImage> {
     let err = |reason: String| Error::Image { path: path.to_path_buf(), reason };
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
@@ -95,8 +162,7 @@ pub fn load_grey(path: &Path) -> Result<GreyImage> {
     limits.max_image_height = Some(MAX_SIDE);
     limits.max_alloc = Some(MAX_PIXELS * 8);
     reader.limits(limits);
-    let img = reader.decode().map_err(|e| err(format!("cannot decode: {e}")))?;
-    Ok(to_grey(&img))
+    reader.decode().map_err(|e| err(format!("cannot decode: {e}")))
 }
 
 /// Whether a JPEG stream reaches its end-of-image marker after the main image's scan data. Decoders fill a
@@ -208,15 +274,26 @@ pub fn has_image_extension(p: &Path) -> bool {
 
 /// Writes a grey image as an 8-bit PNG, atomically (values rounded and clamped to 0..255).
 pub fn save_grey_png(path: &Path, img: &GreyImage) -> Result<()> {
+    let bytes: Vec<u8> = img.data.iter().map(|&v| to_u8(v)).collect();
+    save_png8(path, img.width, img.height, &bytes)
+}
+
+/// Writes an 8-bit grey image as a PNG, atomically.
+pub fn save_grey8_png(path: &Path, img: &GreyImage8) -> Result<()> {
+    save_png8(path, img.width, img.height, &img.data)
+}
+
+fn save_png8(path: &Path, width: usize, height: usize, bytes: &[u8]) -> Result<()> {
+    use image::ImageEncoder;
     let err = |reason: String| Error::Image { path: path.to_path_buf(), reason };
-    let (w, h) = (u32::try_from(img.width), u32::try_from(img.height));
+    let (w, h) = (u32::try_from(width), u32::try_from(height));
     let (Ok(w), Ok(h)) = (w, h) else { return Err(err("image too large to write".into())) };
-    let bytes: Vec<u8> = img.data.iter().map(|v| v.round().clamp(0.0, 255.0) as u8).collect();
-    let buf =
-        image::GrayImage::from_raw(w, h, bytes).ok_or_else(|| err("pixel count does not match the size".into()))?;
+    if width.checked_mul(height) != Some(bytes.len()) {
+        return Err(err("pixel count does not match the size".into()));
+    }
     let mut png = Vec::new();
-    DynamicImage::ImageLuma8(buf)
-        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+    image::codecs::png::PngEncoder::new(&mut png)
+        .write_image(bytes, w, h, image::ExtendedColorType::L8)
         .map_err(|e| err(format!("cannot encode PNG: {e}")))?;
     crate::fsutil::write_atomic(path, &png)
 }

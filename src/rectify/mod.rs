@@ -5,11 +5,12 @@
 //!   regions, `Q`; defined below and in `docs/rectify.md`);
 //! - `maps.rs`: [`UndistortMap`], the source pixel of every pixel of a new pinhole camera (fast `f32` paths of the
 //!   models' registry rows, the model's own projection elsewhere);
-//! - `remap.rs`: [`remap`] and [`remap_into`], bilinear sampling through a map;
+//! - `remap.rs`: [`remap`] and [`remap_into`] (`f32` images), [`remap_u8`] and [`remap_u8_into`] (`u8` images),
+//!   bilinear sampling through a map;
 //! - `view.rs`: [`View`], a virtual camera looking through a real one (perspective, cylindrical,
 //!   equirectangular), and [`OutputRays`], what every map is built from;
-//! - `tiles.rs`: [`TiledMap`], seed 000's tiled polynomial maps, and [`remap_tiled`]; `minimax.rs`, their
-//!   minimax fit (clarabel).
+//! - `tiles.rs`: [`TiledMap`], seed 000's tiled polynomial maps, and [`remap_tiled`] (and [`remap_tiled_u8`]);
+//!   `minimax.rs`, their minimax fit (clarabel).
 //!
 //! This module imports nothing from the solvers (`calib`).
 //!
@@ -57,9 +58,10 @@ mod tiles;
 mod view;
 
 pub use maps::UndistortMap;
-pub use remap::{remap, remap_into};
+pub use remap::{remap, remap_into, remap_u8, remap_u8_into};
 pub use stereo::{stereo_rectify, Layout, PixelRect, StereoRectification, BORDER_SAMPLES, MIN_BASELINE_M, MIN_RAY_Z};
 pub use tiles::{
-    remap_tiled, remap_tiled_into, TileErrors, TileFit, TileStats, TiledMap, MAX_ORDER, ORDERS, TILE_SIZES,
+    remap_tiled, remap_tiled_into, remap_tiled_u8, remap_tiled_u8_into, TileErrors, TileFit, TileStats, TiledMap,
+    MAX_ORDER, ORDERS, TILE_SIZES,
 };
 pub use view::{OutputRays, Projection, View, MAX_VIEW_SIDE};

@@ -31,10 +31,12 @@ use std::time::Instant;
 use nalgebra::DMatrix;
 
 use super::maps::UndistortMap;
+use super::remap::{remap_rows_with, Sample};
 use super::stereo::require_central;
 use super::view::OutputRays;
 use crate::camera::Camera;
 use crate::error::{Error, Result};
+use crate::imageio::{GreyImage, GreyImage8};
 
 /// Lowest and highest polynomial order [`TiledMap::build_auto`] tries.
 pub const ORDERS: std::ops::RangeInclusive<usize> = 2..=5;
@@ -563,20 +565,33 @@ fn fit_tile(
 
 /// Samples `src` through a tiled map (bilinear, as [`super::remap`]) without holding the dense map: each output
 /// row's map is evaluated into a scratch row and sampled at once. Parallel over rows.
-pub fn remap_tiled(src: &crate::imageio::GreyImage, map: &TiledMap, border: f32) -> crate::imageio::GreyImage {
-    let mut out = crate::imageio::GreyImage { width: 0, height: 0, data: Vec::new() };
+pub fn remap_tiled(src: &GreyImage, map: &TiledMap, border: f32) -> GreyImage {
+    let mut out = GreyImage { width: 0, height: 0, data: Vec::new() };
     remap_tiled_into(src, map, border, &mut out);
     out
 }
 
 /// [`remap_tiled`] into a reused output image.
-pub fn remap_tiled_into(
-    src: &crate::imageio::GreyImage,
-    map: &TiledMap,
-    border: f32,
-    out: &mut crate::imageio::GreyImage,
-) {
-    super::remap::remap_rows_with(src, map.width, map.height, border, out, |row, mx, my| {
+pub fn remap_tiled_into(src: &GreyImage, map: &TiledMap, border: f32, out: &mut GreyImage) {
+    (out.width, out.height) = (map.width, map.height);
+    tiled_rows(&src.data, src.width, src.height, map, border, &mut out.data);
+}
+
+/// [`remap_tiled`] of an 8-bit image (the interpolation and rounding of [`super::remap_u8`]).
+pub fn remap_tiled_u8(src: &GreyImage8, map: &TiledMap, border: u8) -> GreyImage8 {
+    let mut out = GreyImage8 { width: 0, height: 0, data: Vec::new() };
+    remap_tiled_u8_into(src, map, border, &mut out);
+    out
+}
+
+/// [`remap_tiled_u8`] into a reused output image.
+pub fn remap_tiled_u8_into(src: &GreyImage8, map: &TiledMap, border: u8, out: &mut GreyImage8) {
+    (out.width, out.height) = (map.width, map.height);
+    tiled_rows(&src.data, src.width, src.height, map, border, &mut out.data);
+}
+
+fn tiled_rows<P: Sample>(src: &[P], sw: usize, sh: usize, map: &TiledMap, border: P, out: &mut Vec<P>) {
+    remap_rows_with(src, sw, sh, map.width, map.height, border, out, |row, mx, my| {
         map.eval_row(row, mx, my);
         None
     });
@@ -585,8 +600,7 @@ pub fn remap_tiled_into(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::imageio::GreyImage;
-    use crate::rectify::{remap, Projection, View};
+    use crate::rectify::{remap, remap_u8, Projection, View};
 
     /// The ros-fisheye-8x6 lens (Kannala-Brandt, 800x503), the registry's second example.
     fn fisheye() -> Camera {
@@ -622,6 +636,8 @@ mod tests {
             data: (0usize..800 * 503).map(|i| ((i * 7919) % 251) as f32).collect(),
         };
         assert_eq!(remap_tiled(&img, &tiled, 0.0), remap(&img, &dense, 0.0));
+        let img8 = GreyImage8::from_f32(&img);
+        assert_eq!(remap_tiled_u8(&img8, &tiled, 0), remap_u8(&img8, &dense, 0));
     }
 
     #[test]
