@@ -93,7 +93,8 @@ impl Sample for u8 {
     #[inline(always)]
     fn from_interp(v: f32) -> Self {
         // Interpolating bytes gives a value in [0, 255] (each step is a convex combination, rounded monotonically);
-        // the clamp makes the conversion below valid whatever the input.
+        // the clamp makes the conversion below valid whatever the input (`max` drops NaN, which `clamp` keeps).
+        #[allow(clippy::manual_clamp)]
         let v = v.max(0.0).min(255.0);
         // SAFETY: v is finite (max drops NaN) and in [0, 255], so it converts exactly; truncation is the floor.
         let t: i32 = unsafe { v.to_int_unchecked() };
