@@ -369,6 +369,16 @@ pub enum CalibFileError {
         /// The pair's second camera.
         cam1: String,
     },
+    /// A rectification whose fields do not agree (alpha and field of view, projection and `Q`).
+    #[error("rectification {cam0}-{cam1}: {reason}")]
+    RectificationInvalid {
+        /// The pair's first camera.
+        cam0: String,
+        /// The pair's second camera.
+        cam1: String,
+        /// What is wrong.
+        reason: String,
+    },
     /// A rectification whose image has no pixels.
     #[error("rectification {cam0}-{cam1}: image size has no pixels")]
     RectificationEmpty {

@@ -259,7 +259,13 @@ fn rectification_round_trips_through_the_calibration_file() {
     assert!(text.contains("R1:") && text.contains("Q:"));
     let back = CalibrationFile::from_yaml(&text, std::path::Path::new("test.yaml")).unwrap();
     assert_eq!(back, file);
-    assert_eq!(back.rectification[0].rectification(), rect);
+    assert_eq!(back.rectification[0].rectification().unwrap(), rect);
+    // A file written before the projection existed (no `projection` line) reads as perspective, alpha as written.
+    assert!(text.contains("projection: perspective"), "{text}");
+    let old = text.replace("  projection: perspective\n", "");
+    assert_ne!(old, text);
+    let back = CalibrationFile::from_yaml(&old, std::path::Path::new("old.yaml")).unwrap();
+    assert_eq!(back.rectification[0].rectification().unwrap(), rect);
     // A rectification naming a camera the file does not have is refused.
     file.rectification[0].cam1 = "nobody".into();
     let text = file.to_yaml().unwrap();

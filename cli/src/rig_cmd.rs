@@ -196,10 +196,17 @@ fn print_summary(outcome: &RigOutcome) {
         }
     }
     for (p, r) in cal.pairs.iter().zip(rects) {
-        let epi = match r.epipolar {
+        let mut epi = match r.epipolar {
             Some((m, p95)) => format!(", rectified epipolar error median {m:.4} px, p95 {p95:.4} px"),
             None => String::new(),
         };
+        if let Some(rigcal::rectify::Field::FovRad(f)) = r.rect.as_ref().map(|r| r.field) {
+            epi.push_str(&format!(
+                " (perspective rectification of {:.1} degrees: alpha does not apply, an image border does not \
+                 unproject in front)",
+                f.to_degrees()
+            ));
+        }
         out!(
             "  pair {}-{}: {} common frames, RMS {:.4} px, baseline {:.3} mm{epi}",
             cal.cameras[p.a].name,

@@ -44,7 +44,7 @@ use crate::camera::ParamMap;
 use crate::camera::{Camera, ModelKind};
 use crate::error::{CalibFileError, Error, Result};
 use crate::fsutil::write_atomic;
-use crate::rectify::{Layout, PixelRect, StereoRectification};
+use crate::rectify::{Field, Layout, PixelRect, StereoProjection, StereoRectification};
 use crate::transform::RigidFile;
 
 mod frames;
@@ -83,8 +83,15 @@ pub struct RectificationEntry {
     pub cam0: String,
     /// Name of the pair's second camera (R2, P2).
     pub cam1: String,
-    /// The field-of-view control used, in `[0, 1]`.
-    pub alpha: f64,
+    /// The rectified projection (absent in files written before it existed: perspective).
+    #[serde(default)]
+    pub projection: StereoProjection,
+    /// The field-of-view control used, in `[0, 1]`, when alpha chose the scale (perspective).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha: Option<f64>,
+    /// The horizontal field of view across the image's width, radians, when a field of view chose the scale.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fov_rad: Option<f64>,
     /// Rectified image size `[width, height]`, pixels.
     pub image_size: [u32; 2],
     /// `rect_from_cam0` rotation, rows.
@@ -93,15 +100,15 @@ pub struct RectificationEntry {
     /// `rect_from_cam1` rotation, rows.
     #[serde(rename = "R2")]
     pub r2: [[f64; 3]; 3],
-    /// Rectified projection of camera 0, 3x4 rows.
+    /// Rectified projection of camera 0, 3x4 rows (for equirectangular: `f` in pixels per radian and the centre).
     #[serde(rename = "P1")]
     pub p1: [[f64; 4]; 3],
     /// Rectified projection of camera 1, 3x4 rows.
     #[serde(rename = "P2")]
     pub p2: [[f64; 4]; 3],
-    /// Disparity-to-depth matrix, 4x4 rows.
-    #[serde(rename = "Q")]
-    pub q: [[f64; 4]; 4],
+    /// Disparity-to-depth matrix, 4x4 rows (perspective only).
+    #[serde(rename = "Q", default, skip_serializing_if = "Option::is_none")]
+    pub q: Option<[[f64; 4]; 4]>,
     /// Valid region of camera 0's rectified image `[x, y, width, height]`, pixels.
     pub valid1: [u32; 4],
     /// Valid region of camera 1's rectified image.
@@ -120,37 +127,73 @@ impl RectificationEntry {
     /// The entry of a rectification of cameras named `cam0` and `cam1`.
     pub fn new(cam0: &str, cam1: &str, r: &StereoRectification) -> Self {
         let rect = |p: &PixelRect| [p.x, p.y, p.width, p.height];
+        let (alpha, fov_rad) = match r.field {
+            Field::Alpha(a) => (Some(a), None),
+            Field::FovRad(f) => (None, Some(f)),
+        };
         RectificationEntry {
             cam0: cam0.to_string(),
             cam1: cam1.to_string(),
-            alpha: r.alpha,
+            projection: r.projection,
+            alpha,
+            fov_rad,
             image_size: [r.width, r.height],
             r1: rows(&r.r1),
             r2: rows(&r.r2),
             p1: rows(&r.p1),
             p2: rows(&r.p2),
-            q: rows(&r.q),
+            q: r.q.as_ref().map(rows),
             valid1: rect(&r.valid1),
             valid2: rect(&r.valid2),
         }
     }
 
-    /// The rectification (the layout is read from P2: a column shift is horizontal).
-    pub fn rectification(&self) -> StereoRectification {
+    /// The rectification (the layout is read from P2: a column shift is horizontal). Errors as the file's check
+    /// ([`CalibFileError::RectificationInvalid`]) for an entry with neither or both of `alpha` and `fov_rad`, or
+    /// whose `Q` does not match its projection.
+    pub fn rectification(&self) -> Result<StereoRectification> {
+        let field = self.field().map_err(|reason| self.invalid(reason))?;
         let rect = |a: &[u32; 4]| PixelRect { x: a[0], y: a[1], width: a[2], height: a[3] };
         let layout = if self.p2[0][3].abs() >= self.p2[1][3].abs() { Layout::Horizontal } else { Layout::Vertical };
-        StereoRectification {
+        Ok(StereoRectification {
             r1: matrix(&self.r1),
             r2: matrix(&self.r2),
             p1: matrix(&self.p1),
             p2: matrix(&self.p2),
-            q: matrix(&self.q),
+            q: self.q.as_ref().map(matrix),
             valid1: rect(&self.valid1),
             valid2: rect(&self.valid2),
             width: self.image_size[0],
             height: self.image_size[1],
-            alpha: self.alpha,
+            field,
+            projection: self.projection,
             layout,
+        })
+    }
+
+    fn invalid(&self, reason: String) -> Error {
+        CalibFileError::RectificationInvalid { cam0: self.cam0.clone(), cam1: self.cam1.clone(), reason }.into()
+    }
+
+    /// The field of the entry, or what is wrong with it.
+    fn field(&self) -> std::result::Result<Field, String> {
+        let field = match (self.alpha, self.fov_rad) {
+            (Some(a), None) if (0.0..=1.0).contains(&a) => Field::Alpha(a),
+            (Some(a), None) => return Err(format!("alpha {a} is not in [0, 1]")),
+            (None, Some(f)) if f.is_finite() && f > 0.0 => Field::FovRad(f),
+            (None, Some(f)) => return Err(format!("fov_rad {f} is not a positive angle")),
+            (None, None) => return Err("neither alpha nor fov_rad says what chose its scale".into()),
+            (Some(_), Some(_)) => return Err("both alpha and fov_rad: only one chose its scale".into()),
+        };
+        match (self.projection, field, self.q.is_some()) {
+            (StereoProjection::Equirectangular, Field::Alpha(_), _) => {
+                Err("alpha applies to perspective rectification only".into())
+            }
+            (StereoProjection::Perspective, _, false) => Err("a perspective rectification needs its Q".into()),
+            (StereoProjection::Equirectangular, _, true) => {
+                Err("an equirectangular rectification has no Q (its disparity is an angle)".into())
+            }
+            _ => Ok(field),
         }
     }
 
@@ -162,13 +205,14 @@ impl RectificationEntry {
             }
         }
         let values = self.r1.iter().flatten().chain(self.r2.iter().flatten()).chain(self.p1.iter().flatten());
-        let values = values.chain(self.p2.iter().flatten()).chain(self.q.iter().flatten());
-        if !values.chain(std::iter::once(&self.alpha)).all(|v| v.is_finite()) {
+        let values = values.chain(self.p2.iter().flatten()).chain(self.q.iter().flatten().flatten());
+        if !values.chain(self.alpha.iter()).chain(self.fov_rad.iter()).all(|v| v.is_finite()) {
             return Err(CalibFileError::RectificationNotFinite { cam0, cam1 });
         }
         if self.image_size[0] == 0 || self.image_size[1] == 0 {
             return Err(CalibFileError::RectificationEmpty { cam0, cam1 });
         }
+        self.field().map_err(|reason| CalibFileError::RectificationInvalid { cam0, cam1, reason })?;
         Ok(())
     }
 }

@@ -12,7 +12,10 @@ use crate::camera::ModelKind;
 use crate::camera::ParamMap;
 use crate::detect::{detect_files, DetectOptions};
 use crate::error::{Error, Result};
-use crate::rectify::{stereo_rectify, StereoRectification};
+use crate::rectify::{
+    stereo_rectify_with, FieldChoice, RectifyOptions, StereoProjection, StereoRectification,
+    DEFAULT_PERSPECTIVE_FOV_DEG,
+};
 use crate::stats;
 use crate::transform::RigidFile;
 
@@ -140,7 +143,14 @@ pub fn pair_epipolar(
         return Err(Error::InvalidArgument(format!("rig has no cameras {a} and {b}")));
     };
     let b_from_a = cb.cam_from_rig * ca.cam_from_rig.inverse();
-    let rect = stereo_rectify(&ca.camera, &cb.camera, &b_from_a, alpha, None)?;
+    // Alpha where it applies; for pairs whose image border does not unproject in front (fisheyes), a perspective
+    // field of view of DEFAULT_PERSPECTIVE_FOV_DEG.
+    let options = RectifyOptions {
+        projection: StereoProjection::Perspective,
+        field: FieldChoice::AlphaOrFovDeg { alpha, fov_deg: DEFAULT_PERSPECTIVE_FOV_DEG },
+        size: None,
+    };
+    let rect = stereo_rectify_with(&ca.camera, &cb.camera, &b_from_a, &options)?;
     let mut errors = Vec::new();
     for va in &ia.views {
         let Some(vb) = ib.views.iter().find(|v| v.frame == va.frame) else {

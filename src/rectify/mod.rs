@@ -1,8 +1,10 @@
 //! Stereo rectification, undistortion / rectification maps and bilinear remap, for cameras of any central model
 //! of the registry.
 //!
-//! - `stereo.rs`: [`stereo_rectify`], the rectification of a pair (Bouguet-style; the `alpha` control, valid
-//!   regions, `Q`; defined below and in `docs/rectify.md`);
+//! - `stereo.rs`: [`stereo_rectify`] and [`stereo_rectify_with`], the rectification of a pair (Bouguet-style; the
+//!   `alpha` control or a field of view, valid regions, `Q`; defined below and in `docs/rectify.md`);
+//! - `rectified.rs`: [`StereoProjection`] (perspective or longitude-latitude) and [`RectifiedRays`], the rays of a
+//!   rectified camera (an [`OutputRays`]), their inverse and the point of a disparity;
 //! - `maps.rs`: [`UndistortMap`], the source pixel of every pixel of a new pinhole camera (fast `f32` paths of the
 //!   models' registry rows, the model's own projection elsewhere);
 //! - `remap.rs`: [`remap`] and [`remap_into`] (`f32` images), [`remap_u8`] and [`remap_u8_into`] (`u8` images),
@@ -27,10 +29,23 @@
 //! 3. `R1 = W mid_from_cam0`, `R2 = W mid_from_cam1`. Then the two rectified cameras differ by a translation
 //!    along one axis only and corresponding points have equal rows (horizontal pair) or columns (vertical pair).
 //!
-//! Both rectified cameras share one pinhole `K = [[f, 0, cx], [0, f, cy], [0, 0, 1]]` (square pixels, equal
-//! principal points, as OpenCV's `CALIB_ZERO_DISPARITY`): `P1 = K [I | 0]`, `P2 = K [I | -|b| e]` with `e` the
-//! baseline axis, and `Q` maps `(u, v, d, 1)` to homogeneous coordinates of the point in camera 0's rectified
-//! frame, `d = u0 - u1` (horizontal) or `v0 - v1` (vertical).
+//! Both rectified cameras share one projection, one scale `f` and one centre `c` in
+//! `K = [[f, 0, cx], [0, f, cy], [0, 0, 1]]` (square pixels, equal principal points, as OpenCV's
+//! `CALIB_ZERO_DISPARITY`): `P1 = K [I | 0]`, `P2 = K [I | -|b| e]` with `e` the baseline axis.
+//! - **perspective**: `K` is the pinhole of both, and `Q` maps `(u, v, d, 1)` to homogeneous coordinates of the
+//!   point in camera 0's rectified frame, `d = u0 - u1` (horizontal) or `v0 - v1` (vertical);
+//! - **equirectangular** (longitude-latitude about the baseline): a row (a column for a vertical pair) is the angle
+//!   about the baseline axis, so corresponding points share it over the whole sphere, fisheyes of 180 degrees and
+//!   more included; `f` is in pixels per radian, `P1`, `P2` carry `f`, `c` and the baseline as for perspective but
+//!   are no projection matrices, and there is no `Q`: the disparity is an angle (`rectified.rs` gives the
+//!   definitions and the point of a disparity, [`StereoRectification::reproject`]).
+//!
+//! The field of view ([`FieldChoice`]): `alpha` (perspective, below), a horizontal field of view in degrees
+//! (centred), or, for equirectangular, the field that covers both images. `alpha`'s definition needs each image
+//! border to unproject in front of the rectified cameras, which fails for fisheyes: the default of the pipeline
+//! ([`FieldChoice::AlphaOrFovDeg`]) then takes [`DEFAULT_PERSPECTIVE_FOV_DEG`]. The valid regions of a rectification
+//! chosen by a field of view are sampled ([`VALID_SAMPLES`]): the largest rectangle of output pixels whose rays
+//! project into the source image.
 //!
 //! ## The `alpha` control (exact definition)
 //! Each camera's image border (pixel centres `0..W-1`, `0..H-1`, [`BORDER_SAMPLES`] points per side) is
@@ -52,14 +67,19 @@
 
 mod maps;
 mod minimax;
+mod rectified;
 mod remap;
 mod stereo;
 mod tiles;
 mod view;
 
 pub use maps::UndistortMap;
+pub use rectified::{RectifiedRays, StereoProjection};
 pub use remap::{remap, remap_into, remap_u8, remap_u8_into};
-pub use stereo::{stereo_rectify, Layout, PixelRect, StereoRectification, BORDER_SAMPLES, MIN_BASELINE_M, MIN_RAY_Z};
+pub use stereo::{
+    stereo_rectify, stereo_rectify_with, Field, FieldChoice, Layout, PixelRect, RectifyOptions, StereoRectification,
+    BORDER_SAMPLES, COVER_SAMPLES, DEFAULT_PERSPECTIVE_FOV_DEG, MIN_BASELINE_M, MIN_RAY_Z, VALID_SAMPLES,
+};
 pub use tiles::{
     remap_tiled, remap_tiled_into, remap_tiled_u8, remap_tiled_u8_into, TileErrors, TileFit, TileStats, TiledMap,
     MAX_ORDER, ORDERS, TILE_SIZES,
