@@ -97,10 +97,18 @@ impl GreyImage8 {
     }
 }
 
-/// A value rounded half away from zero and clamped to 0..255 (NaN gives 0).
+/// A value rounded half away from zero and clamped to 0..255 (NaN gives 0): `round(v).clamp(0, 255)`, computed as
+/// `floor(c) + (frac(c) >= 0.5)` of the clamped `c` (exact: `c - floor(c)` is), without `f32::round`, which the
+/// x86-64 baseline calls from libm for every pixel.
 #[inline]
 fn to_u8(v: f32) -> u8 {
-    v.round().clamp(0.0, 255.0) as u8
+    // `max` drops NaN (`clamp` would keep it).
+    #[allow(clippy::manual_clamp)]
+    let c = v.max(0.0).min(255.0);
+    // SAFETY: c is finite and in [0, 255] (clamped above), so it converts exactly (a plain `as` saturates, which
+    // does not vectorise).
+    let t: i32 = unsafe { c.to_int_unchecked() };
+    (t + i32::from(c - t as f32 >= 0.5)) as u8
 }
 
 /// A grey image as [`load_grey_any`] reads it.
@@ -296,4 +304,41 @@ fn save_png8(path: &Path, width: usize, height: usize, bytes: &[u8]) -> Result<(
         .write_image(bytes, w, h, image::ExtendedColorType::L8)
         .map_err(|e| err(format!("cannot encode PNG: {e}")))?;
     crate::fsutil::write_atomic(path, &png)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn to_u8_is_round_then_clamp() {
+        let mut rng = crate::rng::Rng::new(3);
+        let specials = [
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -0.5,
+            -0.49999997,
+            0.0,
+            0.49999997,
+            0.5,
+            1.5,
+            2.5,
+            254.49998,
+            254.5,
+            254.50002,
+            255.0,
+            255.49998,
+            255.5,
+            300.0,
+            -1e30,
+            1e30,
+        ];
+        let randoms = (0..100_000).map(|_| rng.uniform(-10.0, 270.0) as f32);
+        let halves = (0..600).map(|i| i as f32 * 0.5 - 20.0);
+        for v in specials.into_iter().chain(randoms).chain(halves) {
+            let want = if v.is_nan() { 0 } else { v.round().clamp(0.0, 255.0) as u8 };
+            assert_eq!(to_u8(v), want, "{v}");
+        }
+    }
 }
