@@ -250,3 +250,54 @@ fn an_equirectangular_rectification_round_trips_through_the_calibration_file_and
     refused(&without_fov, "neither alpha nor fov_rad");
     refused(&|t| t.replace("projection: equirectangular", "projection: perspective"), "needs its Q");
 }
+
+mod common;
+
+#[test]
+fn real_omnidirectional_pair_rectifies_both_ways_and_the_rig_no_longer_warns() {
+    // OpenCV's omnidirectional stereo corners (no images), double-sphere cameras calibrated by the rig solver.
+    let Some(inputs) = common::opencv_omnidir_stereo_rig_inputs(ModelKind::from_name("double-sphere").unwrap()) else {
+        return;
+    };
+    let mut cal = rigcal::calib::rig::calibrate_rig(&inputs, &Default::default()).unwrap();
+    // The rig's own rectification: alpha 0 does not apply to these cameras (their borders are beyond 84 degrees),
+    // so the pair is rectified at 120 degrees instead of a warning.
+    let pairs = rigcal::pipeline::rig::rectify_pairs(&mut cal, &inputs, 0.0);
+    assert!(cal.warnings.is_empty(), "{:?}", cal.warnings);
+    let rig_rect = pairs[0].rect.clone().unwrap();
+    assert_eq!(rig_rect.field, Field::FovRad(DEFAULT_PERSPECTIVE_FOV_DEG.to_radians()));
+    let (c0, c1) = (&cal.cameras[0].camera, &cal.cameras[1].camera);
+    let rel = cal.cameras[1].cam_from_rig * cal.cameras[0].cam_from_rig.inverse();
+    let eq =
+        stereo_rectify_with(c0, c1, &rel, &RectifyOptions::default_for(StereoProjection::Equirectangular)).unwrap();
+    let mut figures = Vec::new();
+    for rect in [&rig_rect, &eq] {
+        let mut errors = Vec::new();
+        for (v0, v1) in inputs[0].views.iter().zip(&inputs[1].views) {
+            for (p0, p1) in v0.view.image.iter().zip(&v1.view.image) {
+                errors.extend(rect.epipolar_error(c0, c1, p0, p1));
+            }
+        }
+        let (median, p95) = rigcal::stats::median_p95(&errors).unwrap();
+        let f = rect.p1[(0, 0)];
+        eprintln!(
+            "opencv-omnidir-points, double sphere, rig RMS {:.4} px, baseline {:.4} m: {} ({:?}, f {f:.2}): {} of {} \
+             corner pairs, epipolar error median {median:.4} px ({:.3} mrad), p95 {p95:.4} px ({:.3} mrad)",
+            cal.rms_px,
+            rel.translation.vector.norm(),
+            rect.projection.name(),
+            rect.field,
+            errors.len(),
+            39 * 48,
+            1e3 * median / f,
+            1e3 * p95 / f
+        );
+        assert_eq!(errors.len(), 39 * 48, "every corner pair rectifies");
+        figures.push((median / f, p95 / f));
+    }
+    // Measured (December 2026): rig RMS 0.505 px; perspective 0.311 / 1.100 px, equirectangular 0.276 / 0.828 px.
+    assert!(cal.rms_px < 0.6, "{}", cal.rms_px);
+    assert!(figures[1].0 < 2e-3 && figures[1].1 < 5e-3, "{figures:?}");
+    // In angle, longitude-latitude rows spread the same errors less than a pinhole's off axis.
+    assert!(figures[1].1 < figures[0].1, "{figures:?}");
+}

@@ -91,3 +91,67 @@ pub fn calibrate_models(set: &str, square: f64, models: &[&str]) -> Option<Model
     }
     Some((out, views))
 }
+
+/// The numbers of every `<data>` block inside `<tag> ... </tag>` of an OpenCV FileStorage XML text, one list per
+/// block.
+fn xml_blocks(text: &str, tag: &str) -> Vec<Vec<f64>> {
+    let (open, close) = (format!("<{tag}>"), format!("</{tag}>"));
+    let start = text.find(&open).unwrap_or_else(|| panic!("no <{tag}>")) + open.len();
+    let end = start + text[start..].find(&close).unwrap_or_else(|| panic!("no </{tag}>"));
+    let mut out = Vec::new();
+    let mut rest = &text[start..end];
+    while let Some(i) = rest.find("<data>") {
+        let body = &rest[i + 6..];
+        let j = body.find("</data>").expect("closed <data>");
+        out.push(body[..j].split_whitespace().map(|t| t.parse().unwrap()).collect());
+        rest = &body[j..];
+    }
+    out
+}
+
+/// OpenCV's omnidirectional stereo corners (`opencv-omnidir-points/omni_stereocalib_data.xml`, opencv_contrib's
+/// omnidir test data: 39 stereo views of 48 board points, two 704x576 cameras, no images) as rig inputs of `model`,
+/// frames matched by view. The file's board points are `(80 r, 80 c, 0)` (corner `k = 6 r + c`), taken as
+/// millimetres. `None` (with a notice) when the data is absent.
+pub fn opencv_omnidir_stereo_rig_inputs(
+    model: rigcal::camera::ModelKind,
+) -> Option<Vec<rigcal::calib::rig::RigCameraInput>> {
+    use nalgebra::{Vector2, Vector3};
+    use rigcal::calib::rig::{RigCameraInput, RigView};
+    use rigcal::calib::{CalibOptions, CalibView};
+    let text = std::fs::read_to_string(data_dir("opencv-omnidir-points")?.join("omni_stereocalib_data.xml")).unwrap();
+    let size = |tag: &str| -> (u32, u32) {
+        let body = text.split(&format!("<{tag}>")).nth(1).unwrap().split(&format!("</{tag}>")).next().unwrap();
+        let v: Vec<u32> = body.split_whitespace().map(|t| t.parse().unwrap()).collect();
+        (v[0], v[1])
+    };
+    let objects = xml_blocks(&text, "objectPoints");
+    let cameras = ["imagePoints1", "imagePoints2"]
+        .iter()
+        .zip(["imageSize1", "imageSize2"])
+        .enumerate()
+        .map(|(i, (points, size_tag))| {
+            let (w, h) = size(size_tag);
+            let images = xml_blocks(&text, points);
+            assert_eq!(images.len(), objects.len());
+            RigCameraInput {
+                name: format!("cam{i}"),
+                options: CalibOptions::new(model, w, h),
+                views: objects
+                    .iter()
+                    .zip(&images)
+                    .enumerate()
+                    .map(|(v, (o, p))| RigView {
+                        frame: format!("{v:03}"),
+                        view: CalibView {
+                            name: format!("view {v:03}"),
+                            object: o.chunks(3).map(|c| Vector3::new(c[0], c[1], c[2]) * 1e-3).collect(),
+                            image: p.chunks(2).map(|c| Vector2::new(c[0], c[1])).collect(),
+                        },
+                    })
+                    .collect(),
+            }
+        })
+        .collect();
+    Some(cameras)
+}
