@@ -31,9 +31,9 @@ pub struct Args {
     /// The pair, CAM0,CAM1 by camera names (default: the file's first rectified pair, else its first two cameras).
     #[arg(long)]
     pair: Option<String>,
-    /// Recompute the rectification with this projection: perspective (a pinhole) or equirectangular (longitude-
-    /// latitude about the baseline: rows are epipolar lines over the whole sphere; columns are the angle out of the
-    /// plane perpendicular to the baseline). Default: the file's, else perspective.
+    /// Recompute the rectification with this projection: perspective (a pinhole) or equirectangular
+    /// (longitude-latitude about the baseline: rows are epipolar lines over the whole sphere; columns are the angle
+    /// out of the plane perpendicular to the baseline). Default: the file's, else perspective.
     #[arg(long, value_parser = ["perspective", "equirectangular"])]
     projection: Option<String>,
     /// Recompute a perspective rectification with this alpha in [0, 1] (0: only valid pixels, 1: every source

@@ -55,7 +55,8 @@ pub struct Common {
     #[arg(long)]
     threads: Option<usize>,
     /// Field of view of the pairs' stereo rectification written into the file, in [0, 1]: 0 keeps only valid
-    /// pixels, 1 keeps every source pixel (docs/rectify.md).
+    /// pixels, 1 keeps every source pixel (docs/rectify.md). A pair where alpha does not apply (an image border
+    /// does not unproject in front of the rectified cameras, as with fisheyes) is rectified at 120 degrees.
     #[arg(long, default_value_t = 0.0)]
     alpha: f64,
     /// Robust loss of every camera's calibration and of the joint solve: huber:SCALE_PX or cauchy:SCALE_PX
