@@ -71,8 +71,9 @@ def main():
     print(f"rigcal tiles vs OpenCV fisheye map: max {np.nanmax(diff):.2e} px, mean {np.nanmean(diff):.2e} px\n")
     print("| threads | tiles (grid, order) | max error px | rms px | tiles bytes | dense bytes | rigcal tiled build ms | "
           "rigcal exact dense ms | rigcal fast dense ms | OpenCV map f32 ms | OpenCV map 16SC2 ms | rigcal remap tiled ms | "
-          "rigcal remap dense ms | OpenCV remap f32 img ms | OpenCV remap u8 img ms | OpenCV remap u8 fixed-point ms |")
-    print("|" + "---|" * 16)
+          "rigcal remap dense ms | OpenCV remap f32 img ms | rigcal remap tiled u8 ms | rigcal remap dense u8 ms | "
+          "OpenCV remap u8 img ms | OpenCV remap u8 fixed-point ms |")
+    print("|" + "---|" * 18)
     ncores = cv2.getNumberOfCPUs()
     for run in r["runs"]:
         cv2.setNumThreads(1 if run["threads"] == 1 else ncores)
@@ -86,7 +87,7 @@ def main():
               f"{run['max_error_px']:.4f} | {run['rms_error_px']:.4f} | {run['memory_bytes']} | {run['dense_memory_bytes']} | "
               f"{run['tiled_build_ms']:.2f} | {run['exact_dense_build_ms']:.1f} | {run['fast_dense_build_ms']:.2f} | "
               f"{map32:.2f} | {map16:.2f} | {run['remap_tiled_ms']:.2f} | {run['remap_dense_ms']:.2f} | {rem32:.2f} | "
-              f"{rem8:.2f} | {rem8f:.2f} |")
+              f"{run['remap_tiled_u8_ms']:.2f} | {run['remap_dense_u8_ms']:.2f} | {rem8:.2f} | {rem8f:.2f} |")
     run = r["runs"][0]
     print(f"\nminimax fit (same grid and order, 1 thread): max {run['minimax_max_error_px']:.4f} px, "
           f"rms {run['minimax_rms_error_px']:.4f} px, build {run['minimax_build_ms']:.1f} ms; "

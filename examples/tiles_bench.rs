@@ -5,13 +5,13 @@
 //! (a Kannala-Brandt camera for the comparison with OpenCV). Prints one JSON object: the camera, the view's `K`
 //! and `R`, the tiles' grid, order, errors and memory, and median times (one thread and every thread) of the exact
 //! dense build, the fast dense build (the models' `f32` row paths), the tiled build, and remap of an 8-bit-valued
-//! image through the dense and the tiled map.
+//! image through the dense and the tiled map, as `f32` and as `u8`.
 
 use std::time::Instant;
 
 use rigcal::calibfile::CalibrationFile;
-use rigcal::imageio::GreyImage;
-use rigcal::rectify::{remap_into, remap_tiled_into, Projection, TileFit, TiledMap, UndistortMap, View};
+use rigcal::imageio::{GreyImage, GreyImage8};
+use rigcal::rectify::{remap_into, remap_tiled_into, remap_tiled_u8_into, remap_u8_into, Projection, TileFit, TiledMap, UndistortMap, View};
 
 fn median_ms(repeats: usize, mut f: impl FnMut()) -> f64 {
     let mut t: Vec<f64> = (0..repeats)
@@ -73,7 +73,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     std::hint::black_box((&ex, &ey));
                 }
             });
+            let src8 = GreyImage8 { width: src.width, height: src.height, data: src.data.iter().map(|&v| v as u8).collect() };
+            let mut out8 = GreyImage8::new(0, 0, 0);
+            remap_u8_into(&src8, &fast, 0, &mut out8);
+            let remap_dense_u8_ms = median_ms(repeats, || remap_u8_into(&src8, &fast, 0, &mut out8));
+            remap_tiled_u8_into(&src8, &tiled, 0, &mut out8);
+            let remap_tiled_u8_ms = median_ms(repeats, || remap_tiled_u8_into(&src8, &tiled, 0, &mut out8));
             Ok(serde_json::json!({
+                "remap_dense_u8_ms": remap_dense_u8_ms, "remap_tiled_u8_ms": remap_tiled_u8_ms,
                 "tiled_eval_ms": eval_ms, "tiled_eval_rows_1thread_ms": eval_rows_ms,
                 "threads": rayon::current_num_threads(),
                 "exact_dense_build_ms": exact_ms, "fast_dense_build_ms": fast_ms,

@@ -14,8 +14,13 @@ use crate::calibfile::CalibrationFile;
 use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::fsutil::write_atomic;
-use crate::imageio::{collect_image_files, load_grey, save_grey_png, GreyImage};
-use crate::rectify::{remap_into, remap_tiled_into, OutputRays, Projection, TileFit, TiledMap, UndistortMap, View};
+use crate::imageio::{
+    collect_image_files, load_grey_any, save_grey8_png, save_grey_png, AnyGrey, GreyImage, GreyImage8,
+};
+use crate::rectify::{
+    remap_into, remap_tiled_into, remap_tiled_u8_into, remap_u8_into, OutputRays, Projection, TileFit, TiledMap,
+    UndistortMap, View,
+};
 
 /// Default largest tile error, pixels.
 pub const DEFAULT_MAX_ERROR_PX: f64 = 0.05;
@@ -257,28 +262,50 @@ pub fn run(plan: &ViewPlan) -> Result<ViewReport> {
             .ok_or_else(|| Error::InvalidArgument("images to view need an output folder (--out-dir)".into()))?;
         let files = collect_image_files(&plan.images)?;
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        // 8-bit grey files are remapped as bytes (the value the f32 path would write, faster), others as f32.
         let mut out = GreyImage::new(0, 0, 0.0);
+        let mut out8 = GreyImage8::new(0, 0, 0);
+        let border8 = GreyImage8::from_f32(&GreyImage::new(1, 1, plan.border)).data[0];
         for f in files {
-            let img = load_grey(&f)?;
-            if (img.width, img.height) != (camera.width as usize, camera.height as usize) {
+            let img = load_grey_any(&f)?;
+            let size = match &img {
+                AnyGrey::U8(g) => (g.width, g.height),
+                AnyGrey::F32(g) => (g.width, g.height),
+            };
+            if size != (camera.width as usize, camera.height as usize) {
                 return Err(Error::Image {
                     path: f.clone(),
                     reason: format!(
                         "image is {}x{} but camera {name} is {}x{}",
-                        img.width, img.height, camera.width, camera.height
+                        size.0, size.1, camera.width, camera.height
                     ),
                 });
             }
-            let started = Instant::now();
-            if use_dense {
-                remap_into(&img, &dense, plan.border, &mut out);
-            } else {
-                remap_tiled_into(&img, &tiled, plan.border, &mut out);
-            }
-            let remap_ms = ms(started);
             let stem = f.file_stem().and_then(|s| s.to_str()).unwrap_or("image");
             let output = dir.join(format!("{stem}.png"));
-            save_grey_png(&output, &out)?;
+            let started = Instant::now();
+            let remap_ms = match (&img, use_dense) {
+                (AnyGrey::U8(g), true) => {
+                    remap_u8_into(g, &dense, border8, &mut out8);
+                    ms(started)
+                }
+                (AnyGrey::U8(g), false) => {
+                    remap_tiled_u8_into(g, &tiled, border8, &mut out8);
+                    ms(started)
+                }
+                (AnyGrey::F32(g), true) => {
+                    remap_into(g, &dense, plan.border, &mut out);
+                    ms(started)
+                }
+                (AnyGrey::F32(g), false) => {
+                    remap_tiled_into(g, &tiled, plan.border, &mut out);
+                    ms(started)
+                }
+            };
+            match img {
+                AnyGrey::U8(_) => save_grey8_png(&output, &out8)?,
+                AnyGrey::F32(_) => save_grey_png(&output, &out)?,
+            }
             images.push(ViewImage { file: f, output, remap_ms });
         }
     }
