@@ -11,7 +11,9 @@ use std::time::Instant;
 
 use rigcal::calibfile::CalibrationFile;
 use rigcal::imageio::{GreyImage, GreyImage8};
-use rigcal::rectify::{remap_into, remap_tiled_into, remap_tiled_u8_into, remap_u8_into, Projection, TileFit, TiledMap, UndistortMap, View};
+use rigcal::rectify::{
+    remap_into, remap_tiled_into, remap_tiled_u8_into, remap_u8_into, Projection, TileFit, TiledMap, UndistortMap, View,
+};
 
 fn median_ms(repeats: usize, mut f: impl FnMut()) -> f64 {
     let mut t: Vec<f64> = (0..repeats)

@@ -65,8 +65,20 @@ pub(crate) trait Sample: Copy + Send + Sync + 'static {
     fn to_f32(self) -> f32;
     /// An interpolated value (a convex combination of [`Sample::to_f32`] values) as a pixel.
     fn from_interp(v: f32) -> Self;
-    /// One output row of bilinear samples (every value of `line` written): the fastest kernel the CPU has.
-    fn row(data: &[Self], lim: &RemapLimits, mx: &[f32], my: &[f32], line: &mut [MaybeUninit<Self>], border: Self);
+    /// The AVX2 kernel for the first multiple of eight pixels of a row; returns how many it wrote.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2 and FMA; `lim.fits_i32()`, `data.len() >= lim.len` and `lim.len >= 4` (a source of
+    /// at least 2x2 pixels); `mx`, `my`, `line` of equal length.
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn row_avx2(
+        data: &[Self],
+        lim: &RemapLimits,
+        mx: &[f32],
+        my: &[f32],
+        line: &mut [MaybeUninit<Self>],
+        border: Self,
+    ) -> usize;
 }
 
 impl Sample for f32 {
@@ -78,8 +90,17 @@ impl Sample for f32 {
     fn from_interp(v: f32) -> Self {
         v
     }
-    fn row(data: &[f32], lim: &RemapLimits, mx: &[f32], my: &[f32], line: &mut [MaybeUninit<f32>], border: f32) {
-        remap_row(data, lim, mx, my, line, border)
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn row_avx2(
+        data: &[f32],
+        lim: &RemapLimits,
+        mx: &[f32],
+        my: &[f32],
+        line: &mut [MaybeUninit<f32>],
+        border: f32,
+    ) -> usize {
+        // SAFETY: the trait's preconditions are remap_row_avx2's.
+        unsafe { remap_row_avx2(data, lim, mx, my, line, border) }
     }
 }
 
@@ -100,8 +121,17 @@ impl Sample for u8 {
         let t: i32 = unsafe { v.to_int_unchecked() };
         (t + i32::from(v - t as f32 >= 0.5)) as u8
     }
-    fn row(data: &[u8], lim: &RemapLimits, mx: &[f32], my: &[f32], line: &mut [MaybeUninit<u8>], border: u8) {
-        remap_row_u8(data, lim, mx, my, line, border)
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn row_avx2(
+        data: &[u8],
+        lim: &RemapLimits,
+        mx: &[f32],
+        my: &[f32],
+        line: &mut [MaybeUninit<u8>],
+        border: u8,
+    ) -> usize {
+        // SAFETY: the trait's preconditions are remap_row_u8_avx2's.
+        unsafe { remap_row_u8_avx2(data, lim, mx, my, line, border) }
     }
 }
 
@@ -141,7 +171,7 @@ pub(crate) fn remap_rows_with<'m, P: Sample, F>(
                 if small {
                     nearest_row(src, sw, sh, x, y, line, border)
                 } else {
-                    P::row(src, &lim, x, y, line, border)
+                    remap_row(src, &lim, x, y, line, border)
                 }
             })
         })
@@ -202,18 +232,18 @@ impl RemapLimits {
     }
 }
 
-/// One output row of [`remap`]: eight pixels at a time with AVX2 gathers where the CPU has them, the rest (and
-/// every pixel elsewhere) by [`remap_row_body`].
-fn remap_row(data: &[f32], lim: &RemapLimits, mx: &[f32], my: &[f32], line: &mut [MaybeUninit<f32>], border: f32) {
+/// One output row of [`remap`] or [`remap_u8`] (every value of `line` written): eight pixels at a time with the
+/// pixel type's AVX2 kernel where the CPU has it, the rest (and every pixel elsewhere) by [`remap_row_body`].
+fn remap_row<P: Sample>(data: &[P], lim: &RemapLimits, mx: &[f32], my: &[f32], line: &mut [MaybeUninit<P>], border: P) {
     let n = line.len().min(mx.len()).min(my.len());
     // Every value of the row is written (callers rely on it): past the map's row, the border.
     for o in &mut line[n..] {
         o.write(border);
     }
     #[cfg(target_arch = "x86_64")]
-    if crate::simd::has_avx2_fma() && lim.fits_i32() && data.len() >= lim.len {
-        // SAFETY: the CPU has AVX2 and FMA; the index bounds are the function's stated preconditions, checked here.
-        let done = unsafe { remap_row_avx2(data, lim, &mx[..n], &my[..n], &mut line[..n], border) };
+    if crate::simd::has_avx2_fma() && lim.fits_i32() && data.len() >= lim.len && lim.len >= 4 {
+        // SAFETY: the CPU has AVX2 and FMA; the index bounds are the kernels' stated preconditions, checked here.
+        let done = unsafe { P::row_avx2(data, lim, &mx[..n], &my[..n], &mut line[..n], border) };
         return remap_row_body(data, lim, &mx[done..n], &my[done..n], &mut line[done..n], border);
     }
     remap_row_body(data, lim, &mx[..n], &my[..n], &mut line[..n], border)
@@ -301,23 +331,6 @@ unsafe fn remap_row_avx2(
         k += 8;
     }
     n
-}
-
-/// One output row of [`remap_u8`]: eight pixels at a time with AVX2 gathers where the CPU has them (the same
-/// values as the scalar kernel, bit for bit), the rest by [`remap_row_body`].
-fn remap_row_u8(data: &[u8], lim: &RemapLimits, mx: &[f32], my: &[f32], line: &mut [MaybeUninit<u8>], border: u8) {
-    let n = line.len().min(mx.len()).min(my.len());
-    for o in &mut line[n..] {
-        o.write(border);
-    }
-    #[cfg(target_arch = "x86_64")]
-    if crate::simd::has_avx2_fma() && lim.fits_i32() && data.len() >= lim.len {
-        // SAFETY: the CPU has AVX2; the index bounds are the function's stated preconditions, checked here (a
-        // source of at least 2x2 pixels has lim.len >= 4).
-        let done = unsafe { remap_row_u8_avx2(data, lim, &mx[..n], &my[..n], &mut line[..n], border) };
-        return remap_row_body(data, lim, &mx[done..n], &my[done..n], &mut line[done..n], border);
-    }
-    remap_row_body(data, lim, &mx[..n], &my[..n], &mut line[..n], border)
 }
 
 /// [`remap_row_body`] of `u8` pixels for the first multiple of eight pixels of a row, with AVX2; returns how many
@@ -622,7 +635,7 @@ mod tests {
             let lim = RemapLimits::new(sw, sh);
             let n = 403;
             let (mx, my) = tricky_positions(sw, sh, n, seed);
-            let fast = run_row(n, 77u8, &|o| remap_row_u8(&bytes, &lim, &mx, &my, o, 9));
+            let fast = run_row(n, 77u8, &|o| remap_row(&bytes, &lim, &mx, &my, o, 9u8));
             let scalar = run_row(n, 78u8, &|o| remap_row_body(&bytes, &lim, &mx, &my, o, 9));
             let checked = run_row(n, 79u8, &|o| remap_row_checked(&bytes, &lim, &mx, &my, o, 9));
             assert_eq!(fast, scalar, "{sw}x{sh}: vector and scalar u8 kernels");
