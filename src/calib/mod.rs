@@ -763,7 +763,7 @@ pub const EDGE_OF_DOMAIN_DEG: f64 = 2.0;
 /// domain or whose measured corners lie outside the image of it: the lens then probably sees past 90 degrees and
 /// the fit bends the board poses to hide it.
 fn edge_of_domain_warning(camera: &Camera, views: &[CalibView], results: &[ViewResult]) -> Option<String> {
-    if camera.project(&Vector3::x()).is_some() || camera.project(&Vector3::y()).is_some() {
+    if camera.images_ninety_degrees() {
         return None;
     }
     let limit = (90.0 - EDGE_OF_DOMAIN_DEG).to_radians().cos();

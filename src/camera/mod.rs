@@ -622,6 +622,11 @@ impl Camera {
     pub fn param(&self, name: &str) -> Option<f64> {
         self.model.param_names().iter().position(|n| *n == name).map(|i| self.params[i])
     }
+    /// Whether the camera images a ray at 90 degrees from its optical axis (probed along `+x` and `+y`): false for
+    /// the pinhole models, FOV and equiangular, whose domain ends before it.
+    pub fn images_ninety_degrees(&self) -> bool {
+        self.project(&Vector3::x()).is_some() || self.project(&Vector3::y()).is_some()
+    }
     /// Whether a pixel lies inside the image (pixel centres from 0 to W-1; the image edge is at -0.5 and W-0.5).
     pub fn contains(&self, pixel: &Vector2<f64>) -> bool {
         pixel.x >= -0.5 && pixel.y >= -0.5 && pixel.x <= self.width as f64 - 0.5 && pixel.y <= self.height as f64 - 0.5

@@ -8,7 +8,7 @@ use crate::board::Board;
 use crate::calib::report::{CalibReport, ModelFitReport, ReportView};
 use crate::calib::{calibrate, views_from_detections, CalibOptions, CalibView, Calibration, FixedParam, Loss};
 use crate::calibfile::CalibrationFile;
-use crate::camera::{Camera, ModelKind};
+use crate::camera::ModelKind;
 use crate::detect::{detect_files, DetectOptions};
 use crate::error::{Error, FixedParamError, Result};
 
@@ -211,7 +211,17 @@ pub fn run(plan: &MonoPlan) -> Result<MonoOutcome> {
             models.push(*m);
         }
     }
-    let results: Vec<(ModelKind, Result<Calibration>)> = models.iter().map(|&m| (m, fit(m))).collect();
+    let mut results: Vec<(ModelKind, Result<Calibration>)> = models.iter().map(|&m| (m, fit(m))).collect();
+    // The best: the lowest sigma among the models that used the most views (a model that set views aside is
+    // measured on fewer, easier corners).
+    let most = results.iter().filter_map(|(_, r)| r.as_ref().ok().map(|c| c.views_used())).max();
+    let best = results
+        .iter()
+        .enumerate()
+        .filter_map(|(i, (_, r))| r.as_ref().ok().map(|c| (i, c)))
+        .filter(|(_, c)| Some(c.views_used()) == most)
+        .min_by(|a, b| a.1.sigma_px.total_cmp(&b.1.sigma_px))
+        .map(|(i, _)| i);
     let table: Vec<ModelFitReport> = results
         .iter()
         .map(|(m, r)| match r {
@@ -235,21 +245,16 @@ pub fn run(plan: &MonoPlan) -> Result<MonoOutcome> {
             },
         })
         .collect();
-    // The best: the lowest sigma among the models that used the most views (a model that set views aside is
-    // measured on fewer, easier corners).
-    let most = results.iter().filter_map(|(_, r)| r.as_ref().ok().map(|c| c.views_used())).max();
-    let best = results
-        .into_iter()
-        .filter_map(|(m, r)| r.ok().map(|c| (m, c)))
-        .filter(|(_, c)| Some(c.views_used()) == most)
-        .min_by(|a, b| a.1.sigma_px.total_cmp(&b.1.sigma_px));
-    let Some((best_model, cal)) = best else {
+    let Some(best) = best else {
         let why: Vec<String> =
             table.iter().map(|t| format!("{}: {}", t.model, t.error.as_deref().unwrap_or("?"))).collect();
         return Err(Error::InvalidArgument(format!("no model could be calibrated ({})", why.join("; "))));
     };
     let mut table = table;
-    comparison_warnings(&mut table, &cal, &views);
+    comparison_warnings(&mut table, &results, best, &views);
+    let (best_model, Ok(cal)) = results.swap_remove(best) else {
+        return Err(Error::InvalidArgument("the best model has no calibration".into()));
+    };
     let file = super::files::mono_file(&cal, &plan.name, board.as_ref(), missing.len());
     let mut report = report(&cal, &plan.name, &missing);
     report.models = table;
@@ -260,37 +265,41 @@ pub fn run(plan: &MonoPlan) -> Result<MonoOutcome> {
 /// A model whose sigma exceeds the best one's by this factor is said to fit poorly.
 pub const POOR_FIT_RATIO: f64 = 1.25;
 
-/// Warns, in the comparison table, of every model that fits clearly worse than the best (`cal`): by how much, and,
-/// for a model that cannot image rays at 90 degrees from its axis, how far from the axis the corners reach
-/// through the best model.
-fn comparison_warnings(table: &mut [ModelFitReport], best: &Calibration, views: &[CalibView]) {
+/// Warns, in the comparison table (one row per entry of `results`), of every model that fits clearly worse than
+/// the best (`results[best]`): by how much, and, for a model whose calibrated camera cannot image rays at 90 degrees
+/// from its axis ([`crate::camera::Camera::images_ninety_degrees`]), how far from the axis the corners reach through the best
+/// model.
+fn comparison_warnings(
+    table: &mut [ModelFitReport],
+    results: &[(ModelKind, Result<Calibration>)],
+    best: usize,
+    views: &[CalibView],
+) {
+    let Ok(best) = &results[best].1 else { return };
     let widest = views
         .iter()
         .flat_map(|v| v.image.iter())
         .filter_map(|px| best.camera.unproject(px))
         .map(|r| (r.direction.z / r.direction.norm()).clamp(-1.0, 1.0).acos().to_degrees())
         .fold(0.0f64, f64::max);
-    for t in table.iter_mut() {
-        let (Some(sigma), Ok(kind)) = (t.sigma_px, ModelKind::from_name(&t.model)) else { continue };
-        if kind == best.camera.model || sigma <= POOR_FIT_RATIO * best.sigma_px {
+    for (t, (_, r)) in table.iter_mut().zip(results) {
+        let Ok(cal) = r else { continue };
+        if cal.camera.model == best.camera.model || cal.sigma_px <= POOR_FIT_RATIO * best.sigma_px {
             continue;
         }
-        let probe = Camera::new(kind, kind.info().examples[0].params.to_vec(), 64, 64).ok();
-        let half_sphere = probe.is_some_and(|c| {
-            c.project(&nalgebra::Vector3::x()).is_none() && c.project(&nalgebra::Vector3::y()).is_none()
-        });
-        let domain = if half_sphere {
+        let domain = if cal.camera.images_ninety_degrees() {
+            String::new()
+        } else {
             format!(
                 "; it cannot image rays at or past 90 degrees from the optical axis, and the corners reach {widest:.1} \
                  degrees through {}",
                 best.camera.model
             )
-        } else {
-            String::new()
         };
         t.warnings.push(format!(
-            "fits poorly: sigma {sigma:.4} px is {:.1}x that of the best model ({}, {:.4} px){domain}",
-            sigma / best.sigma_px,
+            "fits poorly: sigma {:.4} px is {:.1}x that of the best model ({}, {:.4} px){domain}",
+            cal.sigma_px,
+            cal.sigma_px / best.sigma_px,
             best.camera.model,
             best.sigma_px
         ));

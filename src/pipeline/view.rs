@@ -249,9 +249,8 @@ pub fn run(plan: &ViewPlan) -> Result<ViewReport> {
             100.0 * (1.0 - seen_fraction)
         ));
     }
-    let use_dense = plan.dense;
     if let Some(path) = &plan.map_out {
-        let map = if use_dense { dense.clone() } else { tiled.to_dense() };
+        let map = if plan.dense { dense.clone() } else { tiled.to_dense() };
         write_npy_map(path, &map)?;
     }
     let mut images = Vec::new();
@@ -284,24 +283,13 @@ pub fn run(plan: &ViewPlan) -> Result<ViewReport> {
             let stem = f.file_stem().and_then(|s| s.to_str()).unwrap_or("image");
             let output = dir.join(format!("{stem}.png"));
             let started = Instant::now();
-            let remap_ms = match (&img, use_dense) {
-                (AnyGrey::U8(g), true) => {
-                    remap_u8_into(g, &dense, border8, &mut out8);
-                    ms(started)
-                }
-                (AnyGrey::U8(g), false) => {
-                    remap_tiled_u8_into(g, &tiled, border8, &mut out8);
-                    ms(started)
-                }
-                (AnyGrey::F32(g), true) => {
-                    remap_into(g, &dense, plan.border, &mut out);
-                    ms(started)
-                }
-                (AnyGrey::F32(g), false) => {
-                    remap_tiled_into(g, &tiled, plan.border, &mut out);
-                    ms(started)
-                }
-            };
+            match (&img, plan.dense) {
+                (AnyGrey::U8(g), true) => remap_u8_into(g, &dense, border8, &mut out8),
+                (AnyGrey::U8(g), false) => remap_tiled_u8_into(g, &tiled, border8, &mut out8),
+                (AnyGrey::F32(g), true) => remap_into(g, &dense, plan.border, &mut out),
+                (AnyGrey::F32(g), false) => remap_tiled_into(g, &tiled, plan.border, &mut out),
+            }
+            let remap_ms = ms(started);
             match img {
                 AnyGrey::U8(_) => save_grey8_png(&output, &out8)?,
                 AnyGrey::F32(_) => save_grey_png(&output, &out)?,
@@ -344,7 +332,7 @@ pub fn run(plan: &ViewPlan) -> Result<ViewReport> {
             select_ms,
         },
         dense: DenseReport { memory_bytes: dense.memory_bytes(), build_ms: dense_ms, exact_build_ms: exact_ms },
-        map: if use_dense { "dense" } else { "tiles" },
+        map: if plan.dense { "dense" } else { "tiles" },
         images,
         warnings,
     })
