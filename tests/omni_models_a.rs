@@ -67,16 +67,15 @@ fn mei_noise_free_round_trip_recovers_the_parameters() {
 }
 
 #[test]
-fn mei_far_from_its_start_needs_more_iterations() {
-    // xi = 1.6 against the start's xi = 1: xi, the focal lengths and k1 trade against each other along a curved
-    // valley (they agree to third order in the angle), which the solver follows slowly: about 230 iterations
-    // (not converged after the default 100, rms 4e-4 px there), then exact.
+fn mei_far_from_its_start_is_reached_from_an_alternative_start() {
+    // xi = 1.6 against the main start's xi = 1: xi, the focal lengths and k1 trade against each other along a
+    // curved valley (they agree to third order in the angle), which the solver follows slowly from xi = 1 (about
+    // 230 iterations; not converged after the default 100, rms 4e-4 px there). The registry's further starts
+    // (xi = 0.5 and 2) include one beside the truth, and the solve from it converges within the default limit.
     let truth =
         Camera::new(model("mei"), vec![1.6, 754.0, 752.0, 400.0, 274.0, -0.05, 0.01, 0.0005, -0.0003], 800, 503)
             .unwrap();
-    let (short, _) = round_trip(&truth, 16, 50.0, DEFAULT_MAX_ITERATIONS);
-    assert!(!short.solver.converged);
-    let (cal, worst) = round_trip(&truth, 16, 50.0, 400);
+    let (cal, worst) = round_trip(&truth, 16, 50.0, DEFAULT_MAX_ITERATIONS);
     assert!(worst < 1e-6, "{worst}");
     assert!(cal.rms_px < 1e-8 && cal.solver.converged);
 }
@@ -135,7 +134,7 @@ fn ocamcalib_fish_1_calibrates_all_views_with_eucm_and_mei() {
         assert_eq!((*n, cal.views_used()), (15, 15), "{name}");
         assert!(cal.solver.converged, "{name}");
     }
-    // Measured: Kannala-Brandt 0.3751, EUCM 0.3766, Mei 0.3738 px.
+    // Measured: Kannala-Brandt 0.3751, EUCM 0.3766, Mei 0.3716 px (0.3738 before its alternative starts: xi 2.29 from the start at 2).
     let kb = cals[0].1.rms_px;
     for (name, cal, _) in &cals[1..] {
         assert!(cal.rms_px <= 1.01 * kb, "{name}: {} vs Kannala-Brandt {kb}", cal.rms_px);

@@ -52,6 +52,17 @@ impl Mei {
         Some(vec![1.0, 2.0 * s.fx, 2.0 * s.fy, s.cx, s.cy, 0.0, 0.0, 0.0, 0.0])
     }
 
+    /// Further starts (registry row): `xi = 0.5` and `xi = 2`, the focal lengths times `1 + xi` so that the
+    /// pinhole near the axis is the start's. A subset of a very wide fisheye's views can lead the solve from
+    /// `xi = 1` into a minimum with a bent principal point and distortion (fish_1 without 3 of its 15 views: 11.8 px
+    /// against 0.37).
+    pub fn alternative_starts(s: &PinholeStart) -> Vec<Vec<f64>> {
+        [0.5, 2.0]
+            .iter()
+            .map(|xi| vec![*xi, s.fx * (1.0 + xi), s.fy * (1.0 + xi), s.cx, s.cy, 0.0, 0.0, 0.0, 0.0])
+            .collect()
+    }
+
     /// The pinhole near the optical axis (registry row): `fx / (1 + xi)`, `fy / (1 + xi)`, `cx`, `cy`.
     pub fn pinhole(p: &[f64]) -> PinholeStart {
         let s = 1.0 / (1.0 + p[XI]);

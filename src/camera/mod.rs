@@ -216,7 +216,7 @@ pub const MODELS: &[ModelInfo] = &[
             },
         ],
         start: Mei::start,
-        alternative_starts: no_alternative_starts,
+        alternative_starts: Mei::alternative_starts,
         pinhole: Mei::pinhole,
         linear_start: &[],
         fast_f32: None,
