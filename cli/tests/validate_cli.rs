@@ -258,3 +258,97 @@ fn a_file_against_itself_differs_by_nothing_and_bad_input_exits_2() {
     assert!(text(&o).contains("320x240"), "{}", text(&o));
     assert!(!fresh.exists());
 }
+
+/// Five-fold cross-validation of a real set through `rigcal calibrate` and `rigcal validate`: each fifth of the
+/// views (every fifth view) is validated against the calibration of the other four fifths. Returns the held-out
+/// RMS pooled over every corner of every fold, over the RMS of the calibration of all the views.
+fn cross_validated_ratio(files: &[String], board: &str, square: &str, model: &str) -> f64 {
+    let dir = tempfile::tempdir().unwrap();
+    let det = dir.path().join("det.json");
+    let mut args: Vec<&str> = vec!["detect"];
+    args.extend(files.iter().map(String::as_str));
+    args.extend(["--board", board, "--precise", "--json", det.to_str().unwrap(), "--quiet"]);
+    let o = rigcal(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let all = json(&det);
+    let found: Vec<serde_json::Value> =
+        all["images"].as_array().unwrap().iter().filter(|v| v["found"] == true).cloned().collect();
+    let subset = |name: &str, keep: &dyn Fn(usize) -> bool| {
+        let mut d = all.clone();
+        d["images"] = found.iter().enumerate().filter(|(i, _)| keep(*i)).map(|(_, v)| v.clone()).collect();
+        let p = dir.path().join(name);
+        std::fs::write(&p, serde_json::to_vec(&d).unwrap()).unwrap();
+        p
+    };
+    let calibrate = |det: &Path, name: &str| -> f64 {
+        let (out, report) = (dir.path().join(format!("{name}.yaml")), dir.path().join(format!("{name}.json")));
+        let o = rigcal(&[
+            "calibrate",
+            "--detections",
+            det.to_str().unwrap(),
+            "--board",
+            board,
+            "--square",
+            square,
+            "--model",
+            model,
+            "-o",
+            out.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        json(&report)["rms_px"].as_f64().unwrap()
+    };
+    let full = calibrate(&subset("all.json", &|_| true), "all");
+    let (mut squares, mut corners) = (0.0, 0.0);
+    for k in 0..5 {
+        let name = format!("fold{k}");
+        calibrate(&subset(&format!("train{k}.json"), &|i| i % 5 != k), &name);
+        let test = subset(&format!("test{k}.json"), &|i| i % 5 == k);
+        let report = dir.path().join(format!("val{k}.json"));
+        let file = dir.path().join(format!("{name}.yaml"));
+        let args = ["validate", file.to_str().unwrap(), "--detections", test.to_str().unwrap(), "--board", board];
+        let o = rigcal(&[&args[..], &["--square", square, "--report", report.to_str().unwrap()]].concat());
+        assert!(o.status.success(), "{}", text(&o));
+        let v = json(&report);
+        let n = v["n_corners"].as_f64().unwrap();
+        squares += v["rms_px"].as_f64().unwrap().powi(2) * n;
+        corners += n;
+    }
+    (squares / corners).sqrt() / full
+}
+
+/// Issue 12, item 3: on real sets calibrated well, the held-out RMS of every view, each validated against a
+/// calibration that did not see it, is within 10 % of the calibration's RMS (measured: stereo left 1.025, fish_1
+/// with kannala-brandt 1.075, ros-fisheye 1.038, kuka_2 1.007, underwater air 1.019 and water 1.020; table in docs/validate.md).
+#[test]
+fn cross_validated_held_out_rms_is_within_a_tenth_of_the_calibration_rms() {
+    let files = |set: &str, sub: &str, prefix: &str| -> Option<Vec<String>> {
+        let dir = data_dir(set)?.join(sub);
+        let mut f: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .map(|e| e.path())
+            .filter(|p| p.file_name().unwrap().to_str().unwrap().starts_with(prefix))
+            .map(|p| p.to_str().unwrap().to_string())
+            .collect();
+        f.sort();
+        Some(f)
+    };
+    let cases = [
+        ("opencv-stereo-9x6", "images", "left", "9x6", "0.03", "pinhole-radtan5"),
+        ("ocamcalib-fisheye", "fish_1", "Fisheye", "8x6", "0.0325", "kannala-brandt"),
+        ("ros-fisheye-8x6", "mono", "", "8x6", "0.039", "kannala-brandt"),
+        ("kuka-handeye", "kuka_2", "im_", "24x17", "0.015", "pinhole-radtan5"),
+        ("underwater-dome-8x6", "air", "", "8x6", "0.03", "pinhole-radtan5"),
+        ("underwater-dome-8x6", "underwater", "", "8x6", "0.03", "pinhole-radtan5"),
+    ];
+    for (set, sub, prefix, board, square, model) in cases {
+        let Some(f) = files(set, sub, prefix) else { continue };
+        let ratio = cross_validated_ratio(&f, board, square, model);
+        eprintln!("{set}/{sub} ({model}): five-fold held-out / calibration RMS {ratio:.3}");
+        assert!((ratio - 1.0).abs() < 0.1, "{set}: five-fold held-out / calibration RMS {ratio}");
+    }
+}
