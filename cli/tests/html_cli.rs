@@ -115,6 +115,7 @@ fn the_validate_html_report_draws_every_figure() {
     ]);
     assert!(o.status.success(), "{}", text(&o));
     let html = dir.path().join("validate.html");
+    let report = dir.path().join("validate.json");
     let o = rigcal(&[
         "validate",
         cam.to_str().unwrap(),
@@ -125,10 +126,23 @@ fn the_validate_html_report_draws_every_figure() {
         "0.03",
         "--html",
         html.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
     ]);
     assert_no_panic(&o);
     assert!(o.status.success(), "{}", text(&o));
-    assert_page_draws(&html, 2, "per-view RMS and one camera's residual vectors");
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let c = &r["cameras"][0];
+    let covered: u64 = c["figures"]["coverage"].as_array().unwrap().iter().map(|n| n.as_u64().unwrap()).sum();
+    assert_eq!(covered, c["n_corners"].as_u64().unwrap(), "every held-out corner counted once in the coverage");
+    assert_page_draws(
+        &html,
+        5,
+        "per-view RMS, and the camera's residual vectors, residual field, coverage and distortion (no uncertainty map: \
+         a file carries no covariance)",
+    );
+    let page = std::fs::read_to_string(&html).unwrap();
+    assert!(page.contains("No projection uncertainty here"), "the page says why it has no uncertainty map");
 }
 
 #[test]
@@ -138,6 +152,7 @@ fn the_rig_html_report_draws_every_figure() {
     let html = dir.path().join("rig.html");
     let (c0, c1) = (format!("cam0={}", set.join("cam0").display()), format!("cam1={}", set.join("cam1").display()));
     let out = dir.path().join("rig.yaml");
+    let report = dir.path().join("rig.json");
     let o = rigcal(&[
         "rig",
         &c0,
@@ -150,10 +165,25 @@ fn the_rig_html_report_draws_every_figure() {
         out.to_str().unwrap(),
         "--html",
         html.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
     ]);
     assert_no_panic(&o);
     assert!(o.status.success(), "{}", text(&o));
-    assert_page_draws(&html, 5, "per camera its per-view RMS and residual vectors, and the rig from above");
+    // The figures' data are in the report too: every used corner of the joint solve counted once in the coverage,
+    // and each camera's own uncertainty maps.
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    for c in r["cameras"].as_array().unwrap() {
+        let covered: u64 = c["figures"]["coverage"].as_array().unwrap().iter().map(|n| n.as_u64().unwrap()).sum();
+        assert_eq!(covered, c["corners_used"].as_u64().unwrap(), "{}", c["name"]);
+        assert_eq!(c["mono_uncertainty"].as_array().unwrap().len(), 2, "{}", c["name"]);
+    }
+    assert_page_draws(
+        &html,
+        13,
+        "per camera its per-view RMS, residual vectors, residual field, coverage, distortion and uncertainty, and the \
+         rig from above",
+    );
 }
 
 #[test]

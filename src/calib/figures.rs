@@ -72,27 +72,50 @@ pub struct ViewOutline {
     pub hull_px: Vec<[f64; 2]>,
 }
 
+/// One view's corners for [`camera_figures`]: its file, its measured corners and their residuals (projected minus
+/// measured, `None` where a corner does not project or was left out).
+pub struct FigureView<'a> {
+    /// The view's file.
+    pub file: &'a str,
+    /// Measured corners, pixels.
+    pub image: &'a [Vector2<f64>],
+    /// Per corner, projected minus measured `[du, dv]` pixels.
+    pub residuals: Vec<Option<[f64; 2]>>,
+}
+
 /// The figures of a calibration of `views` (the views it was given, in order).
 pub fn figures(cal: &Calibration, views: &[CalibView]) -> ReportFigures {
-    let cam = &cal.camera;
+    let used = views.iter().zip(&cal.views).filter(|(_, r)| r.used).map(|(view, result)| FigureView {
+        file: &result.name,
+        image: &view.image,
+        residuals: result
+            .residuals
+            .iter()
+            .enumerate()
+            .map(|(k, r)| r.filter(|_| !result.dropped_corners.contains(&k)))
+            .collect(),
+    });
+    camera_figures(&cal.camera, used)
+}
+
+/// The figures of one camera from the corners of its views (those of a calibration, a rig's camera under the
+/// joint solve, or a validation with the calibration held).
+pub fn camera_figures<'a>(cam: &Camera, views: impl IntoIterator<Item = FigureView<'a>>) -> ReportFigures {
     let grid = CellGrid::over(cam.width, cam.height, FIGURE_COLUMNS);
     let n = grid.cols * grid.rows;
     let (mut sum, mut sq, mut coverage) = (vec![[0.0; 2]; n], vec![0.0; n], vec![0usize; n]);
     let mut outlines = Vec::new();
-    for (view, result) in views.iter().zip(&cal.views).filter(|(_, r)| r.used) {
-        for (k, (p, r)) in view.image.iter().zip(&result.residuals).enumerate() {
+    for view in views {
+        for (p, r) in view.image.iter().zip(&view.residuals) {
             let (Some(r), Some(cell)) = (r, grid.cell(p)) else { continue };
-            if result.dropped_corners.contains(&k) {
-                continue;
-            }
             sum[cell][0] += r[0];
             sum[cell][1] += r[1];
             sq[cell] += r[0] * r[0] + r[1] * r[1];
             coverage[cell] += 1;
         }
         outlines.push(ViewOutline {
-            file: result.name.clone(),
-            hull_px: convex_hull(&view.image).into_iter().map(|p| [p.x, p.y]).collect(),
+            file: view.file.to_string(),
+            hull_px: convex_hull(view.image).into_iter().map(|p| [p.x, p.y]).collect(),
         });
     }
     let residual_mean_px = (0..n)

@@ -5,7 +5,9 @@ use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
 use crate::board::Board;
-use crate::calib::rig::{calibrate_rig, FrameMatch, RigCalibration, RigCameraInput, RigOptions};
+use crate::calib::figures::{camera_figures, FigureView, ReportFigures};
+use crate::calib::rig::{calibrate_rig, FrameMatch, RigCalibration, RigCameraInput, RigOptions, RigView};
+use crate::calib::uncertainty::UncertaintyMap;
 use crate::calib::{views_from_detections, CalibOptions, Loss};
 use crate::calibfile::CalibrationFile;
 use crate::camera::ModelKind;
@@ -248,7 +250,9 @@ impl RigOutcome {
     /// The HTML report of the rig (`rigcal rig --html`): the summary, each camera's per-view RMS and residual
     /// vectors under the joint calibration, and the cameras and boards seen from above in the rig frame.
     pub fn html_page(&self) -> String {
-        use crate::plot::{residual_vectors, rms_bars, top_view, Bar, Page, BAR_GOOD, BAR_UNUSED};
+        use crate::plot::{
+            camera_maps, residual_vectors, rms_bars, top_view, Bar, Page, BAR_FLAGGED, BAR_GOOD, BAR_UNUSED,
+        };
         let cal = &self.calibration;
         let mut page = Page::new(&format!("rigcal rig: {} cameras, {} frames", cal.cameras.len(), cal.frames.len()));
         let mut rows = vec![
@@ -280,35 +284,28 @@ impl RigOutcome {
         page.heading("Summary");
         page.table(&rows);
         page.warnings(&cal.warnings);
-        let frame_of: std::collections::HashMap<&str, &crate::calib::rig::RigFrame> =
-            cal.frames.iter().map(|f| (f.id.as_str(), f)).collect();
-        for (c, input) in cal.cameras.iter().zip(&self.inputs) {
-            let cam_from_rig = crate::transform::Transform::from_isometry(&c.cam_from_rig);
+        for (ci, ((c, input), rep)) in cal.cameras.iter().zip(&self.inputs).zip(&self.report.cameras).enumerate() {
             let mut bars = Vec::new();
             let mut segs = Vec::new();
-            for v in &input.views {
-                let Some(frame) = frame_of.get(v.frame.as_str()) else {
+            for (v, res, used) in joint_residuals(cal, ci, input) {
+                let Some(res) = res else {
                     bars.push(Bar { label: v.view.name.clone(), value: None, colour: BAR_UNUSED });
                     continue;
                 };
-                let pose = cam_from_rig.compose(&crate::transform::Transform::from_isometry(&frame.rig_from_board));
-                let res = crate::calib::observation::residuals(
-                    c.camera.model.model(),
-                    &c.camera.params,
-                    &pose,
-                    &v.view.object,
-                    &v.view.image,
-                );
-                let e: Vec<f64> = res.iter().flatten().map(|r| r.norm_squared()).collect();
+                let e: Vec<f64> = res.iter().flatten().map(|r| r[0] * r[0] + r[1] * r[1]).collect();
                 let rms = (!e.is_empty()).then(|| (e.iter().sum::<f64>() / e.len() as f64).sqrt());
-                bars.push(Bar { label: format!("{} (frame {})", v.view.name, v.frame), value: rms, colour: BAR_GOOD });
-                segs.extend(v.view.image.iter().zip(&res).filter_map(|(p, r)| r.map(|r| ([p.x, p.y], [r.x, r.y]))));
+                let colour = if used { BAR_GOOD } else { BAR_FLAGGED };
+                bars.push(Bar { label: format!("{} (frame {})", v.view.name, v.frame), value: rms, colour });
+                if used {
+                    segs.extend(v.view.image.iter().zip(&res).filter_map(|(p, r)| r.map(|r| ([p.x, p.y], r))));
+                }
             }
             page.heading(&format!("Camera {}", c.name));
             page.figure(
                 rms_bars(&format!("view-rms-{}", c.name), &format!("Per-view RMS, {}", c.name), "view", &bars),
                 &format!(
-                    "RMS of each of {}'s views under the joint calibration (grey: its frame was not used).",
+                    "RMS of each of {}'s views under the joint calibration (orange: left out of the joint solve as \
+                     inconsistent with the other cameras' views of its frame; grey: its frame was not used).",
                     c.name
                 ),
             );
@@ -321,8 +318,16 @@ impl RigOutcome {
             );
             page.figure(
                 svg,
-                &format!("Projected minus measured position of every corner of {}, magnified {gain}x.", c.name),
+                &format!("Projected minus measured position of every used corner of {}, magnified {gain}x.", c.name),
             );
+            camera_maps(&mut page, &c.name, &rep.figures, &rep.mono_uncertainty, size);
+            if !rep.mono_uncertainty.is_empty() {
+                page.paragraph(&format!(
+                    "The uncertainty map is that of {}'s own calibration (its views alone); the joint solve's \
+                     covariance is not carried into it.",
+                    c.name
+                ));
+            }
         }
         page.heading("Rig");
         let cameras: Vec<(String, Isometry3<f64>)> =
@@ -426,6 +431,12 @@ pub struct RigReportCamera {
     pub boards_not_found: Vec<String>,
     /// Its views.
     pub views: Vec<RigReportView>,
+    /// Its figures' data under the joint solve (`calib::figures`: residual field, coverage, distortion, the
+    /// used views' outlines), as `report.json`'s `figures` of a mono calibration.
+    pub figures: ReportFigures,
+    /// The projection uncertainty of its own calibration (its views alone, before the joint solve; as a mono
+    /// calibration's `cameras[].uncertainty`). The joint solve's covariance is not carried into it.
+    pub mono_uncertainty: Vec<UncertaintyMap>,
 }
 
 /// Standard deviations of a `cam_from_rig`.
@@ -540,6 +551,47 @@ fn param_map(names: &[&str], values: &[f64]) -> ParamMap {
     ParamMap(names.iter().zip(values).map(|(n, v)| (n.to_string(), *v)).collect())
 }
 
+/// A view of a rig camera under the joint solve: its residuals (`None`: its frame was not solved), and whether it
+/// took part (not left out as inconsistent with the other cameras' views of its frame).
+type JointView<'a> = (&'a RigView, Option<Vec<Option<[f64; 2]>>>, bool);
+
+/// Each view of camera `ci` under the joint solve.
+fn joint_residuals<'a>(cal: &RigCalibration, ci: usize, input: &'a RigCameraInput) -> Vec<JointView<'a>> {
+    let c = &cal.cameras[ci];
+    let cam_from_rig = crate::transform::Transform::from_isometry(&c.cam_from_rig);
+    let left_out = |frame: &str| cal.inconsistent_views.iter().any(|x| x.camera == ci && x.frame == frame);
+    input
+        .views
+        .iter()
+        .map(|v| {
+            let frame = cal.frames.iter().find(|f| f.id == v.frame);
+            let res = frame.map(|frame| {
+                let pose = cam_from_rig.compose(&crate::transform::Transform::from_isometry(&frame.rig_from_board));
+                crate::calib::observation::residuals(
+                    c.camera.model.model(),
+                    &c.camera.params,
+                    &pose,
+                    &v.view.object,
+                    &v.view.image,
+                )
+                .iter()
+                .map(|r| r.map(|r| [r.x, r.y]))
+                .collect()
+            });
+            (v, res, !left_out(&v.frame))
+        })
+        .collect()
+}
+
+/// The figures' data of camera `ci` under the joint solve (its views in used frames).
+fn joint_figures(cal: &RigCalibration, ci: usize, input: &RigCameraInput) -> ReportFigures {
+    let views = joint_residuals(cal, ci, input);
+    let used = views.iter().filter(|(_, _, used)| *used).filter_map(|(v, r, _)| {
+        r.as_ref().map(|r| FigureView { file: &v.view.name, image: &v.view.image, residuals: r.clone() })
+    });
+    camera_figures(&cal.cameras[ci].camera, used)
+}
+
 impl RigReport {
     /// The report of a rig calibration of `inputs` (calibration order), their image counts and the pairs'
     /// rectifications (`cal.pairs` order).
@@ -604,6 +656,8 @@ impl RigReport {
                                 }
                             })
                             .collect(),
+                        figures: joint_figures(cal, ci, inp),
+                        mono_uncertainty: crate::calib::report::uncertainty_maps(&c.mono),
                     }
                 })
                 .collect(),

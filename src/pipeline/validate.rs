@@ -10,6 +10,7 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 use crate::board::Board;
+use crate::calib::figures::{camera_figures, FigureView, ReportFigures};
 use crate::calib::fixed::{fit_board_poses, FixedView};
 use crate::calib::rig::FrameMatch;
 use crate::calib::{CalibView, Loss};
@@ -95,6 +96,9 @@ pub struct ValidateCameraReport {
     pub alone_rms_px: Option<f64>,
     /// `alone_rms_px` over the calibration's RMS.
     pub alone_ratio: Option<f64>,
+    /// The figures' data of its posed views (`calib::figures`: the held-out residual field, the coverage of the
+    /// image by these views, the distortion of the file's model, the views' outlines).
+    pub figures: ReportFigures,
 }
 
 /// One image of the report.
@@ -297,6 +301,7 @@ pub fn run(plan: &ValidatePlan) -> Result<ValidateReport> {
         let alone = if rig { alone_rms(cv)? } else { None };
         let mut errors = Vec::new();
         let mut posed = 0;
+        let mut figure_views = Vec::new();
         for (id, v) in &cv.views {
             let res: &[Option<Vector2<f64>>] = &fit.residuals[k];
             let frame = fixed[k].frame;
@@ -318,6 +323,11 @@ pub fn run(plan: &ValidatePlan) -> Result<ValidateReport> {
             }
             if !res.is_empty() {
                 posed += 1;
+                figure_views.push(FigureView {
+                    file: &v.name,
+                    image: &v.image,
+                    residuals: res.iter().map(|r| r.map(|r| [r.x, r.y])).collect(),
+                });
             }
             errors.extend_from_slice(&e);
             if plan.html {
@@ -360,6 +370,7 @@ pub fn run(plan: &ValidatePlan) -> Result<ValidateReport> {
             ratio: summary(&errors).0.zip(cal_rms).map(|(r, c)| r / c),
             alone_rms_px: alone,
             alone_ratio: alone.zip(cal_rms).map(|(r, c)| r / c),
+            figures: camera_figures(&cv.camera, figure_views),
         });
         all_errors.extend(errors);
         arrows.push(((cv.camera.width, cv.camera.height), segs));
@@ -449,7 +460,7 @@ type CameraArrows = ((u32, u32), Vec<([f64; 2], [f64; 2])>);
 /// The HTML report of a validation: the verdict and its figures, per-view held-out RMS (coloured by camera; views
 /// that do not fit flagged) and each camera's residual vectors.
 fn page(report: &ValidateReport, arrows: &[CameraArrows]) -> String {
-    use crate::plot::{residual_vectors, rms_bars, Bar, Page, BAR_FLAGGED, BAR_GOOD, BAR_UNUSED};
+    use crate::plot::{camera_maps, residual_vectors, rms_bars, Bar, Page, BAR_FLAGGED, BAR_GOOD, BAR_UNUSED};
     let fmt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4}"));
     let mut page = Page::new(&format!("rigcal validate: {}", report.calibration));
     page.heading("Verdict");
@@ -497,6 +508,7 @@ fn page(report: &ValidateReport, arrows: &[CameraArrows]) -> String {
         rms_bars("view-rms", "Per-view held-out RMS", "view", &bars),
         "Each view's RMS with the calibration fixed and its board pose fitted: views with a note (one that does not fit, corners that do not project) in orange, boards not found in grey.",
     );
+    let named = report.cameras.len() > 1;
     for (c, (size, segs)) in report.cameras.iter().zip(arrows) {
         page.heading(&format!("Residuals: {}", c.name));
         let (svg, gain) =
@@ -505,6 +517,7 @@ fn page(report: &ValidateReport, arrows: &[CameraArrows]) -> String {
             svg,
             &format!("Projected minus measured position of every posed corner of {}, magnified {gain}x.", c.name),
         );
+        camera_maps(&mut page, if named { &c.name } else { "" }, &c.figures, &[], *size);
     }
     page.finish()
 }

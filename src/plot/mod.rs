@@ -218,52 +218,71 @@ pub fn calibration_page(report: &CalibReport, views: &[CalibView]) -> String {
         ),
     );
     if let Some(fig) = &report.figures {
-        page.figure(residual_field(fig, size), "Residual field: RMS of the corners measured in each cell (colour) and their mean residual (arrows, same magnification as above); empty cells saw no corner.");
-        page.heading("Coverage");
-        let counts: Vec<Option<f64>> = fig.coverage.iter().map(|&c| (c > 0).then_some(c as f64)).collect();
-        let mut f = heat_map(&fig.grid, size, &counts, "corners", top(counts.iter().flatten().copied()));
-        for o in &fig.outlines {
-            f.polyline(&o.hull_px, true, "#d95f02", "none", Some(&o.file));
-        }
-        page.figure(f.finish("coverage", "Coverage"), "Used corners per cell, and the outline of each used view's board: the calibration is measured inside the outlines and extrapolated outside them.");
-        page.heading("Distortion");
-        let vmax = top(fig.distortion_px.iter().flatten().copied());
-        let f = heat_map(&fig.grid, size, &fig.distortion_px, "px", vmax);
-        page.figure(f.finish("distortion", "Distortion magnitude"), "How far the model moves each pixel from where its pinhole part (fx, fy, cx, cy, skew) would image the same ray.");
-    }
-    if let Some(m) = cam.uncertainty.first() {
-        page.heading("Projection uncertainty");
-        let at = m
-            .distance_m
-            .map_or("at infinity".to_string(), |d| format!("at {} (the boards' median distance)", num(d, 3)));
-        let vmax = top(m.std_px.iter().flatten().copied());
-        let f = heat_map(&uncertainty_grid(m, size), size, &m.std_px, "px", vmax);
-        let others: Vec<String> = cam
-            .uncertainty
-            .iter()
-            .skip(1)
-            .map(|o| {
-                let at = o.distance_m.map_or("at infinity".to_string(), |d| format!("at {}", num(d, 3)));
-                format!(
-                    "{at}: centre {} px, max {} px",
-                    num(o.centre_px.unwrap_or(f64::NAN), 4),
-                    num(o.max_px.unwrap_or(f64::NAN), 4)
-                )
-            })
-            .collect();
-        page.figure(
-            f.finish("uncertainty", "Projection uncertainty"),
-            &format!(
-                "1-sigma projection uncertainty (semi-major axis) {at}: centre {} px, max {} px. {}",
-                num(m.centre_px.unwrap_or(f64::NAN), 4),
-                num(m.max_px.unwrap_or(f64::NAN), 4),
-                others.join("; ")
-            ),
-        );
+        camera_maps(&mut page, "", fig, &cam.uncertainty, size);
     }
     page.heading("Board poses");
     page.figure(poses_from_above(report, views), "The camera (at the origin, looking along +z) and every used view's board, seen from above (x right, z forward), in the board's units.");
     page.finish()
+}
+
+/// The figures of one camera over its image, from its figure data and projection uncertainty (none: said so):
+/// the residual field, the coverage with the views' outlines, the distortion magnitude and the uncertainty map at
+/// the first distance of `uncertainty` (the others summarised in its caption). `camera` names it in the headings
+/// and the figures' ids (empty for a mono calibration's page).
+pub fn camera_maps(
+    page: &mut Page,
+    camera: &str,
+    fig: &ReportFigures,
+    uncertainty: &[UncertaintyMap],
+    size: (u32, u32),
+) {
+    let (of, id) =
+        if camera.is_empty() { (String::new(), String::new()) } else { (format!(", {camera}"), format!("-{camera}")) };
+    page.figure(
+        residual_field(fig, size, &id),
+        "Residual field: RMS of the corners measured in each cell (colour) and their mean residual (arrows); empty cells saw no corner.",
+    );
+    page.heading(&format!("Coverage{of}"));
+    let counts: Vec<Option<f64>> = fig.coverage.iter().map(|&c| (c > 0).then_some(c as f64)).collect();
+    let mut f = heat_map(&fig.grid, size, &counts, "corners", top(counts.iter().flatten().copied()));
+    for o in &fig.outlines {
+        f.polyline(&o.hull_px, true, "#d95f02", "none", Some(&o.file));
+    }
+    page.figure(f.finish(&format!("coverage{id}"), &format!("Coverage{of}")), "Corners per cell, and the outline of each view's board: the calibration is measured inside the outlines and extrapolated outside them.");
+    page.heading(&format!("Distortion{of}"));
+    let vmax = top(fig.distortion_px.iter().flatten().copied());
+    let f = heat_map(&fig.grid, size, &fig.distortion_px, "px", vmax);
+    page.figure(f.finish(&format!("distortion{id}"), &format!("Distortion magnitude{of}")), "How far the model moves each pixel from where its pinhole part (fx, fy, cx, cy, skew) would image the same ray.");
+    page.heading(&format!("Projection uncertainty{of}"));
+    let Some(m) = uncertainty.first() else {
+        page.paragraph("No projection uncertainty here: it comes from the calibration's solve (its own report and page show it); a calibration file carries no parameter covariance.");
+        return;
+    };
+    let at =
+        m.distance_m.map_or("at infinity".to_string(), |d| format!("at {} (the boards' median distance)", num(d, 3)));
+    let vmax = top(m.std_px.iter().flatten().copied());
+    let f = heat_map(&uncertainty_grid(m, size), size, &m.std_px, "px", vmax);
+    let others: Vec<String> = uncertainty
+        .iter()
+        .skip(1)
+        .map(|o| {
+            let at = o.distance_m.map_or("at infinity".to_string(), |d| format!("at {}", num(d, 3)));
+            format!(
+                "{at}: centre {} px, max {} px",
+                num(o.centre_px.unwrap_or(f64::NAN), 4),
+                num(o.max_px.unwrap_or(f64::NAN), 4)
+            )
+        })
+        .collect();
+    page.figure(
+        f.finish(&format!("uncertainty{id}"), &format!("Projection uncertainty{of}")),
+        &format!(
+            "1-sigma projection uncertainty (semi-major axis) {at}: centre {} px, max {} px. {}",
+            num(m.centre_px.unwrap_or(f64::NAN), 4),
+            num(m.max_px.unwrap_or(f64::NAN), 4),
+            others.join("; ")
+        ),
+    );
 }
 
 /// One bar of [`rms_bars`].
@@ -355,7 +374,7 @@ fn residual_arrows(report: &CalibReport, views: &[CalibView], size: (u32, u32)) 
 }
 
 /// The residual field.
-fn residual_field(fig: &ReportFigures, size: (u32, u32)) -> String {
+fn residual_field(fig: &ReportFigures, size: (u32, u32), id: &str) -> String {
     let vmax = top(fig.residual_rms_px.iter().flatten().copied());
     let mut f = heat_map(&fig.grid, size, &fig.residual_rms_px, "px", vmax);
     let gain = 0.4 * fig.grid.cell_px[0] / vmax;
@@ -367,7 +386,7 @@ fn residual_field(fig: &ReportFigures, size: (u32, u32)) -> String {
         .map(|(c, m)| ([c.x, c.y], m))
         .collect();
     f.arrows(&segs, gain, "#ffffff");
-    f.finish("residual-field", "Residual field")
+    f.finish(&format!("residual-field{id}"), "Residual field")
 }
 
 /// The camera and the boards, seen from above.
