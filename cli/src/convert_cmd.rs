@@ -13,7 +13,8 @@ use rigcal::pipeline::convert::{self, ConvertPlan, Format};
 /// Formats (docs/formats.md): opencv (OpenCV FileStorage YAML: one camera, or a pair with R T and its
 /// rectification), opencv-xml (the same in XML), ros (ROS CameraInfo YAML, one camera), kalibr (Kalibr camchain,
 /// any number of cameras), mrcal (.cameramodel, one camera), colmap (COLMAP cameras.txt), ocamcalib (OCamCalib's
-/// calib_results.txt, the Scaramuzza model). A camera of a model the format does not hold exactly is refitted to
+/// calib_results.txt, the Scaramuzza model), colmap-rig (COLMAP rig_config.json: the cameras and the poses between
+/// them; read with --size, as it holds no image size). A camera of a model the format does not hold exactly is refitted to
 /// the format's nearest model over the field of view its image sees, and the fit's RMS and largest pixel
 /// difference are printed. Output files are written atomically. Exit status 0 on success, 2 on an error.
 #[derive(Parser, Debug)]
@@ -34,6 +35,10 @@ pub struct Args {
     /// file's camera name, else cam0).
     #[arg(long)]
     camera: Option<String>,
+    /// The cameras' image size WIDTHxHEIGHT, with --from colmap-rig (COLMAP's rig_config.json holds no image
+    /// size; refused for the other formats, whose files hold theirs).
+    #[arg(long, requires = "from")]
+    size: Option<String>,
 }
 
 /// `rigcal convert`.
@@ -49,6 +54,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
             input: args.input.clone(),
             format: Format::from_name(from)?,
             camera: args.camera.clone(),
+            size: args.size.as_deref().map(|s| crate::args::parse_size(s, 1)).transpose()?,
             output: args.out.clone(),
         },
         _ => bail!("give --to FORMAT (from a rigcal file) or --from FORMAT (to a rigcal file)"),

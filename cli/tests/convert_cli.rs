@@ -116,6 +116,7 @@ fn every_format_goes_out_and_back_through_the_command() {
         ("kalibr", ModelKind::from_name("eucm").unwrap(), true),
         ("mrcal", ModelKind::PinholeRadtan4, false),
         ("colmap", ModelKind::from_name("fov").unwrap(), true),
+        ("colmap-rig", ModelKind::KannalaBrandt, true),
     ] {
         let (yaml, cam) = rig_file(dir.path(), model);
         let out = dir.path().join(format!("out.{format}"));
@@ -127,7 +128,13 @@ fn every_format_goes_out_and_back_through_the_command() {
         let o = rigcal(&args);
         assert!(o.status.success(), "{format}: {}", text(&o));
         assert!(!text(&o).contains("refitted"), "{format}: {}", text(&o));
-        let o = rigcal(&["convert", out.to_str().unwrap(), "--from", format, "-o", back.to_str().unwrap()]);
+        let mut args = vec!["convert", out.to_str().unwrap(), "--from", format, "-o", back.to_str().unwrap()];
+        // COLMAP's rig configuration holds no image size.
+        let size = format!("{}x{}", cam.width, cam.height);
+        if format == "colmap-rig" {
+            args.extend(["--size", &size]);
+        }
+        let o = rigcal(&args);
         assert!(o.status.success(), "{format}: {}", text(&o));
         let file = CalibrationFile::load(&back).unwrap();
         assert_eq!(file.cameras.len(), if pair { 2 } else { 1 }, "{format}");

@@ -18,6 +18,7 @@ use crate::camera::{Camera, ModelKind};
 use crate::error::{Error, FormatError, Result};
 
 pub mod colmap;
+pub mod colmap_rig;
 pub mod kalibr;
 pub mod mrcal;
 pub mod ocamcalib;
@@ -48,13 +49,23 @@ pub enum Format {
     Mrcal,
     /// COLMAP's `cameras.txt`.
     Colmap,
+    /// COLMAP's rig configuration, `rig_config.json` (intrinsics and the poses between a rig's cameras).
+    ColmapRig,
     /// OCamCalib's `calib_results.txt`.
     Ocamcalib,
 }
 
 /// Every format, in the order of the documentation.
-pub const FORMATS: [Format; 7] =
-    [Format::Opencv, Format::OpencvXml, Format::Ros, Format::Kalibr, Format::Mrcal, Format::Colmap, Format::Ocamcalib];
+pub const FORMATS: [Format; 8] = [
+    Format::Opencv,
+    Format::OpencvXml,
+    Format::Ros,
+    Format::Kalibr,
+    Format::Mrcal,
+    Format::Colmap,
+    Format::ColmapRig,
+    Format::Ocamcalib,
+];
 
 impl Format {
     /// Its name on the command line and in errors.
@@ -66,6 +77,7 @@ impl Format {
             Format::Kalibr => "kalibr",
             Format::Mrcal => "mrcal",
             Format::Colmap => "colmap",
+            Format::ColmapRig => "colmap-rig",
             Format::Ocamcalib => "ocamcalib",
         }
     }
@@ -85,7 +97,7 @@ impl Format {
         match self {
             Format::Opencv | Format::OpencvXml => 2,
             Format::Ros | Format::Mrcal | Format::Ocamcalib => 1,
-            Format::Kalibr | Format::Colmap => usize::MAX,
+            Format::Kalibr | Format::Colmap | Format::ColmapRig => usize::MAX,
         }
     }
 
@@ -99,7 +111,7 @@ impl Format {
             Format::Ros => ros::holds(n),
             Format::Kalibr => kalibr::holds(n),
             Format::Mrcal => mrcal::holds(n),
-            Format::Colmap => colmap::holds(n),
+            Format::Colmap | Format::ColmapRig => colmap::holds(n),
             Format::Ocamcalib => n == "scaramuzza",
         };
         ok.then_some(model)
@@ -110,11 +122,14 @@ impl Format {
     pub fn fit_target(self, wide: bool) -> ModelKind {
         let name = match (self, wide) {
             (Format::Ocamcalib, _) => "scaramuzza",
-            (Format::Opencv | Format::OpencvXml | Format::Ros | Format::Colmap, true) => "kannala-brandt",
-            (Format::Kalibr, true) => "double-sphere",
-            (Format::Opencv | Format::OpencvXml | Format::Ros | Format::Colmap | Format::Mrcal, _) => {
-                "pinhole-rational8"
+            (Format::Opencv | Format::OpencvXml | Format::Ros | Format::Colmap | Format::ColmapRig, true) => {
+                "kannala-brandt"
             }
+            (Format::Kalibr, true) => "double-sphere",
+            (
+                Format::Opencv | Format::OpencvXml | Format::Ros | Format::Colmap | Format::ColmapRig | Format::Mrcal,
+                _,
+            ) => "pinhole-rational8",
             (Format::Kalibr, false) => "pinhole-radtan4",
         };
         // Every name above is a registry row (the tests convert through each).
@@ -154,6 +169,19 @@ impl Imported {
 /// Reads a file of `format`; `name` names a file's only camera where the format has no names (`None`: `cam0`).
 /// (ROS files name their camera: `camera_name` is used when `name` is `None`.)
 pub fn read(format: Format, path: &Path, name: Option<&str>) -> Result<Imported> {
+    read_sized(format, path, name, None)
+}
+
+/// [`read`], with the image size of the cameras for a format whose files hold none (COLMAP's rig configuration;
+/// refused for the others, whose files hold their own).
+pub fn read_sized(format: Format, path: &Path, name: Option<&str>, size: Option<(u32, u32)>) -> Result<Imported> {
+    if size.is_some() && format != Format::ColmapRig {
+        return Err(Error::InvalidArgument(format!(
+            "{}: a {} file holds its image size; an image size is given only for colmap-rig",
+            path.display(),
+            format.name()
+        )));
+    }
     let given = name;
     let name = name.unwrap_or("cam0");
     let text = read_text(path, format.name())?;
@@ -164,6 +192,7 @@ pub fn read(format: Format, path: &Path, name: Option<&str>) -> Result<Imported>
         Format::Kalibr => kalibr::parse(&text),
         Format::Mrcal => mrcal::parse(&text, name),
         Format::Colmap => colmap::parse(&text, name),
+        Format::ColmapRig => colmap_rig::parse(&text, size),
         Format::Ocamcalib => ocamcalib::parse(&text, name),
     };
     parsed.map_err(|e| e.in_file(path, format.name()))
@@ -203,6 +232,7 @@ pub fn write_text(
         Format::Kalibr => kalibr::text(cameras),
         Format::Mrcal => mrcal::text(&cameras[0]),
         Format::Colmap => colmap::text(cameras),
+        Format::ColmapRig => colmap_rig::text(cameras),
         Format::Ocamcalib => ocamcalib::text(&cameras[0].camera),
     }
 }

@@ -50,7 +50,9 @@ fn through(format: Format, cams: &[FormatCamera]) -> Imported {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("file");
     std::fs::write(&path, text).unwrap();
-    read(format, &path, Some("cam0")).unwrap_or_else(|e| panic!("{}: {e}", format.name()))
+    // COLMAP's rig configuration holds no image size: it is given on reading.
+    let size = (format == Format::ColmapRig).then(|| (cams[0].camera.width, cams[0].camera.height));
+    read_sized(format, &path, Some("cam0"), size).unwrap_or_else(|e| panic!("{}: {e}", format.name()))
 }
 
 #[test]
@@ -108,6 +110,17 @@ fn rig_poses_go_through_opencv_kalibr_and_mrcal() {
         assert!(pose_diff(&rel, &(poses[2] * poses[1].inverse())) < 1e-10, "{}", format.name());
         assert!(write_text(format, &cams, None).is_err(), "three cameras in an OpenCV file");
     }
+    // COLMAP's rig configuration: every camera from the first (the reference sensor), also when the first is
+    // not at the rig's origin (the others re-expressed from it).
+    let back = through(Format::ColmapRig, &cams);
+    for (c, p) in back.cameras.iter().zip(&poses) {
+        assert!(pose_diff(&c.cam_from_rig.unwrap(), p) < 1e-12, "{}", c.name);
+    }
+    let back = through(Format::ColmapRig, &cams[1..]);
+    assert_eq!(back.cameras[0].name, "cam1");
+    assert!(pose_diff(&back.cameras[0].cam_from_rig.unwrap(), &Isometry3::identity()) < 1e-15);
+    let rel = back.cameras[1].cam_from_rig.unwrap();
+    assert!(pose_diff(&rel, &(poses[2] * poses[1].inverse())) < 1e-12);
     // mrcal: rt_cam_ref.
     let p = pose([0.3, -0.2, 0.1], [1.0, 2.0, -0.5]);
     let pinhole = Camera::new(ModelKind::PinholeRadtan5, MODELS[2].examples[0].params.to_vec(), 640, 480).unwrap();
@@ -130,6 +143,22 @@ fn golden_files_read_as_documented() {
     assert_eq!(f.cameras.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), ["cam1", "cam2", "cam3"]);
     assert_eq!(f.cameras[0].camera.param("cx"), Some(319.5));
     assert_eq!(f.cameras[2].camera.model.name(), "kannala-brandt");
+    // COLMAP's rig configuration in the layout of its documentation, with intrinsics: the image size is given.
+    let path = fixture("colmap_rig_config.json");
+    let f = read_sized(Format::ColmapRig, &path, None, Some((640, 480))).unwrap();
+    assert_eq!(f.cameras.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), ["rig1/left", "rig1/right"]);
+    assert_eq!(f.cameras[0].camera.model.name(), "pinhole-radtan4");
+    assert_eq!(f.cameras[0].camera.param("cx"), Some(342.37));
+    assert_eq!(f.cameras[1].camera.model.name(), "pinhole-k1k2");
+    let right = f.cameras[1].cam_from_rig.unwrap();
+    // One degree about y, the right camera 0.0998 m to the left of the left one's centre, seen from it.
+    assert!((right.rotation.angle().to_degrees() - 1.0).abs() < 1e-9);
+    assert!((right.translation.vector - Vector3::new(-0.0998, 0.0005, 0.0012)).norm() < 1e-15);
+    assert_eq!(f.cameras[0].cam_from_rig, Some(Isometry3::identity()));
+    let e = read(Format::ColmapRig, &path, None).unwrap_err().to_string();
+    assert!(e.contains("colmap_rig_config.json") && e.contains("--size"), "{e}");
+    let e = read_sized(Format::Colmap, &fixture("colmap_cameras.txt"), None, Some((640, 480))).unwrap_err();
+    assert!(e.to_string().contains("only for colmap-rig"), "{e}");
     // mrcal, as mrcal 2.2 writes a file (with a valid-intrinsics region rigcal does not keep).
     let f = read(Format::Mrcal, &fixture("mrcal_opencv8.cameramodel"), None).unwrap();
     assert_eq!(f.cameras[0].camera.model.name(), "pinhole-rational8");
@@ -151,9 +180,15 @@ fn error_of(format: Format, text: &[u8]) -> Error {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bad_file");
     std::fs::write(&path, text).unwrap();
-    let e = read(format, &path, None).expect_err("a bad file");
+    let size = (format == Format::ColmapRig).then_some((640, 480));
+    let e = read_sized(format, &path, None, size).expect_err("a bad file");
     assert!(e.to_string().contains("bad_file"), "{e}");
     e
+}
+
+/// A golden file's text.
+fn golden(name: &str) -> String {
+    std::fs::read_to_string(fixture(name)).unwrap()
 }
 
 fn source(e: &Error) -> &FormatError {
@@ -197,6 +232,13 @@ fn bad_files_give_typed_errors_that_name_the_place() {
         (Format::Colmap, "1 OPENCV 640 480 500 500 320 240\n".into(), "line 1: expected 8 parameters for OPENCV, found 4"),
         (Format::Colmap, "1 SIMPLE_RADIAL_FISHEYE 640 480 500 320 240 0.1\n".into(), "line 1: model 'SIMPLE_RADIAL_FISHEYE' is not supported"),
         (Format::Ocamcalib, "#polynomial\n\n5 -337 0 x\n".into(), "'x' in the direct polynomial is not a number"),
+        (Format::ColmapRig, golden("colmap_rig_config.json").replace("\"ref_sensor\": true,", ""), "rig 0: ref_sensor: 0 cameras are the reference sensor"),
+        (Format::ColmapRig, golden("colmap_rig_config.json").replace("\"camera_model_name\": \"PINHOLE\",", ""), "rig 0: camera 1: camera_model_name (a rigcal file needs the intrinsics"),
+        (Format::ColmapRig, golden("colmap_rig_config.json").replace("0.9999619230641713", "0.99"), "camera 1: cam_from_rig_rotation: norm"),
+        (Format::ColmapRig, golden("colmap_rig_config.json").replace("[-0.0998, 0.0005, 0.0012]", "[-0.0998, 0.0005]"), "cam_from_rig_translation: expected 3"),
+        (Format::ColmapRig, golden("colmap_rig_config.json").replace("rig1/right/", "rig1/left/"), "camera name 'rig1/left' given twice"),
+        (Format::ColmapRig, format!("[{0}, {0}]", golden("colmap_rig_config.json").trim().trim_start_matches('[').trim_end_matches(']')), "holds 2 rigs"),
+        (Format::ColmapRig, "{\"cameras\": []}".into(), "not a list of rigs"),
     ];
     for (format, text, needle) in cases {
         let e = error_of(format, text.as_bytes());
@@ -300,6 +342,7 @@ fn mutated_golden_files_never_panic() {
         (Format::Kalibr, "kalibr_camchain.yaml"),
         (Format::Mrcal, "mrcal_opencv8.cameramodel"),
         (Format::Colmap, "colmap_cameras.txt"),
+        (Format::ColmapRig, "colmap_rig_config.json"),
         // Standing for rigcal's own calibration file (`CalibrationFile::from_yaml`).
         (Format::Ocamcalib, "../calib/golden_v1.yaml"),
     ];
@@ -345,6 +388,7 @@ fn mutated_golden_files_never_panic() {
                 Format::Kalibr => kalibr::parse(&text),
                 Format::Mrcal => mrcal::parse(&text, "c"),
                 Format::Colmap => colmap::parse(&text, "c"),
+                Format::ColmapRig => colmap_rig::parse(&text, Some((640, 480))),
             };
             match parsed {
                 Ok(_) => ok += 1,

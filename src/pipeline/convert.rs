@@ -39,6 +39,8 @@ pub enum ConvertPlan {
         /// The camera's name in the rigcal file, for a format whose files hold one unnamed camera (`None`: the
         /// file's name where it has one, else `cam0`).
         camera: Option<String>,
+        /// The cameras' image size, for a format whose files hold none (`colmap-rig`).
+        size: Option<(u32, u32)>,
         /// The rigcal file to write.
         output: PathBuf,
     },
@@ -176,7 +178,10 @@ pub fn convert(plan: &ConvertPlan) -> Result<Converted> {
                 let cam = file.camera(n).map_err(|e| in_file(e, input))?;
                 let (cam, refit) = as_format(*format, n, &cam, input, &mut notes)?;
                 let widest = widest_ray_deg(&cam);
-                let folds = matches!(format, Format::Opencv | Format::OpencvXml | Format::Ros | Format::Colmap);
+                let folds = matches!(
+                    format,
+                    Format::Opencv | Format::OpencvXml | Format::Ros | Format::Colmap | Format::ColmapRig
+                );
                 if folds && cam.model == ModelKind::KannalaBrandt && widest >= 90.0 {
                     notes.push(format!(
                         "camera {n}: its image sees rays {widest:.1} degrees from the axis; the file holds the \
@@ -189,7 +194,9 @@ pub fn convert(plan: &ConvertPlan) -> Result<Converted> {
                 let pose = file.entry(n)?.cam_from_rig.as_ref().map(|p| p.to_isometry());
                 cams.push(FormatCamera { name: n.clone(), camera: cam, cam_from_rig: pose });
             }
-            if matches!(format, Format::Opencv | Format::OpencvXml | Format::Kalibr) && cams.len() > 1 {
+            if matches!(format, Format::Opencv | Format::OpencvXml | Format::Kalibr | Format::ColmapRig)
+                && cams.len() > 1
+            {
                 if let Some(p) = cams[0].cam_from_rig.filter(|p| !is_identity(p)) {
                     notes.push(format!(
                         "{}'s cam_from_rig is not the identity ({:.3e} m, {:.3e} rad): a {} file keeps only the \
@@ -203,7 +210,7 @@ pub fn convert(plan: &ConvertPlan) -> Result<Converted> {
                 }
             }
             let keeps_poses = match format {
-                Format::Kalibr | Format::Mrcal => true,
+                Format::Kalibr | Format::Mrcal | Format::ColmapRig => true,
                 Format::Opencv | Format::OpencvXml => cams.len() == 2,
                 Format::Ros | Format::Colmap | Format::Ocamcalib => false,
             };
@@ -230,8 +237,8 @@ pub fn convert(plan: &ConvertPlan) -> Result<Converted> {
             let cameras: Vec<(String, Camera)> = cams.into_iter().map(|c| (c.name, c.camera)).collect();
             Ok(Converted { camera: cameras[0].1.clone(), cameras, refit: refits.first().cloned(), refits, notes })
         }
-        ConvertPlan::From { input, format, camera, output } => {
-            let imported = formats::read(*format, input, camera.as_deref())?;
+        ConvertPlan::From { input, format, camera, size, output } => {
+            let imported = formats::read_sized(*format, input, camera.as_deref(), *size)?;
             if camera.is_some() && imported.cameras.len() > 1 {
                 return Err(Error::InvalidArgument(format!(
                     "{}: --camera names the camera of a one-camera file; this one has {}",
