@@ -226,3 +226,133 @@ fn on_renders_the_predicted_uncertainty_matches_the_scatter_of_noise_draws() {
     // The error every draw shares is small beside the noise (it would inflate the prediction, which counts it).
     assert!(clean_sigma < 0.3 * cals[0].sigma_px, "{clean_sigma} vs {}", cals[0].sigma_px);
 }
+
+/// A rig's cameras (issue 12 item 2 for `rigcal rig`): two cameras 0.12 m apart, 16 frames seen by both, corners
+/// with Gaussian noise; over 100 draws the predicted projection uncertainty of each camera in the joint solve
+/// agrees with the scatter of its projections within 20 % (median over a 6x4 grid), at the boards' median
+/// distance and at infinity. The point is carried as the prediction models it: the true point in the camera into
+/// each frame's board by the true poses, back by the estimated `rig_from_board` and `cam_from_rig`.
+#[test]
+fn a_rig_cameras_predicted_uncertainty_matches_the_scatter_of_noisy_joint_calibrations() {
+    use rayon::prelude::*;
+    use rigcal::calib::rig::{calibrate_rig, RigCameraInput, RigOptions, RigView};
+    const RIG_DRAWS: usize = 100;
+    let model = ModelKind::from_name("pinhole-radtan5").unwrap();
+    let truth =
+        Camera::new(model, vec![620.0, 615.0, 322.0, 238.0, -0.28, 0.11, 0.0008, -0.0005, -0.02], 640, 480).unwrap();
+    let board = Board::new("9x6".parse().unwrap(), 0.03).unwrap();
+    let cam_from_rig = [
+        Isometry3::identity(),
+        Isometry3::from_parts(
+            nalgebra::Translation3::new(-0.12, 0.002, 0.001),
+            nalgebra::UnitQuaternion::from_scaled_axis(Vector3::new(0.01, -0.03, 0.005)),
+        ),
+    ];
+    // Frames whose whole board both cameras see.
+    let inside = |q: &Option<Vector2<f64>>| q.is_some_and(|q| q.x > 2.0 && q.y > 2.0 && q.x < 637.0 && q.y < 477.0);
+    // Each frame's rig_from_board and both cameras' exact corners.
+    type Frame = (Isometry3<f64>, [Vec<Vector2<f64>>; 2]);
+    let frames: Vec<Frame> = generate_poses(&truth, &board, 40, 40.0, 21)
+        .unwrap()
+        .into_iter()
+        .filter_map(|rig_from_board| {
+            let seen = cam_from_rig.map(|c| project_corners(&truth, &board, &(c * rig_from_board)));
+            seen.iter()
+                .all(|s| s.iter().all(inside))
+                .then(|| (rig_from_board, seen.map(|s| s.into_iter().flatten().collect())))
+        })
+        .take(16)
+        .collect();
+    assert_eq!(frames.len(), 16);
+    let mut opts = CalibOptions::new(model, 640, 480);
+    opts.drop_outlier_views = false;
+    opts.drop_outlier_corners = false;
+    let cals: Vec<_> = (0..RIG_DRAWS)
+        .into_par_iter()
+        .map(|k| {
+            let mut rng = Rng::new(rigcal::rng::derive_seed(31, &[k as u64]));
+            let inputs: Vec<RigCameraInput> = (0..2)
+                .map(|c| RigCameraInput {
+                    name: format!("cam{c}"),
+                    options: opts.clone(),
+                    views: frames
+                        .iter()
+                        .enumerate()
+                        .map(|(f, (_, px))| RigView {
+                            frame: f.to_string(),
+                            view: CalibView {
+                                name: format!("draw {k} cam{c} frame {f}"),
+                                object: board.corners(),
+                                image: px[c]
+                                    .iter()
+                                    .map(|p| p + Vector2::new(rng.normal(), rng.normal()) * NOISE_PX)
+                                    .collect(),
+                            },
+                        })
+                        .collect(),
+                })
+                .collect();
+            calibrate_rig(&inputs, &RigOptions::default()).unwrap()
+        })
+        .collect();
+    let distance = {
+        let mut d: Vec<f64> = frames.iter().map(|(p, _)| (cam_from_rig[1] * p).translation.vector.norm()).collect();
+        d.sort_by(f64::total_cmp);
+        d[d.len() / 2]
+    };
+    let pixels: Vec<Vector2<f64>> = (0..4)
+        .flat_map(|r| (0..6).map(move |c| Vector2::new((c as f64 + 0.5) * 640.0 / 6.0, (r as f64 + 0.5) * 120.0)))
+        .collect();
+    for (ci, truth_cam_from_rig) in cam_from_rig.iter().enumerate() {
+        for dist in [Some(distance), None] {
+            let mut ratios = Vec::new();
+            for p in &pixels {
+                let u = truth.unproject(p).unwrap().direction;
+                let x = dist.map_or(u, |d| u * d);
+                let q: Vec<Vector2<f64>> = cals
+                    .iter()
+                    .map(|cal| {
+                        let cam = &cal.cameras[ci];
+                        let mut mean = Vector3::zeros();
+                        for (f, (truth_frame, _)) in frames.iter().enumerate() {
+                            let est = cal.frames.iter().find(|e| e.id == f.to_string()).unwrap().rig_from_board;
+                            let cam_from_board = truth_cam_from_rig * truth_frame;
+                            mean += match dist {
+                                Some(_) => {
+                                    (cam.cam_from_rig * (est * (cam_from_board.inverse() * nalgebra::Point3::from(x))))
+                                        .coords
+                                }
+                                None => {
+                                    cam.cam_from_rig.rotation * (est.rotation * (cam_from_board.rotation.inverse() * x))
+                                }
+                            };
+                        }
+                        cam.camera.project(&(mean / frames.len() as f64)).unwrap()
+                    })
+                    .collect();
+                let n = q.len() as f64;
+                let mean = q.iter().sum::<Vector2<f64>>() / n;
+                let scatter = q.iter().map(|v| (v - mean) * (v - mean).transpose()).sum::<Matrix2<f64>>() / (n - 1.0);
+                let predicted: f64 = cals
+                    .iter()
+                    .map(|c| {
+                        let cam = &c.cameras[ci];
+                        cam.projection.as_ref().unwrap().projection_std(&cam.camera, p, dist).unwrap()
+                    })
+                    .sum::<f64>()
+                    / n;
+                ratios.push(predicted / semi_major(&scatter));
+            }
+            ratios.sort_by(f64::total_cmp);
+            let median = ratios[ratios.len() / 2];
+            eprintln!(
+                "rig camera {ci}, distance {dist:?}: predicted / scatter over {} pixels: min {:.3}, median {median:.3}, \
+                 max {:.3}",
+                ratios.len(),
+                ratios[0],
+                ratios[ratios.len() - 1]
+            );
+            assert!((median - 1.0).abs() < 0.2, "camera {ci}, {dist:?}: median {median}");
+        }
+    }
+}

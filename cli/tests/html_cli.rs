@@ -176,7 +176,7 @@ fn the_rig_html_report_draws_every_figure() {
     for c in r["cameras"].as_array().unwrap() {
         let covered: u64 = c["figures"]["coverage"].as_array().unwrap().iter().map(|n| n.as_u64().unwrap()).sum();
         assert_eq!(covered, c["corners_used"].as_u64().unwrap(), "{}", c["name"]);
-        assert_eq!(c["mono_uncertainty"].as_array().unwrap().len(), 2, "{}", c["name"]);
+        assert_eq!(c["uncertainty"].as_array().unwrap().len(), 2, "{}", c["name"]);
     }
     assert_page_draws(
         &html,

@@ -400,6 +400,23 @@ impl<'a> Problem<'a> {
         map * block * map.transpose()
     }
 
+    /// Camera `c`'s parameters (model order; zero rows for held ones) from the reduced global unknowns (`n x m`).
+    pub(crate) fn camera_selector(&self, c: usize) -> DMatrix<f64> {
+        let map = &self.cameras[c].layout.map;
+        let mut sel = DMatrix::zeros(map.nrows(), self.map.ncols());
+        sel.view_mut((0, self.red_off[c]), map.shape()).copy_from(map);
+        sel
+    }
+
+    /// Global transform `g`'s local step `(dw, dt)` from the reduced global unknowns (`6 x m`).
+    pub(crate) fn global_selector(&self, g: usize) -> DMatrix<f64> {
+        let mut sel = DMatrix::zeros(6, self.map.ncols());
+        for k in 0..6 {
+            sel[(k, self.glob_red + 6 * g + k)] = 1.0;
+        }
+        sel
+    }
+
     /// The 6x6 covariance of global transform `g`'s local step from a covariance of the reduced global unknowns.
     pub fn global_covariance(&self, cov: &DMatrix<f64>, g: usize) -> Matrix6<f64> {
         let o = self.glob_red + 6 * g;

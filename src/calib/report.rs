@@ -6,7 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::figures::ReportFigures;
-use super::uncertainty::UncertaintyMap;
+use super::uncertainty::{ProjectionCovariance, UncertaintyMap};
 use super::Calibration;
 use crate::camera::ParamMap;
 use crate::transform::RigidFile;
@@ -133,20 +133,25 @@ pub const UNCERTAINTY_GRID: (usize, usize) = (16, 12);
 /// The uncertainty maps of a calibration: at the median distance of its used views' boards (their origins), and
 /// at infinity.
 pub fn uncertainty_maps(cal: &Calibration) -> Vec<UncertaintyMap> {
-    let Some(pc) = &cal.projection else { return Vec::new() };
     let distances: Vec<f64> = cal
         .views
         .iter()
         .filter(|v| v.used)
         .filter_map(|v| v.cam_from_board.map(|p| p.translation.vector.norm()))
         .collect();
+    camera_uncertainty_maps(cal.projection.as_ref(), &cal.camera, &distances)
+}
+
+/// The uncertainty maps of a camera: at the median of `distances` (its boards' origins; none: skipped), and at
+/// infinity; none without a covariance.
+pub fn camera_uncertainty_maps(
+    pc: Option<&ProjectionCovariance>,
+    camera: &crate::camera::Camera,
+    distances: &[f64],
+) -> Vec<UncertaintyMap> {
+    let Some(pc) = pc else { return Vec::new() };
     let (cols, rows) = UNCERTAINTY_GRID;
-    crate::stats::median(&distances)
-        .into_iter()
-        .map(Some)
-        .chain([None])
-        .map(|d| pc.map(&cal.camera, d, cols, rows))
-        .collect()
+    crate::stats::median(distances).into_iter().map(Some).chain([None]).map(|d| pc.map(camera, d, cols, rows)).collect()
 }
 
 /// One view.

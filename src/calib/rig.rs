@@ -41,6 +41,7 @@ use super::loss::Loss;
 use super::observation::{CameraBlock, Link, Observation, Problem, State};
 use super::outliers::{VIEW_OUTLIER_FACTOR, VIEW_OUTLIER_MIN_PX};
 use super::params::ParamLayout;
+use super::uncertainty::ProjectionCovariance;
 use super::{calibrate, CalibOptions, CalibView, Calibration};
 use crate::camera::Camera;
 use crate::error::{Error, Result};
@@ -145,6 +146,9 @@ pub struct RigCameraResult {
     pub corners_used: usize,
     /// Its own calibration (step 1).
     pub mono: Calibration,
+    /// What the projection uncertainty of this camera in the joint solve needs (`calib::uncertainty`; the frames
+    /// it saw carry the point); `None` when a frame's blocks are missing.
+    pub projection: Option<ProjectionCovariance>,
 }
 
 /// Figures of a pair of cameras that share frames.
@@ -584,6 +588,16 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
             }
         };
         let camera = Camera::new(c.options.model, state.params[ci].clone(), c.options.width, c.options.height)?;
+        let cam_from_rig = if ci == 0 { Transform::identity() } else { state.globals[ci - 1] };
+        let seen = (0..joint.frames).filter(|&f| per_frame_cam.contains_key(&(f, ci)));
+        let projection = ProjectionCovariance::for_rig_camera(
+            sigma2,
+            cov.clone(),
+            joint.problem.camera_selector(ci),
+            (ci > 0).then(|| joint.problem.global_selector(ci - 1)),
+            cam_from_rig,
+            seen.map(|f| (state.frames[f], solution.frame_blocks.get(f).cloned().flatten())),
+        );
         results.push(RigCameraResult {
             name: c.name.clone(),
             camera,
@@ -594,6 +608,7 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
             frames_used: per_cam[ci].2,
             corners_used: per_cam[ci].1,
             mono,
+            projection,
         });
     }
     let mut pairs = Vec::new();

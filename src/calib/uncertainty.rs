@@ -16,6 +16,12 @@
 //! inverse: `Sigma_q = sigma^2 [(J_theta - C) S^-1 (J_theta - C)^T + sum_i B_i V_i^-1 B_i^T]`, `C = sum_i B_i (W_i
 //! V_i^-1)^T`. At infinity (`d = None`) the translations drop out: `X` is the unit ray, `B_i = J_u / N [-[u]x | 0]`.
 //!
+//! **A rig's camera.** Camera `c` of a rig sees through `cam_from_rig` (a global unknown, the same left step) and
+//! the frames' `rig_from_board_i`: `X' = cam_from_rig' (1/N sum_i rig_from_board_i' X_i)` over the frames it saw,
+//! `Y = rig_from_cam X`, so `B_i = J_X R_c / N [-[Y - t_i]x | I]` and the global row gains
+//! `J_X [-[X - t_c]x | I] E_c` (`E_c` picks `cam_from_rig`'s step from the reduced unknowns; at infinity the
+//! translations drop out as above). With `cam_from_rig` the identity and no `E_c` this is the mono formula.
+//!
 //! **The number.** `std_px` is the semi-major axis of the projection's 1-sigma ellipse (the square root of the
 //! largest eigenvalue of `Sigma_q`), pixels.
 
@@ -25,10 +31,11 @@ use serde::{Deserialize, Serialize};
 use crate::camera::Camera;
 use crate::transform::Transform;
 
-/// One used view's part of the covariance.
+/// One used view's (a rig's frame's) part of the covariance.
 #[derive(Clone, Debug)]
 struct ViewBlock {
-    cam_from_board: Transform,
+    /// `cam_from_board` of a mono calibration, `rig_from_board` of a rig's frame.
+    rig_from_board: Transform,
     /// `V^-1` (unscaled).
     v_inv: Matrix6<f64>,
     /// `W V^-1` (free parameters x 6, unscaled).
@@ -44,6 +51,11 @@ pub struct ProjectionCovariance {
     s_inv: DMatrix<f64>,
     /// Free parameters to the model's parameters (`n x m`).
     map: DMatrix<f64>,
+    /// A rig's camera other than the reference: the reduced unknowns to the local step of its `cam_from_rig`
+    /// (`6 x m`).
+    extrinsic: Option<DMatrix<f64>>,
+    /// The camera's `cam_from_rig` (the identity for a mono calibration).
+    cam_from_rig: Transform,
     views: Vec<ViewBlock>,
 }
 
@@ -55,11 +67,25 @@ impl ProjectionCovariance {
         map: DMatrix<f64>,
         views: impl IntoIterator<Item = (Transform, Option<(Matrix6<f64>, DMatrix<f64>)>)>,
     ) -> Option<Self> {
+        Self::for_rig_camera(sigma2, s_inv, map, None, Transform::identity(), views)
+    }
+
+    /// From a rig solve's blocks, for one camera: `map` takes the reduced unknowns to its parameters, `extrinsic`
+    /// to its `cam_from_rig`'s step (`None` for the reference camera), `views` are the frames it saw
+    /// (`rig_from_board` and their blocks). `None` when a frame has no blocks.
+    pub(crate) fn for_rig_camera(
+        sigma2: f64,
+        s_inv: DMatrix<f64>,
+        map: DMatrix<f64>,
+        extrinsic: Option<DMatrix<f64>>,
+        cam_from_rig: Transform,
+        views: impl IntoIterator<Item = (Transform, Option<(Matrix6<f64>, DMatrix<f64>)>)>,
+    ) -> Option<Self> {
         let views = views
             .into_iter()
-            .map(|(cam_from_board, b)| b.map(|(v_inv, y)| ViewBlock { cam_from_board, v_inv, y }))
+            .map(|(rig_from_board, b)| b.map(|(v_inv, y)| ViewBlock { rig_from_board, v_inv, y }))
             .collect::<Option<Vec<_>>>()?;
-        (!views.is_empty()).then_some(ProjectionCovariance { sigma2, s_inv, map, views })
+        (!views.is_empty()).then_some(ProjectionCovariance { sigma2, s_inv, map, extrinsic, cam_from_rig, views })
     }
 
     /// The 2x2 covariance of the projection of the point at `distance` along the ray of `pixel` (`None`:
@@ -76,20 +102,34 @@ impl ProjectionCovariance {
             None => ray.direction,
         };
         let (_, jac) = camera.project_with_jacobians(&x)?;
-        let j_theta = DMatrix::from_fn(2, jac.d_params.ncols(), |r, c| jac.d_params[(r, c)]) * &self.map;
+        let mut j_theta = DMatrix::from_fn(2, jac.d_params.ncols(), |r, c| jac.d_params[(r, c)]) * &self.map;
+        let (rc, tc) = (self.cam_from_rig.rot, self.cam_from_rig.t);
+        // The step of the point in the camera frame, `dX = [-[arm]x | I] d` (at infinity `[-[arm]x | 0]`).
+        let step = |arm: &Vector3<f64>| {
+            let mut a = Matrix3x6::<f64>::zeros();
+            a.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-skew(arm)));
+            if distance.is_some() {
+                a.fixed_view_mut::<3, 3>(0, 3).copy_from(&Matrix3::identity());
+            }
+            a
+        };
+        if let Some(e) = &self.extrinsic {
+            let arm = if distance.is_some() { x - tc } else { x };
+            let b = jac.d_point * step(&arm);
+            j_theta += DMatrix::from_fn(2, 6, |r, k| b[(r, k)]) * e;
+        }
+        // The point in the rig frame (a direction at infinity).
+        let y = match distance {
+            Some(_) => rc.transpose() * (x - tc),
+            None => rc.transpose() * x,
+        };
         let n = self.views.len() as f64;
         let m = self.map.ncols();
         let mut c = DMatrix::<f64>::zeros(2, m);
         let mut local = Matrix2::<f64>::zeros();
         for v in &self.views {
-            let (arm, dt) = match distance {
-                Some(_) => (x - v.cam_from_board.t, Matrix3::identity()),
-                None => (x, Matrix3::zeros()),
-            };
-            let mut a = Matrix3x6::<f64>::zeros();
-            a.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-skew(&arm)));
-            a.fixed_view_mut::<3, 3>(0, 3).copy_from(&dt);
-            let b = jac.d_point * a / n;
+            let arm = if distance.is_some() { y - v.rig_from_board.t } else { y };
+            let b = jac.d_point * rc * step(&arm) / n;
             local += b * v.v_inv * b.transpose();
             let b_dyn = DMatrix::from_fn(2, 6, |r, k| b[(r, k)]);
             c += b_dyn * v.y.transpose();

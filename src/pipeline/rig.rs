@@ -320,14 +320,7 @@ impl RigOutcome {
                 svg,
                 &format!("Projected minus measured position of every used corner of {}, magnified {gain}x.", c.name),
             );
-            camera_maps(&mut page, &c.name, &rep.figures, &rep.mono_uncertainty, size);
-            if !rep.mono_uncertainty.is_empty() {
-                page.paragraph(&format!(
-                    "The uncertainty map is that of {}'s own calibration (its views alone); the joint solve's \
-                     covariance is not carried into it.",
-                    c.name
-                ));
-            }
+            camera_maps(&mut page, &c.name, &rep.figures, &rep.uncertainty, size);
         }
         page.heading("Rig");
         let cameras: Vec<(String, Isometry3<f64>)> =
@@ -434,9 +427,9 @@ pub struct RigReportCamera {
     /// Its figures' data under the joint solve (`calib::figures`: residual field, coverage, distortion, the
     /// used views' outlines), as `report.json`'s `figures` of a mono calibration.
     pub figures: ReportFigures,
-    /// The projection uncertainty of its own calibration (its views alone, before the joint solve; as a mono
-    /// calibration's `cameras[].uncertainty`). The joint solve's covariance is not carried into it.
-    pub mono_uncertainty: Vec<UncertaintyMap>,
+    /// Its projection uncertainty in the joint solve (`calib::uncertainty`), as a mono calibration's
+    /// `cameras[].uncertainty`: at the median distance of the boards it saw, and at infinity.
+    pub uncertainty: Vec<UncertaintyMap>,
 }
 
 /// Standard deviations of a `cam_from_rig`.
@@ -583,6 +576,19 @@ fn joint_residuals<'a>(cal: &RigCalibration, ci: usize, input: &'a RigCameraInpu
         .collect()
 }
 
+/// The projection uncertainty maps of camera `ci` in the joint solve: at the median distance of the boards it saw
+/// (in its frame), and at infinity.
+fn joint_uncertainty(cal: &RigCalibration, ci: usize) -> Vec<UncertaintyMap> {
+    let c = &cal.cameras[ci];
+    let distances: Vec<f64> = cal
+        .frames
+        .iter()
+        .filter(|f| f.cameras.contains(&ci))
+        .map(|f| (c.cam_from_rig * f.rig_from_board).translation.vector.norm())
+        .collect();
+    crate::calib::report::camera_uncertainty_maps(c.projection.as_ref(), &c.camera, &distances)
+}
+
 /// The figures' data of camera `ci` under the joint solve (its views in used frames).
 fn joint_figures(cal: &RigCalibration, ci: usize, input: &RigCameraInput) -> ReportFigures {
     let views = joint_residuals(cal, ci, input);
@@ -657,7 +663,7 @@ impl RigReport {
                             })
                             .collect(),
                         figures: joint_figures(cal, ci, inp),
-                        mono_uncertainty: crate::calib::report::uncertainty_maps(&c.mono),
+                        uncertainty: joint_uncertainty(cal, ci),
                     }
                 })
                 .collect(),
