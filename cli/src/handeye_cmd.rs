@@ -103,6 +103,10 @@ pub struct Args {
     /// Also write the JSON report here.
     #[arg(long)]
     report: Option<PathBuf>,
+    /// Also write the HTML report here: one self-contained page (the transforms, per-view RMS through the chain
+    /// and pose residuals, the residual vectors, the cameras and boards in the base frame from above).
+    #[arg(long)]
+    html: Option<PathBuf>,
     /// Largest radius of the detector's sub-pixel refinement window, pixels (default 12).
     #[arg(long)]
     refine_radius: Option<f64>,
@@ -126,7 +130,9 @@ fn parse_noise(s: &str) -> std::result::Result<PoseNoise, String> {
 /// `rigcal handeye`.
 pub fn run(args: Args) -> Result<ExitCode> {
     crate::args::start_threads(args.threads)?;
-    rigcal::pipeline::inputs::check_output_folders(std::iter::once(args.out.as_path()).chain(args.report.as_deref()))?;
+    rigcal::pipeline::inputs::check_output_folders(
+        std::iter::once(args.out.as_path()).chain(args.report.as_deref()).chain(args.html.as_deref()),
+    )?;
     let board = match (args.board, args.square) {
         (Some(b), Some(s)) => Some(Board::new(b, s)?),
         (None, None) => None,
@@ -169,6 +175,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
         robot_noise: args.robot_noise,
     };
     let outcome = handeye::run(&plan)?;
+    if let Some(h) = &args.html {
+        outcome.write_html(h)?;
+    }
     outcome.write(&args.out, args.report.as_deref())?;
     let r = &outcome.report;
     let (x_name, x) = match (&r.gripper_from_cam, &r.base_from_cam) {
@@ -224,6 +233,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
     match &args.report {
         Some(p) => out!("wrote {} and {}", args.out.display(), p.display()),
         None => out!("wrote {}", args.out.display()),
+    }
+    if let Some(h) = &args.html {
+        out!("wrote {}", h.display());
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -262,10 +262,17 @@ fn corners_are_used_through_the_chain() {
     .into_iter()
     .map(String::from)
     .collect();
-    let o = rigcal(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let html = dir.path().join("he.html");
+    let with_html = [&args[..], &["--html".to_string(), html.to_str().unwrap().to_string()]].concat();
+    let o = rigcal(&with_html.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(o.status.success(), "{}", text(&o));
+    // The HTML report: per-view RMS through the chain, the pose residuals' rotation and translation, the residual
+    // vectors and the base frame from above, every one drawn in headless Chromium.
+    common::assert_page_draws(&html, 5, "hand-eye page");
     let r = report(&json);
     assert_eq!(r["input"], "corners");
+    let corners_per_view = cs.corners[0].len();
+    assert_eq!(r["views"][0]["residuals"].as_array().unwrap().len(), corners_per_view);
     // 0.5 px of corner noise on u and on v: the chain's RMS (of the residuals' lengths) is 0.5 sqrt(2) = 0.71 px
     // less the fitted degrees of freedom, and X is within a few hundredths of a degree.
     let rms = r["rms_px"].as_f64().unwrap();

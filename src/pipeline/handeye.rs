@@ -110,6 +110,10 @@ pub struct HandEyeReportView {
     pub own_pose_rms_px: Option<f64>,
     /// Its pose residual.
     pub pose_residual: Option<PoseResidualReport>,
+    /// Per corner, projected through the hand-eye chain minus measured `[du, dv]` pixels (null where a corner does
+    /// not project; empty without corners).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub residuals: Vec<Option<[f64; 2]>>,
 }
 
 /// The standard deviations of a transform.
@@ -260,12 +264,139 @@ pub struct HandEyeOutcome {
     pub report: HandEyeReport,
     /// The calibration file with the transforms.
     pub file: CalibrationFile,
+    /// The geometry of the HTML report's plan view, in the robot's base frame.
+    pub scene: HandEyeScene,
+}
+
+/// The cameras and boards of a hand-eye calibration in the robot's base frame (the HTML report's plan view).
+#[derive(Clone, Debug, Default)]
+pub struct HandEyeScene {
+    /// The camera's image size (`None` without a camera).
+    pub image_size: Option<(u32, u32)>,
+    /// `base_from_cam` per used view (eye-in-hand: the gripper's pose times `gripper_from_cam`), or the one fixed
+    /// camera (eye-to-hand).
+    pub cameras: Vec<(String, nalgebra::Isometry3<f64>)>,
+    /// The board's points in the base frame: the one fixed board (eye-in-hand), or per used view (eye-to-hand).
+    pub boards: Vec<(String, Vec<nalgebra::Vector3<f64>>)>,
+    /// Every corner's measured position and residual through the chain, pixels.
+    pub residuals: Vec<([f64; 2], [f64; 2])>,
 }
 
 impl HandEyeOutcome {
     /// Writes the report (when given) and then the file, each atomically.
     pub fn write(&self, out: &std::path::Path, report: Option<&std::path::Path>) -> Result<()> {
         super::write_outputs(&self.file, out, report.map(|p| (p, &self.report)))
+    }
+
+    /// Writes the HTML report ([`Self::html_page`]) atomically.
+    pub fn write_html(&self, path: &std::path::Path) -> Result<()> {
+        crate::fsutil::write_atomic(path, self.html_page().as_bytes())
+    }
+
+    /// The HTML report (`rigcal handeye --html`): the transforms and their uncertainty, each view's RMS through the
+    /// hand-eye chain and its pose residual, the corners' residual vectors through the chain, and the cameras and
+    /// boards in the robot's base frame seen from above.
+    pub fn html_page(&self) -> String {
+        use crate::plot::{
+            plan_view, residual_vectors, rms_bars, value_bars, Bar, Page, BAR_FLAGGED, BAR_GOOD, BAR_UNUSED,
+        };
+        let r = &self.report;
+        let mut page = Page::new(&format!("rigcal handeye: {} ({}, {})", r.camera, r.setup, r.method));
+        let pose_text = |p: &ReportPose| {
+            let t = p.t;
+            let rot = crate::transform::nearest_rotation(&nalgebra::Matrix3::from_fn(|i, j| p.r[i][j]))
+                .map_or(f64::NAN, |m| crate::transform::rotation_log(&m).norm().to_degrees());
+            format!("t = [{:.4}, {:.4}, {:.4}] m, rotation {rot:.3} deg", t[0], t[1], t[2])
+        };
+        let mut rows = vec![
+            ("setup".to_string(), format!("{} from {} (start: {})", r.setup, r.input, r.start)),
+            ("method".to_string(), r.method.clone()),
+        ];
+        for (name, p) in [
+            ("gripper_from_cam", &r.gripper_from_cam),
+            ("base_from_cam", &r.base_from_cam),
+            ("base_from_board", &r.base_from_board),
+            ("gripper_from_board", &r.gripper_from_board),
+        ] {
+            if let Some(p) = p {
+                rows.push((name.to_string(), pose_text(p)));
+            }
+        }
+        if let Some(s) = &r.std {
+            let deg = s.rotation_rad.map(|v| v.to_degrees());
+            let mm = s.translation_m.map(|v| 1e3 * v);
+            rows.push((
+                "std of the camera transform".to_string(),
+                format!(
+                    "rotation [{:.4}, {:.4}, {:.4}] deg, translation [{:.3}, {:.3}, {:.3}] mm",
+                    deg[0], deg[1], deg[2], mm[0], mm[1], mm[2]
+                ),
+            ));
+        }
+        rows.push((
+            "certificate".to_string(),
+            match (r.certificate.tight, &r.certificate.note) {
+                (Some(t), _) => {
+                    format!("tight: {t}, duality gap {:.2e}", r.certificate.duality_gap.unwrap_or(f64::NAN))
+                }
+                (None, Some(n)) => n.clone(),
+                (None, None) => "-".to_string(),
+            },
+        ));
+        rows.push((
+            "board-pose noise".to_string(),
+            format!("{:.4} deg, {:.3} mm per axis", r.pose_noise.rotation_deg, r.pose_noise.translation_mm),
+        ));
+        if let Some(rms) = r.rms_px {
+            rows.push(("RMS through the chain".to_string(), format!("{rms:.4} px over every used corner")));
+        }
+        page.heading("Summary");
+        page.table(&rows);
+        page.warnings(&r.warnings);
+        page.heading("Per view");
+        let bar = |v: &HandEyeReportView, value: Option<f64>| Bar {
+            label: v.file.clone(),
+            value,
+            colour: match (&v.pose_residual, v.used) {
+                (Some(p), true) if p.worst => BAR_FLAGGED,
+                (_, true) => BAR_GOOD,
+                _ => BAR_UNUSED,
+            },
+        };
+        if r.views.iter().any(|v| v.rms_px.is_some()) {
+            let bars: Vec<Bar> = r.views.iter().map(|v| bar(v, v.rms_px)).collect();
+            page.figure(
+                rms_bars("chain-rms", "Per-view RMS through the hand-eye chain", "view", &bars),
+                "Each view's corners projected through the robot pose and the estimated transforms, with no board pose of its own (orange: among the views whose pose disagrees with the others; grey: not used).",
+            );
+        }
+        let rot: Vec<Bar> = r.views.iter().map(|v| bar(v, v.pose_residual.as_ref().map(|p| p.rotation_deg))).collect();
+        page.figure(
+            value_bars("pose-rotation", "Pose residual: rotation", "view", "rotation", "deg", &rot),
+            "How far each view's measured board pose turns from the chain's (orange: three times the median or more).",
+        );
+        let tr: Vec<Bar> = r.views.iter().map(|v| bar(v, v.pose_residual.as_ref().map(|p| p.translation_mm))).collect();
+        page.figure(
+            value_bars("pose-translation", "Pose residual: translation", "view", "translation", "mm", &tr),
+            "How far each view's measured board pose lies from the chain's.",
+        );
+        if let (Some(size), false) = (self.scene.image_size, self.scene.residuals.is_empty()) {
+            page.heading("Residuals through the chain");
+            let (svg, gain) =
+                residual_vectors("chain-residuals", "Residual vectors through the chain", size, &self.scene.residuals);
+            page.figure(
+                svg,
+                &format!(
+                    "Projected through the chain minus measured position of every used corner, magnified {gain}x."
+                ),
+            );
+        }
+        page.heading("Cameras and boards in the base frame");
+        page.figure(
+            plan_view("base", "Cameras and boards seen from above", ([0, 1], ["x (base, m)", "y (base, m)"]), &self.scene.cameras, &self.scene.boards),
+            "The robot's base frame seen along its z axis: the camera at each view (eye-in-hand) or the fixed camera (eye-to-hand), wedges along their optical axes, and the board (eye-in-hand) or the board at each view (eye-to-hand).",
+        );
+        page.finish()
     }
 }
 
@@ -485,6 +616,7 @@ pub fn run(plan: &HandEyePlan) -> Result<HandEyeOutcome> {
     let mut all = Vec::new();
     let mut report_views = Vec::new();
     let mut used_pos = 0;
+    let mut scene = HandEyeScene { image_size: out_camera.as_ref().map(|c| (c.width, c.height)), ..Default::default() };
     for (k, (frame, file)) in views.frames.iter().enumerate() {
         let Some(p) = pv(k) else {
             report_views.push(HandEyeReportView {
@@ -494,17 +626,42 @@ pub fn run(plan: &HandEyePlan) -> Result<HandEyeOutcome> {
                 rms_px: None,
                 own_pose_rms_px: None,
                 pose_residual: None,
+                residuals: Vec::new(),
             });
             continue;
         };
         let r = est.pose_fit.residuals[used_pos];
-        let (mut chain_rms, mut own) = (None, None);
+        let (mut chain_rms, mut own, mut corner_res) = (None, None, Vec::new());
         if let (Some((v, o)), Some(cam)) = (&p.corners, &out_camera) {
             let cam_from_board = x.inverse().compose(&plan.setup.motion(&robot[k]).inverse()).compose(&z);
             let res = observation::residuals(cam.model.model(), &cam.params, &cam_from_board, &v.object, &v.image);
             all.extend(res.iter().cloned());
             chain_rms = rms(&res);
             own = *o;
+            scene.residuals.extend(v.image.iter().zip(&res).filter_map(|(q, r)| r.map(|r| ([q.x, q.y], [r.x, r.y]))));
+            corner_res = res.iter().map(|r| r.map(|r| [r.x, r.y])).collect();
+        }
+        // The plan view, in the base frame: robot[k] is base_from_gripper.
+        let points =
+            p.corners.as_ref().map(|(v, _)| v.object.clone()).or_else(|| plan.board.as_ref().map(Board::corners));
+        match plan.setup {
+            Setup::EyeInHand => {
+                scene.cameras.push((file.clone(), robot[k].compose(&x).to_isometry()));
+                if scene.boards.is_empty() {
+                    if let Some(pts) = &points {
+                        scene.boards.push(("board".to_string(), pts.iter().map(|o| z.apply(o)).collect()));
+                    }
+                }
+            }
+            Setup::EyeToHand => {
+                if scene.cameras.is_empty() {
+                    scene.cameras.push(("camera".to_string(), x.to_isometry()));
+                }
+                if let Some(pts) = &points {
+                    let base_from_board = robot[k].compose(&z);
+                    scene.boards.push((file.clone(), pts.iter().map(|o| base_from_board.apply(o)).collect()));
+                }
+            }
         }
         report_views.push(HandEyeReportView {
             file: file.clone(),
@@ -517,6 +674,7 @@ pub fn run(plan: &HandEyePlan) -> Result<HandEyeOutcome> {
                 translation_mm: 1e3 * r.translation_m,
                 worst: worst.contains(&used_pos),
             }),
+            residuals: corner_res,
         });
         used_pos += 1;
     }
@@ -626,5 +784,5 @@ pub fn run(plan: &HandEyePlan) -> Result<HandEyeOutcome> {
         views: report_views,
         warnings,
     };
-    Ok(HandEyeOutcome { report, file })
+    Ok(HandEyeOutcome { report, file, scene })
 }

@@ -304,12 +304,18 @@ pub const BAR_UNUSED: &str = "#999999";
 
 /// A bar chart of per-view RMS values (`id` names the figure for the page's self-check).
 pub fn rms_bars(id: &str, title: &str, x_label: &str, bars: &[Bar]) -> String {
+    value_bars(id, title, x_label, "RMS", "px", bars)
+}
+
+/// A bar chart of per-view values of `quantity` in `unit` (a bar without a value is drawn as a stub, "no pose").
+pub fn value_bars(id: &str, title: &str, x_label: &str, quantity: &str, unit: &str, bars: &[Bar]) -> String {
     let n = bars.len().max(1);
     let vmax = top(bars.iter().filter_map(|b| b.value)) * 1.1;
     let mut f = Figure::new(FIGURE_WIDTH, 260.0, [-0.5, n as f64 - 0.5, 0.0, vmax], false);
-    f.axes(x_label, "RMS (px)");
+    f.axes(x_label, &format!("{quantity} ({unit})"));
     for (i, b) in bars.iter().enumerate() {
-        let tip = format!("{}: {}", b.label, b.value.map_or("no pose".to_string(), |r| format!("{} px", num(r, 4))));
+        let tip =
+            format!("{}: {}", b.label, b.value.map_or("no pose".to_string(), |r| format!("{} {unit}", num(r, 4))));
         f.rect(i as f64 - 0.4, 0.0, i as f64 + 0.4, b.value.unwrap_or(vmax / 100.0), b.colour, Some(&tip));
     }
     f.finish(id, title)
@@ -417,14 +423,28 @@ pub fn top_view(
     cameras: &[(String, nalgebra::Isometry3<f64>)],
     boards: &[(String, Vec<nalgebra::Vector3<f64>>)],
 ) -> String {
+    plan_view(id, title, ([0, 2], ["x", "z"]), cameras, boards)
+}
+
+/// [`top_view`] onto any two axes of the frame: `axes` gives their indices (0, 1, 2 for x, y, z) and labels (a
+/// robot's base, z up, seen from above: `([0, 1], ["x (base)", "y (base)"])`).
+pub fn plan_view(
+    id: &str,
+    title: &str,
+    axes: ([usize; 2], [&str; 2]),
+    cameras: &[(String, nalgebra::Isometry3<f64>)],
+    boards: &[(String, Vec<nalgebra::Vector3<f64>>)],
+) -> String {
+    let ([a, b], [la, lb]) = axes;
     let outlines: Vec<(String, Vec<[f64; 2]>)> = boards
         .iter()
         .map(|(name, pts)| {
-            let flat: Vec<nalgebra::Vector2<f64>> = pts.iter().map(|p| nalgebra::Vector2::new(p.x, p.z)).collect();
+            let flat: Vec<nalgebra::Vector2<f64>> = pts.iter().map(|p| nalgebra::Vector2::new(p[a], p[b])).collect();
             (name.clone(), crate::calib::figures::convex_hull(&flat).iter().map(|p| [p.x, p.y]).collect())
         })
         .collect();
-    let centres: Vec<[f64; 2]> = cameras.iter().map(|(_, c)| [c.translation.x, c.translation.z]).collect();
+    let centres: Vec<[f64; 2]> =
+        cameras.iter().map(|(_, c)| [c.translation.vector[a], c.translation.vector[b]]).collect();
     let all: Vec<[f64; 2]> = outlines.iter().flat_map(|o| o.1.iter().copied()).chain(centres.iter().copied()).collect();
     let (mut x0, mut x1, mut z0, mut z1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for p in &all {
@@ -435,13 +455,13 @@ pub fn top_view(
     }
     let pad = 0.08 * (x1 - x0).max(z1 - z0).max(1e-6);
     let mut f = Figure::with_aspect(FIGURE_WIDTH * 0.8, [x0 - pad, x1 + pad, z0 - pad, z1 + pad], false);
-    f.axes("x", "z");
+    f.axes(la, lb);
     let s = 0.6 * pad;
     for (name, c) in cameras {
         // The wedge: the centre and two points ahead of it, left and right, in the camera's own frame.
         let at = |x: f64, z: f64| {
             let p = c * nalgebra::Point3::new(x, 0.0, z);
-            [p.x, p.z]
+            [p[a], p[b]]
         };
         f.polyline(&[at(0.0, 0.0), at(-s, s), at(s, s)], true, "#333", "#cccccc", Some(name));
     }

@@ -1,5 +1,5 @@
 //! Helpers shared by the CLI tests: run the built `rigcal` binary, read what it printed, find the fixtures,
-//! render a small rig.
+//! render a small rig, check an HTML report in headless Chromium.
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
@@ -67,4 +67,45 @@ pub fn data_dir(set: &str) -> Option<PathBuf> {
         eprintln!("SKIPPED: real data set {} not found (set RIGCAL_DATA or provide ../shared/data)", dir.display());
         None
     }
+}
+
+/// The Chromium binary, if there is one.
+pub fn chromium() -> Option<&'static str> {
+    ["chromium", "chromium-browser", "google-chrome"]
+        .into_iter()
+        .find(|b| Command::new(b).arg("--version").output().map(|o| o.status.success()).unwrap_or(false))
+}
+
+/// The `data-*` attributes of the page's `<body>` after load, as Chromium's DOM dump shows them.
+pub fn body_after_load(browser: &str, page: &Path) -> String {
+    let out = Command::new(browser)
+        .args(["--headless", "--no-sandbox", "--disable-gpu", "--virtual-time-budget=5000", "--dump-dom"])
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .expect("chromium runs");
+    let dom = String::from_utf8_lossy(&out.stdout).to_string();
+    let start = dom.find("<body").unwrap_or_else(|| panic!("no <body> in the DOM dump: {dom:.300}"));
+    let end = start + dom[start..].find('>').expect("body tag closes");
+    dom[start..end].to_string()
+}
+
+pub fn attr(tag: &str, name: &str) -> Option<String> {
+    let key = format!("{name}=\"");
+    let i = tag.find(&key)? + key.len();
+    Some(tag[i..i + tag[i..].find('"')?].to_string())
+}
+
+/// Checks that the page at `html` says it has `figures` figures and, in headless Chromium when there is one, that
+/// every one of them drew and no script failed.
+pub fn assert_page_draws(html: &Path, figures: usize, what: &str) {
+    let page = std::fs::read_to_string(html).unwrap();
+    let expected = attr(&page[page.find("<body").unwrap()..], "data-expected").unwrap();
+    assert_eq!(expected, figures.to_string(), "{what}");
+    let Some(browser) = chromium() else {
+        eprintln!("notice: Chromium is not installed; the page was checked without a browser only");
+        return;
+    };
+    let body = body_after_load(browser, html);
+    assert_eq!(attr(&body, "data-drawn"), Some(figures.to_string()), "{body}");
+    assert_eq!(attr(&body, "data-errors").as_deref(), Some("0"), "{body}");
 }
