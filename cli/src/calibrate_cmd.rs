@@ -19,7 +19,7 @@ use rigcal::pipeline::mono::{self, parse_fixed, MonoPlan, MonoSource};
 /// camera.yaml` (text files of u v pairs, see docs/calibrate.md). Exit status 0 on success, 2 on an error.
 #[derive(Parser, Debug)]
 pub struct Args {
-    /// Image files or folders of images (not recursive).
+    /// Image files or folders of images (not recursive), or patterns with `*` in the file name (quoted: `'images/left*.jpg'`).
     inputs: Vec<PathBuf>,
     /// Board size in inner corners, COLSxROWS (OpenCV's 9x6 board has 10x7 squares).
     #[arg(long, value_parser = crate::args::parse_board)]
@@ -136,7 +136,16 @@ pub fn run(args: Args) -> Result<ExitCode> {
                     bail!("give image files or folders (or --corners, or --detections)");
                 }
                 let detect = crate::args::refine_options(DetectOptions::precise(), args.refine_radius)?;
-                MonoSource::Images { inputs: args.inputs.clone(), board, detect }
+                // A pattern with `*` in its file name (quoted, so the shell left it) is expanded as `rig` and
+                // `validate` expand theirs.
+                let mut inputs = Vec::new();
+                for i in &args.inputs {
+                    match i.to_str() {
+                        Some(s) if s.contains('*') => inputs.extend(rigcal::pipeline::inputs::input_files(s)?),
+                        _ => inputs.push(i.clone()),
+                    }
+                }
+                MonoSource::Images { inputs, board, detect }
             }
         }
     };

@@ -194,3 +194,31 @@ fn several_models_are_compared_and_the_best_is_named_and_kept() {
     }
     assert!(text(&o).contains(&format!("best-fitting model: {best}")), "{}", text(&o));
 }
+
+/// Regression: a quoted pattern (`'view_00*.png'`, left to rigcal by the shell) is expanded as `rig` and
+/// `validate` expand theirs, and one that matches nothing is an error naming it.
+#[test]
+fn a_quoted_pattern_is_expanded() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cam.yaml");
+    let report = dir.path().join("report.json");
+    let pattern = common::default_set("view_00*.png");
+    let args = ["calibrate", pattern.to_str().unwrap(), "--board", "9x6", "--square", "0.03", "--quiet"];
+    let o = rigcal(&[&args[..], &["-o", out.to_str().unwrap(), "--report", report.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", text(&o));
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    assert_eq!(r["views_total"], 10, "view_000 to view_009");
+    let none = common::default_set("nothing_*.png");
+    let o = rigcal(&[
+        "calibrate",
+        none.to_str().unwrap(),
+        "--board",
+        "9x6",
+        "--square",
+        "0.03",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("nothing_*.png: no file matches"), "{}", text(&o));
+}
