@@ -62,6 +62,16 @@ pub fn start_threads(threads: Option<usize>) -> Result<()> {
     Ok(())
 }
 
+/// The number of images the inputs name (files, folders, patterns with `*`), for a progress bar; 0 when they
+/// cannot be listed (the command then reports the error itself).
+pub fn count_images<S: AsRef<str>>(inputs: &[S]) -> usize {
+    let mut files = Vec::new();
+    for i in inputs {
+        files.extend(rigcal::pipeline::inputs::input_files(i.as_ref()).unwrap_or_default());
+    }
+    rigcal::imageio::collect_image_files(&files).map_or(0, |f| f.len())
+}
+
 /// The progress bar of a detection over `total` images: hidden when asked, for fewer than 2 images, and (indicatif's
 /// rule) when stderr is not a terminal.
 pub fn image_bar(total: usize, hidden: bool) -> indicatif::ProgressBar {

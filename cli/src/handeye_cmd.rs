@@ -174,7 +174,15 @@ pub fn run(args: Args) -> Result<ExitCode> {
         intrinsics: args.intrinsics,
         robot_noise: args.robot_noise,
     };
-    let outcome = handeye::run(&plan)?;
+    let images = if args.target_poses.is_none() && args.corners.is_none() {
+        rigcal::imageio::collect_image_files(&args.images).map_or(0, |f| f.len())
+    } else {
+        0
+    };
+    let bar = crate::args::image_bar(images, false);
+    let outcome = handeye::run_with(&plan, &|_| bar.inc(1));
+    bar.finish_and_clear();
+    let outcome = outcome?;
     if let Some(h) = &args.html {
         outcome.write_html(h)?;
     }

@@ -147,10 +147,7 @@ fn run_cameras(cameras: &[(String, String)], common: &Common) -> Result<ExitCode
         std::iter::once(common.out.as_path()).chain(common.report.as_deref()).chain(common.html.as_deref()),
     )?;
     let plan = plan(cameras, common)?;
-    let mut images = 0;
-    for c in &plan.cameras {
-        images += pipeline::inputs::input_files(&c.input).map(|f| f.len()).unwrap_or(0);
-    }
+    let images: usize = plan.cameras.iter().map(|c| crate::args::count_images(std::slice::from_ref(&c.input))).sum();
     let bar = crate::args::image_bar(images, false);
     let inputs = pipeline::rig::detect_with(&plan, &|_| bar.inc(1));
     bar.finish_and_clear();

@@ -101,7 +101,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
         frame_match: args.frame_match.into(),
         html: args.html.is_some(),
     };
-    let report = validate::run(&plan)?;
+    let images: usize = plan.cameras.iter().map(|c| crate::args::count_images(&c.inputs)).sum();
+    let bar = crate::args::image_bar(images, false);
+    let report = validate::run_with(&plan, &|_| bar.inc(1));
+    bar.finish_and_clear();
+    let report = report?;
     if let Some(path) = &args.report {
         report.write(path)?;
     }

@@ -436,12 +436,12 @@ fn pose_views(camera: &Camera, views: &[CalibView]) -> Result<Vec<Option<OwnPose
     Ok(posed.views.iter().map(|r| r.cam_from_board.as_ref().map(|p| (Transform::from_isometry(p), r.rms_px))).collect())
 }
 
-fn load_views(plan: &HandEyePlan, camera: Option<&(String, Camera)>) -> Result<Views> {
+fn load_views(plan: &HandEyePlan, camera: Option<&(String, Camera)>, on_image: super::mono::OnImage) -> Result<Views> {
     match &plan.source {
         HandEyeSource::Images { images, detect } => {
             let (_, camera) = need(&camera, "a calibration file (--calib)", "images")?;
             let board = need(&plan.board, "the board (--board, --square)", "images")?;
-            let report = detect_files(images, board.size(), detect, &|_| {})?;
+            let report = detect_files(images, board.size(), detect, on_image)?;
             let detected = views_from_detections(&report, board)?;
             if !detected.views.is_empty() && (detected.width, detected.height) != (camera.width, camera.height) {
                 return Err(Error::InvalidArgument(format!(
@@ -539,6 +539,11 @@ fn transforms_only_file(views: usize) -> CalibrationFile {
 
 /// Runs a hand-eye calibration (see the module documentation).
 pub fn run(plan: &HandEyePlan) -> Result<HandEyeOutcome> {
+    run_with(plan, &|_| {})
+}
+
+/// [`run`], calling `on_image` after each image detected (`rigcal handeye`'s progress bar).
+pub fn run_with(plan: &HandEyePlan, on_image: super::mono::OnImage) -> Result<HandEyeOutcome> {
     let loaded = match &plan.calibration {
         Some(p) => Some(CalibrationFile::load(p)?),
         None => None,
@@ -562,7 +567,7 @@ pub fn run(plan: &HandEyePlan) -> Result<HandEyeOutcome> {
         None => None,
     };
     let stamped = robot_poses::read_poses(&plan.robot_poses)?;
-    let views = load_views(plan, camera.as_ref())?;
+    let views = load_views(plan, camera.as_ref(), on_image)?;
     let frame_names: Vec<String> = views.frames.iter().map(|f| f.0.clone()).collect();
     let mut robot = robot_poses::match_to_frames(&frame_names, &stamped, "robot poses", &plan.robot_poses)?;
     if plan.invert_poses {

@@ -184,7 +184,13 @@ struct CameraViews {
     missing: Vec<(String, String)>,
 }
 
-fn load_camera(plan: &ValidatePlan, file: &CalibrationFile, cam: &ValidateCamera, rig: bool) -> Result<CameraViews> {
+fn load_camera(
+    plan: &ValidatePlan,
+    file: &CalibrationFile,
+    cam: &ValidateCamera,
+    rig: bool,
+    on_image: super::mono::OnImage,
+) -> Result<CameraViews> {
     let (name, camera) = super::file_camera(file, &plan.calibration, cam.name.as_deref())?;
     let in_file = |e: Error| match e {
         Error::CalibFile { path: None, source } => source.in_file(&plan.calibration),
@@ -207,7 +213,7 @@ fn load_camera(plan: &ValidatePlan, file: &CalibrationFile, cam: &ValidateCamera
         };
         let input = input.clone();
         let one = super::rig::RigCameraPlan { name: name.clone(), input, model: camera.model };
-        let (inp, counts) = super::rig::camera_input(&rig_plan, &one)?;
+        let (inp, counts) = super::rig::camera_input_with(&rig_plan, &one, on_image)?;
         let size = (inp.options.width, inp.options.height);
         let missing = counts.boards_not_found.into_iter().map(|f| (f, "board not found".to_string())).collect();
         (inp.views.into_iter().map(|v| (v.frame, v.view)).collect(), missing, size)
@@ -222,7 +228,8 @@ fn load_camera(plan: &ValidatePlan, file: &CalibrationFile, cam: &ValidateCamera
                 super::mono::MonoSource::Images { inputs: files, board: plan.board, detect: plan.detect.clone() }
             }
         };
-        let (views, missing, size, _) = super::mono::load_views(&super::mono::MonoPlan::new(source, camera.model))?;
+        let (views, missing, size, _) =
+            super::mono::load_views_with(&super::mono::MonoPlan::new(source, camera.model), on_image)?;
         (views.into_iter().enumerate().map(|(k, v)| (k.to_string(), v)).collect(), missing, size)
     };
     if size != (camera.width, camera.height) {
@@ -255,6 +262,11 @@ fn alone_rms(cv: &CameraViews) -> Result<Option<f64>> {
 
 /// Validates a calibration file on images as the plan says.
 pub fn run(plan: &ValidatePlan) -> Result<ValidateReport> {
+    run_with(plan, &|_| {})
+}
+
+/// [`run`], calling `on_image` after each image detected (`rigcal validate`'s progress bar).
+pub fn run_with(plan: &ValidatePlan, on_image: super::mono::OnImage) -> Result<ValidateReport> {
     if plan.cameras.is_empty() || plan.cameras.iter().any(|c| c.inputs.is_empty() == c.detections.is_none()) {
         return Err(Error::InvalidArgument(
             "give the images of every camera to validate (or, for one camera, a detection JSON instead)".into(),
@@ -269,7 +281,7 @@ pub fn run(plan: &ValidatePlan) -> Result<ValidateReport> {
     }
     let file = CalibrationFile::load(&plan.calibration)?;
     let cams: Vec<CameraViews> =
-        plan.cameras.iter().map(|c| load_camera(plan, &file, c, rig)).collect::<Result<_>>()?;
+        plan.cameras.iter().map(|c| load_camera(plan, &file, c, rig, on_image)).collect::<Result<_>>()?;
     // Frames: ids over every camera, in order of first appearance.
     let mut frame_ids: BTreeMap<String, usize> = BTreeMap::new();
     let mut fixed = Vec::new();
