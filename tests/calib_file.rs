@@ -144,3 +144,44 @@ fn an_unwritable_path_leaves_no_file() {
     assert!(!path.exists());
     assert!(std::fs::read_dir(dir.path()).unwrap().all(|e| e.unwrap().file_name() == "missing_dir"));
 }
+
+/// A camera behind a flat port (issue 11): the housing goes through the file, the consumer gets rays in water
+/// from the port's outer surface, `n_water` defaults to 1.333, and a bad or unknown housing is refused naming the
+/// camera.
+#[test]
+fn a_flat_port_housing_goes_through_the_file_and_gives_rays_in_water() {
+    use rigcal::calibfile::HousingEntry;
+    use rigcal::camera::housing::FlatPort;
+    let mut file = golden();
+    let port = FlatPort::new(nalgebra::Vector3::new(0.0, 0.01, 1.0), 0.015, 0.01, 1.0, 1.49, 1.34).unwrap();
+    file.cameras[0].housing = Some(HousingEntry::flat(&port));
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("wet.yaml");
+    file.save(&path).unwrap();
+    let back = CalibrationFile::load(&path).unwrap();
+    let cam = back.housed_camera("left").unwrap();
+    assert_eq!(cam.port, Some(port));
+    let px = nalgebra::Vector2::new(600.0, 40.0);
+    let ray = cam.unproject(&px).unwrap();
+    assert!((port.normal.dot(&ray.origin) - 0.025).abs() < 1e-15, "the ray starts on the outer surface");
+    assert!((cam.project(&ray.at(2.0)).unwrap() - px).norm() < 1e-7);
+    // A camera without a housing is the camera itself.
+    assert_eq!(back.housed_camera("right").unwrap().port, None);
+    // Defaults, and refusals.
+    let text = std::fs::read_to_string(&path).unwrap();
+    let defaulted: String = text
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("n_water:") && !l.trim_start().starts_with("n_inside:"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert_ne!(defaulted, text);
+    let f = CalibrationFile::from_yaml(&defaulted, &path).unwrap();
+    let p = f.housed_camera("left").unwrap().port.unwrap();
+    assert_eq!((p.n_inside, p.n_water), (1.0, 1.333));
+    let bad = text.replace("distance: 0.015", "distance: -0.015");
+    let e = CalibrationFile::from_yaml(&bad, &path).unwrap_err().to_string();
+    assert!(e.contains("left") && e.contains("distance = -0.015"), "{e}");
+    let dome = text.replace("type: flat", "type: dome");
+    let e = CalibrationFile::from_yaml(&dome, &path).unwrap_err().to_string();
+    assert!(e.contains("dome"), "{e}");
+}

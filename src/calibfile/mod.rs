@@ -36,10 +36,11 @@
 use std::path::Path;
 use std::time::{SystemTime, UNIX_EPOCH};
 
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::board::Board;
+use crate::camera::housing::{FlatPort, HousedCamera};
 use crate::camera::ParamMap;
 use crate::camera::{Camera, ModelKind};
 use crate::error::{CalibFileError, Error, Result};
@@ -235,6 +236,67 @@ pub struct CameraEntry {
     /// The camera's pose in the rig, for rigs.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cam_from_rig: Option<RigidFile>,
+    /// The housing the camera looks through (a flat port), in the camera frame (`docs/file-format.md`); absent
+    /// for a camera in air, or one whose model absorbs the water (a central refit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub housing: Option<HousingEntry>,
+}
+
+/// A camera's housing in the file (`crate::camera::housing`): `type: flat` with the port's `normal` (unit, out of
+/// the housing, camera frame), `distance` from the camera's centre to its inner surface and `thickness`
+/// (metres), and the refractive indices `n_inside` (default 1.0), `n_glass`, `n_water` (default 1.333).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum HousingEntry {
+    /// A flat port.
+    Flat {
+        /// Unit normal, out of the housing, camera frame.
+        normal: [f64; 3],
+        /// Camera centre to the inner surface, metres.
+        distance: f64,
+        /// Glass thickness, metres.
+        thickness: f64,
+        /// Index inside the housing.
+        #[serde(default = "default_n_inside")]
+        n_inside: f64,
+        /// Index of the glass.
+        n_glass: f64,
+        /// Index of the water.
+        #[serde(default = "default_n_water")]
+        n_water: f64,
+    },
+}
+
+fn default_n_inside() -> f64 {
+    1.0
+}
+
+fn default_n_water() -> f64 {
+    crate::camera::housing::N_WATER
+}
+
+impl HousingEntry {
+    /// The entry of a flat port.
+    pub fn flat(port: &FlatPort) -> Self {
+        let n = port.normal;
+        HousingEntry::Flat {
+            normal: [n.x, n.y, n.z],
+            distance: port.distance,
+            thickness: port.thickness,
+            n_inside: port.n_inside,
+            n_glass: port.n_glass,
+            n_water: port.n_water,
+        }
+    }
+
+    /// The port (its checks: `FlatPort::new`).
+    pub fn port(&self) -> Result<FlatPort> {
+        match *self {
+            HousingEntry::Flat { normal, distance, thickness, n_inside, n_glass, n_water } => {
+                FlatPort::new(Vector3::from(normal), distance, thickness, n_inside, n_glass, n_water)
+            }
+        }
+    }
 }
 
 /// The board of the calibration.
@@ -281,7 +343,21 @@ impl CameraEntry {
                 ParamMap(names.iter().zip(s).filter(|(_, v)| v.is_finite()).map(|(n, v)| (n.to_string(), *v)).collect())
             }),
             cam_from_rig: cam_from_rig.map(RigidFile::from),
+            housing: None,
         }
+    }
+
+    /// The camera and its housing (none: a camera in air); errors name the camera.
+    pub fn housed_camera(&self) -> Result<HousedCamera> {
+        let camera = self.camera()?;
+        let port = match &self.housing {
+            Some(h) => Some(
+                h.port()
+                    .map_err(|e| CalibFileError::InvalidCamera { camera: self.name.clone(), source: Box::new(e) })?,
+            ),
+            None => None,
+        };
+        Ok(HousedCamera { camera, port })
     }
 
     /// The camera; errors ([`Error::CalibFile`]) name the camera.
@@ -395,6 +471,9 @@ impl CalibrationFile {
         }
         for (i, c) in self.cameras.iter().enumerate() {
             c.build()?;
+            if let Some(h) = &c.housing {
+                h.port().map_err(|e| CalibFileError::InvalidCamera { camera: c.name.clone(), source: Box::new(e) })?;
+            }
             if self.cameras[..i].iter().any(|o| o.name == c.name) {
                 return Err(CalibFileError::DuplicateCamera(c.name.clone()));
             }
@@ -446,6 +525,12 @@ impl CalibrationFile {
     /// The camera named `name`, ready to project and unproject.
     pub fn camera(&self, name: &str) -> Result<Camera> {
         self.entry(name)?.camera()
+    }
+
+    /// The camera named `name` with its housing, if it has one: pixels to rays in water, points in water to
+    /// pixels (`crate::camera::housing`).
+    pub fn housed_camera(&self, name: &str) -> Result<HousedCamera> {
+        self.entry(name)?.housed_camera()
     }
 
     /// The pose of the camera named `name` in the rig ([`CalibFileError::MissingPose`] when the file has none).

@@ -21,6 +21,7 @@ mod eucm;
 mod fast;
 mod fit;
 mod fov;
+pub mod housing;
 mod kannala_brandt;
 mod mei;
 mod param_map;

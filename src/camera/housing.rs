@@ -1,0 +1,265 @@
+//! Housings: the camera behind a flat port (issue 11), a non-central camera whose rays refract twice, at the inner
+//! and the outer surface of a glass plate, before they reach the water.
+//!
+//! **Geometry** (camera frame, `docs/conventions.md`). The port's inner surface is the plane `n . x = d` (`n` the
+//! unit normal pointing out of the housing, `d > 0` the distance from the camera's centre), its outer surface
+//! `n . x = d + t` (`t >= 0` the glass thickness). Refractive indices: `n_inside` (air, 1.0), `n_glass` (1.49 for
+//! acrylic, 1.52 for glass), `n_water` (1.333 at 20 degrees in fresh water, about 1.34 in sea water).
+//!
+//! **Unprojection** (pixel to a ray in water): the camera's own ray `v` (its model's `unproject`) meets the inner
+//! surface at `p1 = d / (n . v) v`, refracts (Snell, vector form: `w = eta v - (eta c - sqrt(1 - eta^2 (1 -
+//! c^2))) n`, `c = n . v`, `eta` the ratio of the indices), crosses the glass to `p2` on the outer surface and
+//! refracts again; the ray in water starts at `p2`.
+//!
+//! **Projection** (a point in water to a pixel): the path lies in the plane of `n` and the point, so it is a
+//! 1-D problem in `u = sin(theta_inside)`, the sine of the inside ray's angle to `n`. With `z = n . X` and `r` the
+//! point's distance from the axis through the centre along `n`, the radial offset reached is
+//! `f(u) = d tan(theta_i) + t tan(theta_g) + (z - d - t) tan(theta_w)`, `sin(theta_g) = u n_inside / n_glass`,
+//! `sin(theta_w) = u n_inside / n_water`; `f` increases with `u`, and `f(u) = r` is solved by Newton's method
+//! kept inside a bracket (bisection when a step leaves it) to `|f(u) - r| <= 1e-12 (1 + r)` metres
+//! ([`PROJECTION_TOLERANCE`]). The camera then projects the inside ray `u r_hat + sqrt(1 - u^2) n`.
+//!
+//! With equal indices (or no glass and `n_water = n_inside`) the housing changes nothing, which the tests check.
+
+use nalgebra::{Vector2, Vector3};
+
+use super::{Camera, Ray};
+use crate::error::{Error, Result};
+
+/// Relative tolerance of the projection's 1-D solve: `|f(u) - r| <= PROJECTION_TOLERANCE (1 + r)`.
+pub const PROJECTION_TOLERANCE: f64 = 1e-12;
+
+/// The default refractive index of water (fresh water at 20 degrees, visible light).
+pub const N_WATER: f64 = 1.333;
+
+/// Iterations of the projection's solve (Newton converges in 4 to 6 from the pinhole start; bisection bounds the
+/// rest).
+const MAX_ITERATIONS: usize = 100;
+
+/// A flat port in the camera frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlatPort {
+    /// Unit normal of the port, out of the housing, camera frame.
+    pub normal: Vector3<f64>,
+    /// Distance from the camera's centre to the inner surface, metres.
+    pub distance: f64,
+    /// Glass thickness, metres.
+    pub thickness: f64,
+    /// Refractive index inside the housing (air: 1.0).
+    pub n_inside: f64,
+    /// Refractive index of the glass.
+    pub n_glass: f64,
+    /// Refractive index of the water.
+    pub n_water: f64,
+}
+
+/// Refraction of the unit direction `v` through a surface of unit normal `n` (along the propagation, `n . v > 0`)
+/// from index `n1` into `n2`; `None` at total internal reflection.
+fn refract(v: &Vector3<f64>, n: &Vector3<f64>, n1: f64, n2: f64) -> Option<Vector3<f64>> {
+    let eta = n1 / n2;
+    let c = n.dot(v);
+    let k = 1.0 - eta * eta * (1.0 - c * c);
+    (k >= 0.0).then(|| (eta * v - (eta * c - k.sqrt()) * n).normalize())
+}
+
+/// `tan(asin(s))` and its derivative in `s`.
+fn tan_of_sine(s: f64) -> (f64, f64) {
+    let c2 = 1.0 - s * s;
+    let c = c2.sqrt();
+    (s / c, 1.0 / (c2 * c))
+}
+
+impl FlatPort {
+    /// A flat port; the normal is normalised. Errors name the bad value: a normal that is zero or not finite,
+    /// a distance that is not positive, a negative thickness, an index below 1.
+    pub fn new(
+        normal: Vector3<f64>,
+        distance: f64,
+        thickness: f64,
+        n_inside: f64,
+        n_glass: f64,
+        n_water: f64,
+    ) -> Result<Self> {
+        let bad = |name: &str, value: f64, why: &str| {
+            Err(Error::InvalidArgument(format!("flat port: {name} = {value} {why}")))
+        };
+        let norm = normal.norm();
+        if !(norm.is_finite() && norm > 0.0) {
+            return bad("|normal|", norm, "is not a direction");
+        }
+        if !(distance.is_finite() && distance > 0.0) {
+            return bad("distance", distance, "is not a positive length (metres)");
+        }
+        if !(thickness.is_finite() && thickness >= 0.0) {
+            return bad("thickness", thickness, "is not a length of 0 or more (metres)");
+        }
+        for (name, v) in [("n_inside", n_inside), ("n_glass", n_glass), ("n_water", n_water)] {
+            if !(v.is_finite() && v >= 1.0) {
+                return bad(name, v, "is not a refractive index (1 or more)");
+            }
+        }
+        Ok(FlatPort { normal: normal / norm, distance, thickness, n_inside, n_glass, n_water })
+    }
+
+    /// The ray in water of the inside ray of unit direction `v` from the camera's centre: its origin on the outer
+    /// surface and its direction; `None` when the ray does not reach the port (`n . v <= 0`).
+    pub fn ray_in_water(&self, v: &Vector3<f64>) -> Option<Ray> {
+        let n = &self.normal;
+        let v = v.normalize();
+        let c = n.dot(&v);
+        if c.is_nan() || c <= 1e-12 {
+            return None;
+        }
+        let p1 = v * (self.distance / c);
+        let g = refract(&v, n, self.n_inside, self.n_glass)?;
+        let p2 = p1 + g * (self.thickness / n.dot(&g));
+        let w = refract(&g, n, self.n_glass, self.n_water)?;
+        Some(Ray { origin: p2, direction: w })
+    }
+
+    /// The unit direction from the camera's centre of the inside ray that reaches `point` (camera frame, in the
+    /// water: beyond the outer surface); `None` for a point on the camera's side of the outer surface.
+    pub fn inside_direction(&self, point: &Vector3<f64>) -> Option<Vector3<f64>> {
+        let n = &self.normal;
+        let z = n.dot(point);
+        let (d, t) = (self.distance, self.thickness);
+        let depth = z - d - t;
+        if depth.is_nan() || depth <= 0.0 {
+            return None;
+        }
+        let radial = point - n * z;
+        let r = radial.norm();
+        if r <= 1e-300 {
+            return Some(*n);
+        }
+        let (kg, kw) = (self.n_inside / self.n_glass, self.n_inside / self.n_water);
+        // f(u) - r and its derivative.
+        let f = |u: f64| {
+            let (ti, di) = tan_of_sine(u);
+            let (tg, dg) = tan_of_sine(kg * u);
+            let (tw, dw) = tan_of_sine(kw * u);
+            (d * ti + t * tg + depth * tw - r, d * di + t * kg * dg + depth * kw * dw)
+        };
+        // The start: the straight line to the point, its sine taken as if all were water.
+        let mut u = (r / point.norm() / kw).min(0.5);
+        let (mut lo, mut hi) = (0.0, 1.0);
+        let tol = PROJECTION_TOLERANCE * (1.0 + r);
+        for _ in 0..MAX_ITERATIONS {
+            let (g, dg) = f(u);
+            if !g.is_finite() {
+                hi = u;
+                u = 0.5 * (lo + hi);
+                continue;
+            }
+            if g.abs() <= tol {
+                let r_hat = radial / r;
+                return Some(r_hat * u + n * (1.0 - u * u).sqrt());
+            }
+            if g > 0.0 {
+                hi = u;
+            } else {
+                lo = u;
+            }
+            let next = u - g / dg;
+            u = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
+        }
+        None
+    }
+}
+
+/// A camera and, when it is behind one, its housing: pixels to rays in water and points in water to pixels.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HousedCamera {
+    /// The camera (its model as calibrated in air, or refitted).
+    pub camera: Camera,
+    /// Its flat port, if any.
+    pub port: Option<FlatPort>,
+}
+
+impl HousedCamera {
+    /// The pixel of a point (camera frame; in water when there is a port).
+    pub fn project(&self, point: &Vector3<f64>) -> Option<Vector2<f64>> {
+        match &self.port {
+            None => self.camera.project(point),
+            Some(port) => self.camera.project(&port.inside_direction(point)?),
+        }
+    }
+
+    /// The ray of a pixel: in water from the port's outer surface when there is a port, else the camera's own.
+    pub fn unproject(&self, pixel: &Vector2<f64>) -> Option<Ray> {
+        let ray = self.camera.unproject(pixel)?;
+        match &self.port {
+            None => Some(ray),
+            Some(port) => port.ray_in_water(&ray.direction),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::ModelKind;
+
+    fn port() -> FlatPort {
+        FlatPort::new(Vector3::new(0.02, -0.01, 1.0), 0.012, 0.008, 1.0, 1.49, N_WATER).unwrap()
+    }
+
+    fn camera() -> Camera {
+        let e = ModelKind::PinholeRadtan5.info().examples[0];
+        Camera::new(ModelKind::PinholeRadtan5, e.params.to_vec(), e.width, e.height).unwrap()
+    }
+
+    #[test]
+    fn snell_holds_at_both_surfaces_and_the_ray_starts_on_the_outer_one() {
+        let p = port();
+        let v = Vector3::new(0.3, -0.2, 1.0).normalize();
+        let ray = p.ray_in_water(&v).unwrap();
+        assert!((p.normal.dot(&ray.origin) - (p.distance + p.thickness)).abs() < 1e-15);
+        // n_inside sin(inside) = n_water sin(water): the glass cancels for parallel surfaces.
+        let sin = |a: &Vector3<f64>| a.cross(&p.normal).norm();
+        assert!((p.n_inside * sin(&v) - p.n_water * sin(&ray.direction)).abs() < 1e-14);
+        // The three directions lie in one plane with the normal.
+        assert!(v.cross(&p.normal).normalize().dot(&ray.direction).abs() < 1e-14);
+    }
+
+    #[test]
+    fn projection_inverts_unprojection_over_the_image_and_depths() {
+        let cam = HousedCamera { camera: camera(), port: Some(port()) };
+        let mut worst: f64 = 0.0;
+        for j in 0..12 {
+            for i in 0..16 {
+                let px = Vector2::new((i as f64 + 0.5) * 40.0, (j as f64 + 0.5) * 40.0);
+                let ray = cam.unproject(&px).unwrap();
+                for depth in [0.05, 0.5, 3.0, 40.0] {
+                    let back = cam.project(&ray.at(depth)).unwrap();
+                    worst = worst.max((back - px).norm());
+                }
+            }
+        }
+        assert!(worst < 1e-7, "{worst} px");
+    }
+
+    #[test]
+    fn equal_indices_change_nothing_and_water_narrows_the_view() {
+        let cam = camera();
+        let same = FlatPort::new(Vector3::z(), 0.01, 0.0, 1.0, 1.0, 1.0).unwrap();
+        let x = Vector3::new(0.4, 0.3, 2.0);
+        let housed = HousedCamera { camera: cam.clone(), port: Some(same) };
+        assert!((housed.project(&x).unwrap() - cam.project(&x).unwrap()).norm() < 1e-9);
+        // Water behind a flat port magnifies: a point off the axis images farther from the centre.
+        let wet = HousedCamera { camera: cam.clone(), port: Some(port()) };
+        let centre = Vector2::new(cam.params[2], cam.params[3]);
+        assert!((wet.project(&x).unwrap() - centre).norm() > (cam.project(&x).unwrap() - centre).norm());
+    }
+
+    #[test]
+    fn points_behind_the_port_and_bad_ports_are_refused() {
+        let p = port();
+        assert!(p.inside_direction(&Vector3::new(0.0, 0.0, 0.015)).is_none());
+        assert!(p.ray_in_water(&Vector3::new(0.0, 0.0, -1.0)).is_none());
+        assert!(FlatPort::new(Vector3::zeros(), 0.01, 0.0, 1.0, 1.5, 1.33).is_err());
+        assert!(FlatPort::new(Vector3::z(), -0.01, 0.0, 1.0, 1.5, 1.33).is_err());
+        let e = FlatPort::new(Vector3::z(), 0.01, 0.0, 1.0, 0.5, 1.33).unwrap_err().to_string();
+        assert!(e.contains("n_glass"), "{e}");
+    }
+}
