@@ -18,6 +18,7 @@ mod diff_cmd;
 mod handeye_cmd;
 mod project_cmd;
 mod rectify_cmd;
+mod refit_cmd;
 mod rig_cmd;
 mod synth_cmd;
 mod validate_cmd;
@@ -61,6 +62,8 @@ enum Command {
     Convert(convert_cmd::Args),
     /// Validate a calibration on held-out images: camera fixed, board poses fitted, residuals and a verdict.
     Validate(validate_cmd::Args),
+    /// Refit an in-air calibration for water from a few in-water views (focal lengths and radial distortion).
+    RefitWater(refit_cmd::Args),
     /// The projection difference of two calibrations of one camera, after the rotation between their frames.
     Diff(diff_cmd::Args),
     /// List the camera models and their parameters.
@@ -82,6 +85,7 @@ fn main() -> ExitCode {
         Command::View(a) => view_cmd::run(a),
         Command::Convert(a) => convert_cmd::run(a),
         Command::Validate(a) => validate_cmd::run(a),
+        Command::RefitWater(a) => refit_cmd::run(a),
         Command::Diff(a) => diff_cmd::run(a),
         Command::Models => {
             for m in rigcal::camera::MODELS {

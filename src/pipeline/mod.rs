@@ -47,6 +47,7 @@ pub mod inputs;
 pub mod mono;
 pub mod project;
 pub mod rectify;
+pub mod refit;
 pub mod rig;
 pub mod robot_poses;
 pub mod synth;

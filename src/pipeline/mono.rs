@@ -101,6 +101,9 @@ pub struct MonoPlan {
     /// Rank the used views by their influence on the result and by their residual (the report's `culprits`,
     /// [`super::culprits`]): one more calibration per view.
     pub culprits: bool,
+    /// Start the solve here (model order) instead of Zhang's closed form (`rigcal refit-water`: the air
+    /// calibration).
+    pub initial: Option<Vec<f64>>,
 }
 
 impl MonoPlan {
@@ -120,6 +123,7 @@ impl MonoPlan {
             compare: Vec::new(),
             html: false,
             culprits: false,
+            initial: None,
         }
     }
 
@@ -228,6 +232,9 @@ pub fn run_with(plan: &MonoPlan, on_image: OnImage) -> Result<MonoOutcome> {
         opts.loss = plan.loss;
         opts.drop_outlier_views = plan.drop_outlier_views;
         opts.drop_outlier_corners = plan.drop_outlier_corners;
+        if model == plan.model {
+            opts.initial.clone_from(&plan.initial);
+        }
         opts
     };
     let fit = |model: ModelKind| calibrate(&views, &options(model));

@@ -1,0 +1,126 @@
+//! `rigcal refit-water`: an in-air calibration refitted for water from a few in-water views.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{bail, Result};
+use clap::{Parser, ValueEnum};
+use rigcal::board::{Board, BoardSize};
+use rigcal::detect::DetectOptions;
+use rigcal::pipeline::inputs::check_output_folders;
+use rigcal::pipeline::mono::MonoSource;
+use rigcal::pipeline::refit::{self, RefitHousing, RefitPlan};
+
+/// What the housing is taken to be.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum HousingArg {
+    /// A central model absorbs the water: the focal lengths and radial distortion are refitted.
+    None,
+    /// A flat port modelled explicitly (not built yet: refused).
+    Flat,
+    /// A dome port modelled explicitly (not built yet: refused).
+    Dome,
+}
+
+/// Refit an in-air calibration for water from a few in-water views:
+/// `rigcal refit-water --air air.yaml WATER_IMAGES... --board 8x6 --square 0.03 -o water.yaml --report refit.json`.
+///
+/// `--housing none` (the default, seed 002's way) keeps the camera central: fx fy k1 (where the model has
+/// them; `--free` names others) are re-estimated from the in-water views starting at their air values, every
+/// other parameter is held at its air value. The report says which parameters moved, by how much and by how
+/// many standard deviations. Judge the refit with `rigcal validate water.yaml OTHER_WATER_IMAGES`. See
+/// docs/underwater.md. Exit status 2 on an error (nothing is written then).
+#[derive(Parser, Debug)]
+pub struct Args {
+    /// The in-air calibration file.
+    #[arg(long)]
+    air: PathBuf,
+    /// In-water image files, folders (not recursive) or quoted patterns with `*`.
+    #[arg(required_unless_present = "detections")]
+    inputs: Vec<String>,
+    /// The in-water corners from a detection JSON (`rigcal detect --precise --json`) instead of images.
+    #[arg(long, conflicts_with = "inputs")]
+    detections: Option<PathBuf>,
+    /// Board size in inner corners, COLSxROWS.
+    #[arg(long, value_parser = crate::args::parse_board)]
+    board: BoardSize,
+    /// Square side in metres.
+    #[arg(long)]
+    square: f64,
+    /// The camera of the air file (default: its first).
+    #[arg(long)]
+    camera: Option<String>,
+    /// The housing model.
+    #[arg(long, value_enum, default_value = "none")]
+    housing: HousingArg,
+    /// The parameters to re-estimate, comma-separated (default: fx,fy,k1 where the model has them).
+    #[arg(long, value_delimiter = ',')]
+    free: Option<Vec<String>>,
+    /// Output calibration file (YAML, written atomically).
+    #[arg(short, long)]
+    out: PathBuf,
+    /// Also write the JSON report here.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Largest radius of the detector's sub-pixel refinement window, pixels (default 12, as calibrate).
+    #[arg(long)]
+    refine_radius: Option<f64>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+/// `rigcal refit-water`.
+pub fn run(args: Args) -> Result<ExitCode> {
+    crate::args::start_threads(args.threads)?;
+    check_output_folders(std::iter::once(args.out.as_path()).chain(args.report.as_deref()))?;
+    let housing = match args.housing {
+        HousingArg::None => RefitHousing::None,
+        HousingArg::Flat | HousingArg::Dome => bail!(
+            "--housing {:?}: refitting an explicit port is not built yet; use --housing none (a central refit)",
+            args.housing
+        ),
+    };
+    let board = Board::new(args.board, args.square)?;
+    let source = match &args.detections {
+        Some(path) => MonoSource::Detections { path: path.clone(), board },
+        None => {
+            let mut inputs = Vec::new();
+            for i in &args.inputs {
+                inputs.extend(rigcal::pipeline::inputs::input_files(i)?);
+            }
+            let detect = crate::args::refine_options(DetectOptions::precise(), args.refine_radius)?;
+            MonoSource::Images { inputs, board, detect }
+        }
+    };
+    let plan =
+        RefitPlan { air: args.air.clone(), camera: args.camera.clone(), source, housing, free: args.free.clone() };
+    let bar = crate::args::image_bar(crate::args::count_images(&args.inputs), false);
+    let outcome = refit::run_with(&plan, &|_| bar.inc(1));
+    bar.finish_and_clear();
+    let outcome = outcome?;
+    outcome.write(&args.out, args.report.as_deref())?;
+    let r = &outcome.report;
+    let air = r.air_rms_px.map(|a| format!(" (the air calibration as it is: {a:.4} px)")).unwrap_or_default();
+    out!(
+        "refitted {} ({}) for water from {}/{} views: RMS {:.4} px{air}",
+        r.camera,
+        r.model,
+        r.views_used,
+        r.views_total,
+        r.rms_px
+    );
+    for p in r.params.iter().filter(|p| p.free) {
+        let sig = p.change_sigmas.map(|s| format!(", {s:+.1} sigma")).unwrap_or_default();
+        let sd = p.water_std.map(|s| format!(" +- {s:.4}")).unwrap_or_default();
+        out!("  {}: {:.6} -> {:.6}{sd} ({:+.6}{sig})", p.name, p.air, p.water, p.change);
+    }
+    for w in &r.warnings {
+        out!("warning: {w}");
+    }
+    match &args.report {
+        Some(p) => out!("wrote {} and {}", args.out.display(), p.display()),
+        None => out!("wrote {}", args.out.display()),
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,114 @@
+//! `rigcal refit-water --housing none` (issue 11): an air calibration refitted from 5 in-water views of the real
+//! dome-port set, judged by `rigcal validate` on the other 32; bad input.
+
+mod common;
+use std::path::Path;
+
+use common::{data_dir, default_set, rigcal, text};
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+fn images(dir: &Path) -> Vec<String> {
+    let mut f: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.path().to_str().unwrap().to_string())
+        .collect();
+    f.sort();
+    f
+}
+
+fn validate(file: &Path, views: &[String], report: &Path) -> f64 {
+    let mut args = vec!["validate", file.to_str().unwrap()];
+    args.extend(views.iter().map(String::as_str));
+    args.extend(["--board", "8x6", "--square", "0.03", "--report", report.to_str().unwrap()]);
+    let o = rigcal(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    json(report)["rms_px"].as_f64().unwrap()
+}
+
+#[test]
+fn five_water_views_refit_the_air_calibration() {
+    let Some(set) = data_dir("underwater-dome-8x6") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let (air, water) = (images(&set.join("air")), images(&set.join("underwater")));
+    let calibrate = |views: &[String], out: &Path| {
+        let mut args = vec!["calibrate"];
+        args.extend(views.iter().map(String::as_str));
+        args.extend(["--board", "8x6", "--square", "0.03", "--quiet", "-o", out.to_str().unwrap()]);
+        let o = rigcal(&args);
+        assert!(o.status.success(), "{}", text(&o));
+    };
+    let (air_file, water_file) = (dir.path().join("air.yaml"), dir.path().join("water.yaml"));
+    calibrate(&air, &air_file);
+    calibrate(&water, &water_file);
+    let (refit, report) = (dir.path().join("refit.yaml"), dir.path().join("refit.json"));
+    let mut args = vec!["refit-water", "--air", air_file.to_str().unwrap()];
+    args.extend(water[..5].iter().map(String::as_str));
+    args.extend(["--board", "8x6", "--square", "0.03", "-o", refit.to_str().unwrap()]);
+    args.extend(["--report", report.to_str().unwrap()]);
+    let o = rigcal(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let r = json(&report);
+    let moved: Vec<&str> = r["params"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["free"] == true)
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(moved, ["fx", "fy", "k1"]);
+    let fx = &r["params"][0];
+    // The focal length grows in water (measured +59 px, 5 sigma).
+    assert!(fx["change"].as_f64().unwrap() > 20.0 && fx["change_sigmas"].as_f64().unwrap() > 3.0, "{fx}");
+    assert!(
+        r["params"][2]["air_std"].is_number() && r["params"][2]["water_std"].is_null(),
+        "cx held: {}",
+        r["params"][2]
+    );
+    // The other 32 water views: the refit predicts them within 10 % of the full water calibration (which saw
+    // them; measured 1.080) and better than the air calibration as it is (measured 1.24). These are the first 5
+    // views; other sets of 5 consecutive views give 1.06 to 2.11 (docs/underwater.md): issue 11's item 1 holds
+    // for this set only, which the test pins as a regression figure, not as the item.
+    let rest = &water[5..];
+    let v = dir.path().join("v.json");
+    let (full, refitted, as_is) =
+        (validate(&water_file, rest, &v), validate(&refit, rest, &v), validate(&air_file, rest, &v));
+    eprintln!("on the other 32: full water {full:.4}, refit {refitted:.4}, air as is {as_is:.4} px");
+    assert!(refitted < 1.1 * full, "refit {refitted} against the full water calibration's {full}");
+    assert!(refitted < as_is, "refit {refitted} against the air calibration's {as_is}");
+}
+
+#[test]
+fn bad_refits_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let cam = dir.path().join("cam.yaml");
+    let set = default_set("");
+    let o = rigcal(&[
+        "calibrate",
+        set.to_str().unwrap(),
+        "--board",
+        "9x6",
+        "--square",
+        "0.03",
+        "--quiet",
+        "-o",
+        cam.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = dir.path().join("w.yaml");
+    let base =
+        ["refit-water", "--air", cam.to_str().unwrap(), set.to_str().unwrap(), "--board", "9x6", "--square", "0.03"];
+    for (extra, needle) in [
+        (vec!["--free", "fx,zoom"], "--free zoom: model pinhole-radtan5 has no such parameter"),
+        (vec!["--housing", "flat"], "not built yet"),
+        (vec!["--camera", "nobody"], "nobody"),
+    ] {
+        let o = rigcal(&[&base[..], &extra[..], &["-o", out.to_str().unwrap()]].concat());
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(text(&o).contains(needle), "wanted '{needle}' in: {}", text(&o));
+        assert!(!out.exists());
+    }
+}

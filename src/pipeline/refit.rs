@@ -1,0 +1,216 @@
+//! `rigcal refit-water`: an in-air calibration refitted for water from a few in-water views (issue 11,
+//! `docs/underwater.md`).
+//!
+//! `--housing none` (seed 002's way): the camera stays a central model; the parameters water changes are
+//! re-estimated from the in-water views, starting at their air values, and the others are held at their air
+//! values (an infinitely strong prior). By default the re-estimated ones are the focal lengths and the first
+//! radial coefficient the model has (`fx fy k1`; `--free` names others): a port bends the rays about its axis,
+//! which a focal length and a radial term absorb, and leaves the principal point, the tangential terms and the
+//! higher radial terms, which a few views determine poorly, where the air calibration put them (on the dome set,
+//! freeing `k2` as well made 5-view refits worse: `docs/underwater.md`). The report
+//! says which parameters moved and by how much, with both standard deviations.
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use super::mono::{self, MonoPlan, MonoSource, OnImage};
+use crate::calib::FixedParam;
+use crate::calibfile::CalibrationFile;
+use crate::error::{Error, Result};
+
+/// The parameters refitted by default, where the model has them.
+pub const DEFAULT_FREE: [&str; 3] = ["fx", "fy", "k1"];
+
+/// What the housing is taken to be.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RefitHousing {
+    /// A central model absorbs the water (focal length and distortion refitted).
+    None,
+}
+
+/// A refit to run.
+#[derive(Clone, Debug)]
+pub struct RefitPlan {
+    /// The in-air calibration file.
+    pub air: PathBuf,
+    /// The camera in it (default: its first).
+    pub camera: Option<String>,
+    /// The in-water views (images or a detection JSON).
+    pub source: MonoSource,
+    /// The housing model.
+    pub housing: RefitHousing,
+    /// The parameters to re-estimate (default [`DEFAULT_FREE`] where the model has them).
+    pub free: Option<Vec<String>>,
+}
+
+/// One parameter in the report.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RefitParam {
+    /// Its registry name.
+    pub name: String,
+    /// Whether it was re-estimated (else held at its air value).
+    pub free: bool,
+    /// In air.
+    pub air: f64,
+    /// Its standard deviation in the air file (null when the file has none).
+    pub air_std: Option<f64>,
+    /// In water.
+    pub water: f64,
+    /// Its standard deviation from the in-water views (null for a held parameter).
+    pub water_std: Option<f64>,
+    /// `water - air`.
+    pub change: f64,
+    /// `change` over the two standard deviations combined (null without them): how many sigmas it moved.
+    pub change_sigmas: Option<f64>,
+}
+
+/// The report (`refit.json`, `docs/underwater.md`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RefitReport {
+    /// Version of rigcal that wrote it.
+    pub rigcal_version: String,
+    /// The air file.
+    pub air: String,
+    /// The camera.
+    pub camera: String,
+    /// Its model.
+    pub model: String,
+    /// `none`.
+    pub housing: String,
+    /// In-water views used, and given.
+    pub views_used: usize,
+    /// Images given.
+    pub views_total: usize,
+    /// RMS of the in-water views' corners after the refit, pixels.
+    pub rms_px: f64,
+    /// The same with the air calibration unchanged (each view's board pose fitted), pixels.
+    pub air_rms_px: Option<f64>,
+    /// Every parameter: air, water, the change and its size in standard deviations.
+    pub params: Vec<RefitParam>,
+    /// Things worth knowing.
+    pub warnings: Vec<String>,
+}
+
+/// What [`run_with`] gives.
+#[derive(Clone, Debug)]
+pub struct RefitOutcome {
+    /// The report.
+    pub report: RefitReport,
+    /// The in-water calibration file.
+    pub file: CalibrationFile,
+}
+
+impl RefitOutcome {
+    /// Writes the report (when given) and then the file, each atomically.
+    pub fn write(&self, out: &std::path::Path, report: Option<&std::path::Path>) -> Result<()> {
+        super::write_outputs(&self.file, out, report.map(|p| (p, &self.report)))
+    }
+}
+
+/// The refit ([`RefitPlan`]), calling `on_image` after each image detected.
+pub fn run_with(plan: &RefitPlan, on_image: OnImage) -> Result<RefitOutcome> {
+    let air_file = CalibrationFile::load(&plan.air)?;
+    let name = plan.camera.clone().or_else(|| air_file.cameras.first().map(|c| c.name.clone())).unwrap_or_default();
+    let entry = air_file.entry(&name)?;
+    let air = entry.camera()?;
+    let names = air.model.param_names();
+    let free: Vec<String> = match &plan.free {
+        Some(f) => {
+            if let Some(bad) = f.iter().find(|n| !names.contains(&n.as_str())) {
+                return Err(Error::InvalidArgument(format!(
+                    "--free {bad}: model {} has no such parameter (it has {})",
+                    air.model,
+                    names.join(" ")
+                )));
+            }
+            f.clone()
+        }
+        None => DEFAULT_FREE.iter().filter(|n| names.contains(n)).map(|n| n.to_string()).collect(),
+    };
+    if free.is_empty() {
+        return Err(Error::InvalidArgument(format!(
+            "model {} has none of {} to refit: name the parameters with --free",
+            air.model,
+            DEFAULT_FREE.join(" ")
+        )));
+    }
+    let mut mono_plan = MonoPlan::new(plan.source.clone(), air.model);
+    mono_plan.name = name.clone();
+    mono_plan.initial = Some(air.params.clone());
+    mono_plan.fixed = names
+        .iter()
+        .zip(&air.params)
+        .filter(|(n, _)| !free.iter().any(|f| f == *n))
+        .map(|(n, v)| FixedParam { name: n.to_string(), value: Some(*v) })
+        .collect();
+    // A few views: keep them all (an outlier view would leave too few).
+    mono_plan.drop_outlier_views = false;
+    let out = mono::run_with(&mono_plan, on_image)?;
+    let cal = &out.calibration;
+    if (cal.camera.width, cal.camera.height) != (air.width, air.height) {
+        return Err(Error::InvalidArgument(format!(
+            "the in-water images are {}x{} but {} calibrates camera {name} at {}x{}",
+            cal.camera.width,
+            cal.camera.height,
+            plan.air.display(),
+            air.width,
+            air.height
+        )));
+    }
+    let air_std = entry.std.as_ref();
+    let params: Vec<RefitParam> = names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| {
+            let is_free = free.iter().any(|f| f == n);
+            let a_std = air_std.and_then(|m| m.get(n)).filter(|v| v.is_finite());
+            let w_std = is_free.then(|| cal.std[i]).filter(|v| v.is_finite());
+            let change = cal.camera.params[i] - air.params[i];
+            let combined = match (a_std, w_std) {
+                (Some(a), Some(w)) => Some((a * a + w * w).sqrt()),
+                (None, Some(w)) => Some(w),
+                _ => None,
+            };
+            RefitParam {
+                name: n.to_string(),
+                free: is_free,
+                air: air.params[i],
+                air_std: a_std,
+                water: cal.camera.params[i],
+                water_std: w_std,
+                change,
+                change_sigmas: combined.filter(|c| *c > 0.0).map(|c| change / c),
+            }
+        })
+        .collect();
+    // The air calibration as it is on the same views: every parameter held.
+    let held = {
+        let mut p = MonoPlan::new(plan.source.clone(), air.model);
+        p.initial = Some(air.params.clone());
+        p.fixed =
+            names.iter().zip(&air.params).map(|(n, v)| FixedParam { name: n.to_string(), value: Some(*v) }).collect();
+        p.drop_outlier_views = false;
+        mono::run_with(&p, &|_| {}).ok().map(|o| o.calibration.rms_px)
+    };
+    let mut warnings = cal.warnings.clone();
+    if cal.views_used() < 3 {
+        warnings.push(format!("only {} in-water view(s) used: the refit is unsteady", cal.views_used()));
+    }
+    let report = RefitReport {
+        rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
+        air: plan.air.display().to_string(),
+        camera: name,
+        model: air.model.name().to_string(),
+        housing: match plan.housing {
+            RefitHousing::None => "none".to_string(),
+        },
+        views_used: cal.views_used(),
+        views_total: out.report.views_total,
+        rms_px: cal.rms_px,
+        air_rms_px: held,
+        params,
+        warnings,
+    };
+    Ok(RefitOutcome { report, file: out.file })
+}
