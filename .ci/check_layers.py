@@ -14,7 +14,12 @@ Comments and string literals are ignored (an intra-doc link is no dependency); s
 (the dependency is the expansion site's). A module may import itself and strictly lower layers; an import of a
 module of the same layer (detect -> synth) or of a higher one is a violation, reported as
 `FILE:LINE: MODULE (Ln) imports OTHER (Lm): same layer|upward import`. A top-level module that is not in the
-table, or a module of the table that does not exist, is an error too. Exit status 1 on any violation or error.
+table, or a module of the table that does not exist, is an error too.
+
+Consumer crates of the workspace (CONSUMERS: `pose/`) may use only rigcal's public modules listed on the same
+page between `<!-- consumer-api:begin -->` and `<!-- consumer-api:end -->`: a `rigcal::MODULE` (or an item of a
+`use rigcal::{...}` group) in their src/ naming another module of the table is reported as
+`pose/src/FILE:LINE: pose uses rigcal::MODULE, not in the consumer API`. Exit status 1 on any violation or error.
 
 Usage: check_layers.py [--root DIR]    check DIR (default: the repository holding this script)
        check_layers.py --self-test     check the checker: synthetic cases, and an import planted in a copy of the
@@ -30,6 +35,10 @@ import sys
 import tempfile
 
 BEGIN, END = "<!-- layers:begin -->", "<!-- layers:end -->"
+# The rigcal modules a consumer crate may use: the backticked names between these markers of the same page.
+API_BEGIN, API_END = "<!-- consumer-api:begin -->", "<!-- consumer-api:end -->"
+# Consumer crates of the workspace: their src/ may name only those modules of rigcal.
+CONSUMERS = ("pose",)
 
 
 class Level(tuple):
@@ -65,6 +74,53 @@ def read_layers(doc_path):
     if not layers:
         raise SystemExit(f"{doc_path}: the layer table has no rows")
     return layers
+
+
+def read_consumer_api(doc_path):
+    """The set of rigcal modules a consumer crate may use, or None when the page has no such list."""
+    with open(doc_path, encoding="utf-8") as f:
+        text = f.read()
+    if API_BEGIN not in text or API_END not in text:
+        return None
+    block = text[text.index(API_BEGIN) + len(API_BEGIN) : text.index(API_END)]
+    return set(re.findall(r"`([A-Za-z_][A-Za-z0-9_]*)`", block))
+
+
+RIGCAL_RE = re.compile(r"(?<![\w$:])rigcal\s*::\s*(\{|[A-Za-z_][A-Za-z0-9_]*|\*)")
+
+
+def check_consumers(root, layers):
+    """Violations of the consumer crates (CONSUMERS, when present): a `rigcal::MODULE` outside the public API list."""
+    problems = []
+    doc = os.path.join(root, "docs", "architecture.md")
+    present = [c for c in CONSUMERS if os.path.isdir(os.path.join(root, c, "src"))]
+    if not present:
+        return problems
+    allowed = read_consumer_api(doc)
+    if allowed is None:
+        return [f"docs/architecture.md: no consumer API list ({API_BEGIN} ... {API_END})"]
+    for module in sorted(allowed - set(layers)):
+        problems.append(f"docs/architecture.md: the consumer API lists `{module}`, which is not a module of the layer table")
+    for crate in present:
+        src = os.path.join(root, crate, "src")
+        for dirpath, _, files in os.walk(src):
+            for name in sorted(files):
+                if not name.endswith(".rs"):
+                    continue
+                path = os.path.join(dirpath, name)
+                rel = os.path.relpath(path, root).replace(os.sep, "/")
+                with open(path, encoding="utf-8") as f:
+                    code = strip_code(f.read())
+                for m in RIGCAL_RE.finditer(code):
+                    head = m.group(1)
+                    names = group_heads(code, m.start(1)) if head == "{" else [head]
+                    line = code.count("\n", 0, m.start()) + 1
+                    for other in names:
+                        if other == "*":
+                            problems.append(f"{rel}:{line}: {crate} glob-imports rigcal")
+                        elif other in layers and other not in allowed:
+                            problems.append(f"{rel}:{line}: {crate} uses rigcal::{other}, not in the consumer API")
+    return problems
 
 
 def strip_code(src):
@@ -250,6 +306,7 @@ def check(root):
                     problems.append(
                         f"src/{rel}:{line}: {me} (L{layers[me]}) imports {other} (L{layers[other]}): {kind}"
                     )
+    problems.extend(check_consumers(root, layers))
     return problems
 
 
@@ -325,6 +382,30 @@ def self_test():
             failures.append(f"real tree: planted `use crate::{high}::*;` in {rel}: expected {want!r}, got {after - before}")
         else:
             print(f"self-test: real tree: the import planted in {rel} is reported: {want}")
+    # A consumer crate naming a rigcal module outside the consumer API list.
+    with tempfile.TemporaryDirectory() as tmp:
+        os.makedirs(os.path.join(tmp, "docs"))
+        os.makedirs(os.path.join(tmp, "src"))
+        os.makedirs(os.path.join(tmp, CONSUMERS[0], "src"))
+        with open(os.path.join(tmp, "docs", "architecture.md"), "w") as f:
+            f.write(table + API_BEGIN + "\n`base`, `alpha`\n" + API_END + "\n")
+        for rel, text in files.items():
+            if rel.startswith("beta") or rel == "extra.rs":
+                continue
+            p = os.path.join(tmp, "src", rel)
+            os.makedirs(os.path.dirname(p), exist_ok=True)
+            with open(p, "w") as f:
+                f.write(text if rel != "top.rs" else "use crate::alpha;\n")
+        with open(os.path.join(tmp, "src", "beta.rs"), "w") as f:
+            f.write("")
+        with open(os.path.join(tmp, CONSUMERS[0], "src", "lib.rs"), "w") as f:
+            f.write('//! rigcal::top in a comment\nuse rigcal::base::f;\nuse rigcal::{alpha, top::T};\nconst S: &str = "rigcal::beta";\n')
+        got = check(tmp)
+        want = [f"{CONSUMERS[0]}/src/lib.rs:3: {CONSUMERS[0]} uses rigcal::top, not in the consumer API"]
+        if got != want:
+            failures.append(f"consumer crate: expected {want}, got {got}")
+        else:
+            print("self-test: consumer crate: the module outside the consumer API is reported, nothing else")
     # The script run as CI runs it must exit non-zero on a violation.
     with tempfile.TemporaryDirectory() as tmp:
         os.makedirs(os.path.join(tmp, "docs"))

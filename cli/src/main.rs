@@ -16,6 +16,7 @@ mod convert_cmd;
 mod detect_cmd;
 mod diff_cmd;
 mod handeye_cmd;
+mod pose_cmd;
 mod project_cmd;
 mod rectify_cmd;
 mod rig_cmd;
@@ -63,6 +64,8 @@ enum Command {
     Validate(validate_cmd::Args),
     /// The projection difference of two calibrations of one camera, after the rotation between their frames.
     Diff(diff_cmd::Args),
+    /// The pose of a target (seed 000's two circles) in each image through a calibrated camera.
+    Pose(pose_cmd::Args),
     /// List the camera models and their parameters.
     Models,
 }
@@ -83,6 +86,7 @@ fn main() -> ExitCode {
         Command::Convert(a) => convert_cmd::run(a),
         Command::Validate(a) => validate_cmd::run(a),
         Command::Diff(a) => diff_cmd::run(a),
+        Command::Pose(a) => pose_cmd::run_pose(a),
         Command::Models => {
             for m in rigcal::camera::MODELS {
                 out!("{:<20} {:<55} {}", m.name, m.params.join(" "), m.description);

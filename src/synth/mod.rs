@@ -12,12 +12,16 @@
 //!    gives the same images forever.
 //! 3. [`post::encode_image`]: rounding and clamping to 8 or 16 bit, PNG or JPEG.
 //!
+//! Targets other than the checkerboard (discs, rings: the pose estimators' targets) are drawn by
+//! [`render_planar`] from a [`PlanarPattern`], their intensity at each point of their plane.
+//!
 //! Board appearance (`docs/conventions.md`): the board `cols x rows` (inner corners) has `(cols + 1) x (rows + 1)`
 //! squares spanning `x` in `[-s, cols s]`, `y` in `[-s, rows s]` of the board frame; the square `(i, j) =
 //! (floor(x / s), floor(y / s))` is dark when `i + j` is even, so the square between corners 0, 1, cols and
 //! cols + 1 is dark. Around it a white margin of `margin` squares; beyond, the background.
 
 pub mod handeye;
+pub mod planar;
 pub mod poses;
 pub mod post;
 pub mod raster;
@@ -28,6 +32,7 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::Isometry3;
 
+pub use planar::{render_planar, PlanarPattern};
 pub use poses::{
     corners_in_view, generate_poses, generate_poses_with, project_corners, simple_rig, tilt_deg, PoseOptions,
 };

@@ -388,8 +388,8 @@ impl LocalMap {
     }
 }
 
-/// Casts pixel rays onto the board plane.
-struct RayCaster<'a> {
+/// Casts pixel rays onto the board plane (also the plane of [`super::planar`]'s targets).
+pub(crate) struct RayCaster<'a> {
     camera: &'a Camera,
     /// board_from_cam rotation.
     rot: Matrix3<f64>,
@@ -400,7 +400,7 @@ struct RayCaster<'a> {
 }
 
 impl<'a> RayCaster<'a> {
-    fn new(camera: &'a Camera, cam_from_board: &Isometry3<f64>) -> Self {
+    pub(crate) fn new(camera: &'a Camera, cam_from_board: &Isometry3<f64>) -> Self {
         let board_from_cam = cam_from_board.inverse();
         RayCaster {
             camera,
@@ -413,7 +413,7 @@ impl<'a> RayCaster<'a> {
     /// The board-plane point seen at pixel coordinate `(u, v)`, or NaNs where the ray does not meet the plane
     /// in front of the camera (or the model has no inverse there).
     #[inline]
-    fn hit(&self, u: f64, v: f64) -> [f64; 2] {
+    pub(crate) fn hit(&self, u: f64, v: f64) -> [f64; 2] {
         const MISS: [f64; 2] = [f64::NAN, f64::NAN];
         let Some(ray) = self.camera.unproject(&Vector2::new(u, v)) else {
             return MISS;

@@ -443,3 +443,36 @@ fn a_non_central_camera_renders_from_its_rays_origins() {
     let c = render_view_f64(&central, &pose, &board, &look, 2);
     assert!(a.iter().zip(&c).any(|(x, y)| (x - y).abs() > 10.0));
 }
+
+/// A disc seen fronto-parallel by an undistorted pinhole: its image is a disc of radius `f r / z`, so the
+/// rendered contrast summed over the image is that disc's area (in pixels) times the contrast, and pixels well
+/// inside and outside take the exact values.
+#[test]
+fn planar_disc_has_the_area_of_its_image() {
+    let cam = pinhole(400.0, 63.7, 64.2, 128, 128);
+    let (r, z) = (0.1, 1.0);
+    let disc = move |x: f64, y: f64| if x * x + y * y <= r * r { 200.0 } else { 50.0 };
+    let pose = Isometry3::translation(0.013, -0.021, z);
+    let img = render_planar(&cam, &pose, &disc, 10.0, 16);
+    let excess: f64 = img.data.iter().map(|&v| v as f64 - 50.0).sum();
+    let radius_px = 400.0 * r / z;
+    let want = std::f64::consts::PI * radius_px * radius_px * 150.0;
+    assert!((excess / want - 1.0).abs() < 2e-4, "area ratio {}", excess / want);
+    // The centre of the image of the disc's centre, and a pixel far outside.
+    let (cu, cv) = (63.7 + 400.0 * 0.013, 64.2 - 400.0 * 0.021);
+    assert_eq!(img.at(cu.round() as usize, cv.round() as usize), 200.0);
+    assert_eq!(img.at(2, 2), 50.0);
+}
+
+/// Rays that miss the plane (behind the camera) get the background.
+#[test]
+fn planar_misses_get_the_background() {
+    let cam = pinhole(100.0, 31.5, 31.5, 64, 64);
+    // The plane seen edge-on from above its upper half: camera rotated so that half the rays go away from it.
+    let pose = Isometry3::from_parts(
+        Translation3::new(0.0, 0.0, 1.0),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+    );
+    let img = render_planar(&cam, &pose, &|_: f64, _: f64| 100.0, 7.0, 4);
+    assert!(img.data.contains(&7.0) && img.data.contains(&100.0));
+}

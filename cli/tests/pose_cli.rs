@@ -1,0 +1,74 @@
+//! `rigcal pose two-circles`: renders of seed 000's scene through a calibration file's fisheye, the report, and
+//! the bad inputs (an image of another size, a target with a negative radius, an image without the target).
+
+mod common;
+
+use common::{assert_no_panic, fixture, rigcal, text};
+use rigcal::calibfile::{CalibrationFile, CameraEntry, Provenance};
+use rigcal_pose::run::PoseReport;
+use rigcal_pose::scene::{camera_above, fisheye_180, render_seed000, SEED000_TARGET};
+
+#[test]
+fn pose_two_circles_writes_the_report_and_refuses_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let camera = fisheye_180();
+    let calib = dir.path().join("fisheye.yaml");
+    CalibrationFile::new(vec![CameraEntry::new("cam0", &camera, None, None)], Provenance::now(None, 0, 0, 0.0))
+        .save(&calib)
+        .unwrap();
+    let images = dir.path().join("images");
+    std::fs::create_dir(&images).unwrap();
+    let pose = camera_above(5.0, 0.15, 1.0, 0.4, [0.5, 0.2]);
+    let img = render_seed000(&camera, &pose, &SEED000_TARGET, 1);
+    rigcal::imageio::save_grey_png(&images.join("a_target.png"), &img).unwrap();
+    let away = camera_above(5.0, 0.0, 0.0, 0.0, [40.0, 0.0]);
+    rigcal::imageio::save_grey_png(&images.join("b_empty.png"), &render_seed000(&camera, &away, &SEED000_TARGET, 2))
+        .unwrap();
+    let report = dir.path().join("poses.json");
+    let target = fixture("targets/two-circles.yaml");
+    let args = |imgs: &str, target: &str| {
+        vec![
+            "pose".to_string(),
+            "two-circles".into(),
+            "--calib".into(),
+            calib.display().to_string(),
+            "--target".into(),
+            target.to_string(),
+            imgs.to_string(),
+            "--report".into(),
+            report.display().to_string(),
+        ]
+    };
+    let run = |a: Vec<String>| rigcal(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let o = run(args(images.to_str().unwrap(), target.to_str().unwrap()));
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("1 of 2 images"), "{}", text(&o));
+    let r: PoseReport = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r.images.len(), 2);
+    assert!(r.images[0].found && !r.images[1].found && !r.images[1].warnings.is_empty());
+    assert!(r.images[1].cam_from_target.is_none());
+    let got = r.images[0].cam_from_target.unwrap();
+    let t = pose.translation.vector;
+    let err = ((got.t[0] - t.x).powi(2) + (got.t[1] - t.y).powi(2) + (got.t[2] - t.z).powi(2)).sqrt();
+    assert!(err < 0.1, "translation error {err} m");
+    let raw: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert!(raw["images"][0]["cam_from_target"]["R"].is_array() && raw["images"][0]["ms"].is_number());
+
+    // An image of another size: an error naming the image and the calibration file.
+    let small = dir.path().join("small.png");
+    rigcal::imageio::save_grey_png(&small, &rigcal::imageio::GreyImage::new(640, 480, 30.0)).unwrap();
+    let o = run(args(small.to_str().unwrap(), target.to_str().unwrap()));
+    assert_eq!(o.status.code(), Some(2));
+    let t = text(&o);
+    assert!(t.contains("small.png") && t.contains("fisheye.yaml") && t.contains("1024x1024"), "{t}");
+    assert_no_panic(&o);
+
+    // A target with a negative radius: an error naming the target file.
+    let bad = dir.path().join("negative.yaml");
+    std::fs::write(&bad, "type: two-circles\nbig_radius: 0.3\nsmall_radius: -0.15\nspacing: 0.8\n").unwrap();
+    let o = run(args(images.to_str().unwrap(), bad.to_str().unwrap()));
+    assert_eq!(o.status.code(), Some(2));
+    let t = text(&o);
+    assert!(t.contains("negative.yaml") && t.contains("small_radius"), "{t}");
+    assert_no_panic(&o);
+}

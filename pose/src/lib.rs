@@ -1,0 +1,31 @@
+//! # rigcal-pose: pose estimators that read rigcal calibration files
+//!
+//! A consumer of rigcal (`docs/architecture.md`): it uses only rigcal's public API, the calibration file
+//! ([`rigcal::calibfile`]), the camera models ([`rigcal::camera`]: project and unproject through any registered
+//! model), image loading ([`rigcal::imageio`]), rigid transforms in their file form ([`rigcal::transform`]),
+//! atomic writes ([`rigcal::fsutil`]) and, for renders with ground truth, the renderer's planar targets, blur and
+//! noise ([`rigcal::synth`]). `docs/pose.md` is the user's page.
+//!
+//! The shared machinery, one copy each:
+//! - [`edges`]: blobs of a thresholded image and their sub-pixel edge points;
+//! - [`ellipse`]: the direct least-squares ellipse fit (Fitzgibbon in Halir and Flusser's stable form);
+//! - [`circle`]: a circle's image as a conic in normalised coordinates through the camera model, and the two
+//!   poses of a circle of known radius from it;
+//! - [`render`]: renders of circular targets through any camera model, with exact ground truth; [`scene`]:
+//!   seed 000's scene (a 180-degree fisheye looking down at the two circles).
+//!
+//! The estimators: [`two_circles`] (seed 000, section 5). [`target`] reads target files, [`run`] runs an
+//! estimator over images and writes `poses.json`.
+#![deny(missing_docs)]
+
+pub mod circle;
+pub mod edges;
+pub mod ellipse;
+pub mod error;
+pub mod render;
+pub mod run;
+pub mod scene;
+pub mod target;
+pub mod two_circles;
+
+pub use error::{PoseError, Result};

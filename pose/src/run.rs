@@ -1,0 +1,116 @@
+//! Running an estimator over image files with a calibration file, and the report `poses.json`.
+//!
+//! `{"images": [{"file", "found", "cam_from_target": {"R", "t"}, "ms", "warnings"}]}` (`docs/pose.md`): one entry
+//! per image in the order given, `cam_from_target` (`docs/conventions.md`: rows of `R`, `t` in metres) only when
+//! found, `ms` the estimate's time without the image's decoding. The report is written through a temporary
+//! file and a rename ([`rigcal::fsutil::write_atomic`]).
+
+use std::path::{Path, PathBuf};
+
+use rigcal::calibfile::CalibrationFile;
+use rigcal::camera::Camera;
+use rigcal::imageio::{collect_image_files, load_grey};
+use rigcal::transform::RigidFile;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{PoseError, Result};
+use crate::target::{load_target, Target};
+use crate::two_circles::{estimate, TwoCirclesOptions};
+
+/// One image's entry of the report.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ImagePose {
+    /// The image file, as given or found in a folder.
+    pub file: String,
+    /// Whether the target was found.
+    pub found: bool,
+    /// The target's pose, when found.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cam_from_target: Option<RigidFile>,
+    /// Time of the estimate, milliseconds (without decoding the image).
+    pub ms: f64,
+    /// What went wrong or looks doubtful.
+    pub warnings: Vec<String>,
+}
+
+/// The report, `poses.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PoseReport {
+    /// One entry per image.
+    pub images: Vec<ImagePose>,
+}
+
+/// What to run: a calibration file and one of its cameras, a target file, images (files or folders).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PoseJob {
+    /// The calibration file (`rigcal calibrate`'s).
+    pub calib: PathBuf,
+    /// The camera's name in it; `None` for a file with one camera.
+    pub camera: Option<String>,
+    /// The target file.
+    pub target: PathBuf,
+    /// Image files or folders of them.
+    pub images: Vec<PathBuf>,
+}
+
+/// The camera of a calibration file: the one named, or the only one.
+pub fn load_camera(calib: &Path, name: Option<&str>) -> Result<(Camera, String)> {
+    let file = CalibrationFile::load(calib)?;
+    let name = match name {
+        Some(n) => n.to_string(),
+        None if file.cameras.len() == 1 => file.cameras[0].name.clone(),
+        None => {
+            let names: Vec<&str> = file.cameras.iter().map(|c| c.name.as_str()).collect();
+            return Err(PoseError::CameraChoice {
+                path: calib.to_path_buf(),
+                message: format!("{} cameras ({}): say which with --camera", names.len(), names.join(", ")),
+            });
+        }
+    };
+    Ok((file.camera(&name)?, name))
+}
+
+/// Runs the job's target's estimator on every image. Errors: the calibration or target file, an image that
+/// cannot be read, an image whose size is not the camera's (naming both files). A target not seen is no error.
+pub fn run(job: &PoseJob) -> Result<PoseReport> {
+    let (camera, name) = load_camera(&job.calib, job.camera.as_deref())?;
+    let target = load_target(&job.target)?;
+    let files = collect_image_files(&job.images)?;
+    let mut images = Vec::with_capacity(files.len());
+    for file in files {
+        let img = load_grey(&file)?;
+        if img.width != camera.width as usize || img.height != camera.height as usize {
+            return Err(PoseError::ImageSize {
+                image: file,
+                width: img.width,
+                height: img.height,
+                calib: job.calib.clone(),
+                camera: name,
+                calib_width: camera.width,
+                calib_height: camera.height,
+            });
+        }
+        let entry = match &target {
+            Target::TwoCircles(t) => {
+                let e = estimate(&camera, &img, t, &TwoCirclesOptions::default());
+                ImagePose {
+                    file: file.display().to_string(),
+                    found: e.found,
+                    cam_from_target: e.cam_from_target.as_ref().map(RigidFile::from),
+                    ms: e.ms,
+                    warnings: e.warnings,
+                }
+            }
+        };
+        images.push(entry);
+    }
+    Ok(PoseReport { images })
+}
+
+/// Writes the report as JSON through a temporary file and a rename.
+pub fn write_report(path: &Path, report: &PoseReport) -> Result<()> {
+    let mut text = serde_json::to_string_pretty(report)?;
+    text.push('\n');
+    rigcal::fsutil::write_atomic(path, text.as_bytes())?;
+    Ok(())
+}
