@@ -459,7 +459,7 @@ fn planar_disc_has_the_area_of_its_image() {
     let want = std::f64::consts::PI * radius_px * radius_px * 150.0;
     assert!((excess / want - 1.0).abs() < 2e-4, "area ratio {}", excess / want);
     // The centre of the image of the disc's centre, and a pixel far outside.
-    let (cu, cv) = (63.7 + 400.0 * 0.013, 64.2 - 400.0 * 0.021);
+    let (cu, cv): (f64, f64) = (63.7 + 400.0 * 0.013, 64.2 - 400.0 * 0.021);
     assert_eq!(img.at(cu.round() as usize, cv.round() as usize), 200.0);
     assert_eq!(img.at(2, 2), 50.0);
 }
