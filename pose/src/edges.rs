@@ -95,9 +95,9 @@ pub fn otsu_threshold_in(values: &[f32], lo_bound: f32, hi_bound: f32) -> Option
     let sum_all: f64 = hist.iter().enumerate().map(|(b, &c)| c as f64 * centre(b)).sum();
     let (mut w0, mut sum0) = (0u64, 0.0f64);
     let mut best: Option<(f64, usize, f64, f64)> = None;
-    for b in 0..bins - 1 {
-        w0 += hist[b];
-        sum0 += hist[b] as f64 * centre(b);
+    for (b, &count) in hist.iter().enumerate().take(bins - 1) {
+        w0 += count;
+        sum0 += count as f64 * centre(b);
         let w1 = total - w0;
         if w0 == 0 || w1 == 0 {
             continue;

@@ -17,6 +17,8 @@
 //! The estimators: [`two_circles`] (seed 000, section 5). [`target`] reads target files, [`run`] runs an
 //! estimator over images and writes `poses.json`.
 #![deny(missing_docs)]
+// `if !(x > 0.0)` is deliberate throughout: a NaN falls on the refusing side.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod circle;
 pub mod edges;
