@@ -72,3 +72,94 @@ fn pose_two_circles_writes_the_report_and_refuses_bad_input() {
     assert!(t.contains("negative.yaml") && t.contains("small_radius"), "{t}");
     assert_no_panic(&o);
 }
+
+/// Issue 13, item 4: the estimator on the file that `rigcal calibrate` wrote for the rendering camera (not on the
+/// renderer's true parameters): `rigcal synth` renders 12 checkerboard views through seed 000's fisheye,
+/// `rigcal calibrate` fits a `kannala-brandt` camera to them, and `rigcal pose two-circles` reads that file for
+/// renders of the two circles at 5 m.
+#[test]
+fn pose_two_circles_on_the_file_rigcal_calibrate_wrote() {
+    let dir = tempfile::tempdir().unwrap();
+    let camera = fisheye_180();
+    let set = dir.path().join("boards");
+    let params = camera.params.iter().map(|p| format!("{p}")).collect::<Vec<_>>().join(",");
+    let s = set.to_str().unwrap();
+    let o = rigcal(&[
+        "synth",
+        "-o",
+        s,
+        "--size",
+        "1024x1024",
+        "--model",
+        "kannala-brandt",
+        "--params",
+        &params,
+        "--views",
+        "12",
+        "--board",
+        "9x6",
+        "--square",
+        "0.05",
+        "--blur",
+        "0",
+        "--subsamples",
+        "2",
+        "--seed",
+        "3",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let calib = dir.path().join("calibrated.yaml");
+    let o = rigcal(&[
+        "calibrate",
+        s,
+        "--board",
+        "9x6",
+        "--square",
+        "0.05",
+        "--model",
+        "kannala-brandt",
+        "-o",
+        calib.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let fitted = CalibrationFile::load(&calib).unwrap().camera("cam0").unwrap();
+    assert_ne!(fitted.params, camera.params, "the file holds the fit, not the truth");
+
+    let images = dir.path().join("images");
+    std::fs::create_dir(&images).unwrap();
+    let poses = [
+        camera_above(5.0, 0.10, 0.5, 0.3, [0.3, 0.4]),
+        camera_above(5.0, 0.20, 2.5, 1.9, [0.6, -0.5]),
+        camera_above(5.0, 0.25, 4.0, -1.0, [0.1, 0.8]),
+    ];
+    for (k, pose) in poses.iter().enumerate() {
+        let img = render_seed000(&camera, pose, &SEED000_TARGET, 10 + k as u64);
+        rigcal::imageio::save_grey_png(&images.join(format!("{k}.png")), &img).unwrap();
+    }
+    let report = dir.path().join("poses.json");
+    let o = rigcal(&[
+        "pose",
+        "two-circles",
+        "--calib",
+        calib.to_str().unwrap(),
+        "--target",
+        fixture("targets/two-circles.yaml").to_str().unwrap(),
+        images.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let r: PoseReport = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    for (entry, pose) in r.images.iter().zip(&poses) {
+        assert!(entry.found, "{}: {:?}", entry.file, entry.warnings);
+        let got = entry.cam_from_target.unwrap().to_isometry();
+        // The camera's height above the plane: the plane's distance from the camera centre.
+        let n = got.rotation * nalgebra::Vector3::z();
+        let height = n.dot(&got.translation.vector);
+        let n_true = pose.rotation * nalgebra::Vector3::z();
+        eprintln!("{}: height {height:.4} m, normal error {:.2} deg", entry.file, n.angle(&n_true).to_degrees());
+        assert!((height - 5.0).abs() < 0.03, "{}: height {height}", entry.file);
+        assert!(n.angle(&n_true) < 2f64.to_radians());
+    }
+}
