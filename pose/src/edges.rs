@@ -237,6 +237,47 @@ pub fn subpixel_edge(img: &GreyImage, u: i32, v: i32, min_contrast: f64) -> Opti
     best.map(|t| p0 + dir * t)
 }
 
+/// The sub-pixel centre of a bright ridge (a thin line, an LED's trace) crossing the line `p + t dir`: the
+/// centroid of the intensity profile's excess over its lower end, the profile sampled (bilinear) every quarter
+/// pixel over a window of `+-half` pixels, recentred on the estimate three times (so the window ends up
+/// symmetric about the ridge and the centroid is unbiased). Returns `t`, or `None` when the profile leaves the
+/// image, has less than `min_contrast` of peak over its ends, or the estimate runs out of `+-half`.
+pub fn ridge_offset(img: &GreyImage, p: &Vector2<f64>, dir: &Vector2<f64>, half: f64, min_contrast: f64) -> Option<f64> {
+    let steps = (2.0 * half / 0.25).round() as usize;
+    if steps < 4 {
+        return None;
+    }
+    let (w, h) = (img.width as f64, img.height as f64);
+    let mut centre = 0.0;
+    let mut profile = vec![(0.0, 0.0); steps + 1];
+    for _ in 0..3 {
+        for (k, s) in profile.iter_mut().enumerate() {
+            let t = centre - half + 0.25 * k as f64;
+            let q = p + dir * t;
+            if !(q.x >= 0.0 && q.y >= 0.0 && q.x <= w - 1.0 && q.y <= h - 1.0) {
+                return None;
+            }
+            *s = (t, img.bilinear(q.x, q.y));
+        }
+        let base = profile[0].1.min(profile[steps].1);
+        let peak = profile.iter().fold(f64::NEG_INFINITY, |m, s| m.max(s.1));
+        if !(peak - base >= min_contrast) {
+            return None;
+        }
+        let (mut sw, mut st) = (0.0, 0.0);
+        for &(t, v) in &profile {
+            let e = (v - base).max(0.0);
+            sw += e;
+            st += t * e;
+        }
+        centre = st / sw;
+        if !(centre.abs() < half) {
+            return None;
+        }
+    }
+    Some(centre)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -276,6 +317,51 @@ mod tests {
         // Dark polarity finds the surround, not the disc (it touches the border).
         let dark = find_blobs(&img, &BlobOptions { polarity: Polarity::Dark, ..BlobOptions::default() });
         assert!(dark.iter().all(|b| b.touches_border));
+    }
+
+    /// A bright line 1.5 px wide, blurred by a Gaussian of 0.8 px before pixel integration (as optics do; blurring
+    /// after integration would keep the integration's aliasing, which moves a line's centroid by up to 0.07 px):
+    /// its centre to a few hundredths of a pixel, from either side.
+    #[test]
+    fn ridge_centre_of_a_blurred_line() {
+        let (w, h) = (40usize, 30usize);
+        let (x0, width, sigma) = (17.3, 1.5, 0.8);
+        // One row on a grid 32 times finer: the box, the Gaussian, then each pixel's mean.
+        let k = 32usize;
+        let fine: Vec<f64> = (0..w * k)
+            .map(|f| {
+                let x = (f as f64 + 0.5) / k as f64 - 0.5;
+                if (x - x0).abs() <= width / 2.0 {
+                    200.0
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let s = sigma * k as f64;
+        let radius = (4.0 * s).ceil() as isize;
+        let kernel: Vec<f64> = (-radius..=radius).map(|d| (-(d as f64).powi(2) / (2.0 * s * s)).exp()).collect();
+        let norm: f64 = kernel.iter().sum();
+        let blurred: Vec<f64> = (0..fine.len() as isize)
+            .map(|f| {
+                let mut acc = 0.0;
+                for (j, kv) in kernel.iter().enumerate() {
+                    let g = (f + j as isize - radius).clamp(0, fine.len() as isize - 1) as usize;
+                    acc += kv * fine[g];
+                }
+                acc / norm
+            })
+            .collect();
+        let row: Vec<f32> = (0..w).map(|i| (20.0 + blurred[i * k..(i + 1) * k].iter().sum::<f64>() / k as f64) as f32).collect();
+        let mut img = GreyImage::new(w, h, 0.0);
+        for j in 0..h {
+            img.data[j * w..(j + 1) * w].copy_from_slice(&row);
+        }
+        for start in [15.0, 17.0, 19.6] {
+            let t = ridge_offset(&img, &Vector2::new(start, 12.0), &Vector2::new(1.0, 0.0), 4.0, 10.0).unwrap();
+            assert!((start + t - x0).abs() < 0.03, "from {start}: {}", start + t);
+        }
+        assert!(ridge_offset(&GreyImage::new(w, h, 5.0), &Vector2::new(10.0, 10.0), &Vector2::new(1.0, 0.0), 4.0, 10.0).is_none());
     }
 
     #[test]
