@@ -5,6 +5,8 @@
 //! [`MAX_PIXELS`] (or a side above [`MAX_SIDE`]) are refused before decoding, so a corrupt or hostile header
 //! cannot make us allocate gigabytes.
 //!
+//! [`load_rgb_planes`] keeps the colour as three planes on the same scale.
+//!
 //! [`load_grey_any`] keeps the bytes of an 8-bit grey file as a [`GreyImage8`] (for the `u8` remap of
 //! [`crate::rectify`]) and converts every other kind as [`load_grey`] does.
 
@@ -123,6 +125,21 @@ pub enum AnyGrey {
 /// Reads an image file into a grey image, with a clear error naming the file.
 pub fn load_grey(path: &Path) -> Result<GreyImage> {
     Ok(to_grey(&decode(path)?))
+}
+
+/// Reads an image file into its red, green and blue planes on the 0..255 scale (a grey file gives three equal
+/// planes), with the checks and errors of [`load_grey`]. For estimators that segment by colour (seed 003's LEDs).
+pub fn load_rgb_planes(path: &Path) -> Result<[GreyImage; 3]> {
+    let img = decode(path)?;
+    let (width, height) = (img.width() as usize, img.height() as usize);
+    let rgb = img.to_rgb32f();
+    let mut planes = [0usize, 1, 2].map(|_| GreyImage { width, height, data: Vec::with_capacity(width * height) });
+    for p in rgb.pixels() {
+        for (plane, v) in planes.iter_mut().zip(p.0) {
+            plane.data.push(255.0 * v);
+        }
+    }
+    Ok(planes)
 }
 
 /// Reads an image file, keeping an 8-bit grey file's bytes ([`AnyGrey::U8`]); every other kind is converted as
@@ -291,17 +308,42 @@ pub fn save_grey8_png(path: &Path, img: &GreyImage8) -> Result<()> {
     save_png8(path, img.width, img.height, &img.data)
 }
 
+/// Writes three planes (red, green, blue, of one size) as an 8-bit RGB PNG, atomically (values rounded and
+/// clamped to 0..255).
+pub fn save_rgb_png(path: &Path, planes: &[GreyImage; 3]) -> Result<()> {
+    let (w, h) = (planes[0].width, planes[0].height);
+    if planes.iter().any(|p| p.width != w || p.height != h || p.data.len() != w * h) {
+        return Err(Error::Image { path: path.to_path_buf(), reason: "the three planes differ in size".into() });
+    }
+    let mut bytes = Vec::with_capacity(3 * w * h);
+    for i in 0..w * h {
+        bytes.extend(planes.iter().map(|p| to_u8(p.data[i])));
+    }
+    encode_png(path, w, h, &bytes, image::ExtendedColorType::Rgb8, 3)
+}
+
 fn save_png8(path: &Path, width: usize, height: usize, bytes: &[u8]) -> Result<()> {
+    encode_png(path, width, height, bytes, image::ExtendedColorType::L8, 1)
+}
+
+fn encode_png(
+    path: &Path,
+    width: usize,
+    height: usize,
+    bytes: &[u8],
+    colour: image::ExtendedColorType,
+    channels: usize,
+) -> Result<()> {
     use image::ImageEncoder;
     let err = |reason: String| Error::Image { path: path.to_path_buf(), reason };
     let (w, h) = (u32::try_from(width), u32::try_from(height));
     let (Ok(w), Ok(h)) = (w, h) else { return Err(err("image too large to write".into())) };
-    if width.checked_mul(height) != Some(bytes.len()) {
+    if width.checked_mul(height).and_then(|n| n.checked_mul(channels)) != Some(bytes.len()) {
         return Err(err("pixel count does not match the size".into()));
     }
     let mut png = Vec::new();
     image::codecs::png::PngEncoder::new(&mut png)
-        .write_image(bytes, w, h, image::ExtendedColorType::L8)
+        .write_image(bytes, w, h, colour)
         .map_err(|e| err(format!("cannot encode PNG: {e}")))?;
     crate::fsutil::write_atomic(path, &png)
 }
@@ -309,6 +351,27 @@ fn save_png8(path: &Path, width: usize, height: usize, bytes: &[u8]) -> Result<(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Three planes written as an RGB PNG read back as the same planes (rounded), and as grey by Rec. 601.
+    #[test]
+    fn rgb_planes_round_trip() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("rgb.png");
+        let plane = |f: fn(usize) -> f32| GreyImage { width: 3, height: 2, data: (0..6).map(f).collect() };
+        let planes = [plane(|i| 10.0 * i as f32), plane(|i| 200.0 - 7.4 * i as f32), plane(|i| (i * i) as f32)];
+        save_rgb_png(&path, &planes).unwrap();
+        let back = load_rgb_planes(&path).unwrap();
+        for (a, b) in planes.iter().zip(&back) {
+            for (x, y) in a.data.iter().zip(&b.data) {
+                assert!((x.round() - y).abs() < 1e-3, "{x} vs {y}");
+            }
+        }
+        let grey = load_grey(&path).unwrap();
+        let want = 0.299 * back[0].data[4] + 0.587 * back[1].data[4] + 0.114 * back[2].data[4];
+        assert!((grey.data[4] - want).abs() < 1e-3);
+        let odd = [plane(|_| 0.0), plane(|_| 0.0), GreyImage::new(2, 2, 0.0)];
+        assert!(save_rgb_png(&dir.path().join("odd.png"), &odd).is_err());
+    }
 
     #[test]
     fn to_u8_is_round_then_clamp() {

@@ -242,7 +242,13 @@ pub fn subpixel_edge(img: &GreyImage, u: i32, v: i32, min_contrast: f64) -> Opti
 /// pixel over a window of `+-half` pixels, recentred on the estimate three times (so the window ends up
 /// symmetric about the ridge and the centroid is unbiased). Returns `t`, or `None` when the profile leaves the
 /// image, has less than `min_contrast` of peak over its ends, or the estimate runs out of `+-half`.
-pub fn ridge_offset(img: &GreyImage, p: &Vector2<f64>, dir: &Vector2<f64>, half: f64, min_contrast: f64) -> Option<f64> {
+pub fn ridge_offset(
+    img: &GreyImage,
+    p: &Vector2<f64>,
+    dir: &Vector2<f64>,
+    half: f64,
+    min_contrast: f64,
+) -> Option<f64> {
     let steps = (2.0 * half / 0.25).round() as usize;
     if steps < 4 {
         return None;
@@ -352,7 +358,8 @@ mod tests {
                 acc / norm
             })
             .collect();
-        let row: Vec<f32> = (0..w).map(|i| (20.0 + blurred[i * k..(i + 1) * k].iter().sum::<f64>() / k as f64) as f32).collect();
+        let row: Vec<f32> =
+            (0..w).map(|i| (20.0 + blurred[i * k..(i + 1) * k].iter().sum::<f64>() / k as f64) as f32).collect();
         let mut img = GreyImage::new(w, h, 0.0);
         for j in 0..h {
             img.data[j * w..(j + 1) * w].copy_from_slice(&row);
@@ -361,7 +368,14 @@ mod tests {
             let t = ridge_offset(&img, &Vector2::new(start, 12.0), &Vector2::new(1.0, 0.0), 4.0, 10.0).unwrap();
             assert!((start + t - x0).abs() < 0.03, "from {start}: {}", start + t);
         }
-        assert!(ridge_offset(&GreyImage::new(w, h, 5.0), &Vector2::new(10.0, 10.0), &Vector2::new(1.0, 0.0), 4.0, 10.0).is_none());
+        assert!(ridge_offset(
+            &GreyImage::new(w, h, 5.0),
+            &Vector2::new(10.0, 10.0),
+            &Vector2::new(1.0, 0.0),
+            4.0,
+            10.0
+        )
+        .is_none());
     }
 
     #[test]

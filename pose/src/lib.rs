@@ -12,9 +12,10 @@
 //! - [`circle`]: a circle's image as a conic in normalised coordinates through the camera model, and the two
 //!   poses of a circle of known radius from it;
 //! - [`render`]: renders of circular targets through any camera model, with exact ground truth; [`scene`]:
-//!   seed 000's scene (a 180-degree fisheye looking down at the two circles).
+//!   the seeds' scenes (seed 000's 180-degree fisheye looking down at the two circles, seed 003's
+//!   equiangular camera and LED ring).
 //!
-//! The estimators: [`two_circles`] (seed 000, section 5). [`target`] reads target files, [`run`] runs an
+//! The estimators: [`two_circles`] (seed 000, section 5), [`led_ring`] (seed 003, section 2). [`target`] reads target files, [`run`] runs an
 //! estimator over images and writes `poses.json`.
 #![deny(missing_docs)]
 // `if !(x > 0.0)` is deliberate throughout: a NaN falls on the refusing side.
@@ -24,6 +25,7 @@ pub mod circle;
 pub mod edges;
 pub mod ellipse;
 pub mod error;
+pub mod led_ring;
 pub mod render;
 pub mod run;
 pub mod scene;

@@ -101,6 +101,24 @@ pub fn run(job: &PoseJob) -> Result<PoseReport> {
                     warnings: e.warnings,
                 }
             }
+            Target::LedRing(t) => {
+                // The paper's colour scores when the file has colour, the grey image for both otherwise.
+                let planes = rigcal::imageio::load_rgb_planes(&file)?;
+                let opts = crate::led_ring::LedRingOptions::default();
+                let e = if crate::led_ring::is_grey(&planes) {
+                    crate::led_ring::estimate(&camera, &img, None, t, &opts)
+                } else {
+                    let (cyan, red) = crate::led_ring::colour_scores(&planes);
+                    crate::led_ring::estimate(&camera, &cyan, Some(&red), t, &opts)
+                };
+                ImagePose {
+                    file: file.display().to_string(),
+                    found: e.found,
+                    cam_from_target: e.cam_from_target.as_ref().map(RigidFile::from),
+                    ms: e.ms,
+                    warnings: e.warnings,
+                }
+            }
         };
         images.push(entry);
     }

@@ -1,5 +1,5 @@
-//! Seed 000's scene for renders with ground truth: a 180-degree equidistant fisheye looking down at the two
-//! circles on the floor (`docs/pose.md`, figures).
+//! The seeds' scenes for renders with ground truth (`docs/pose.md`, figures): seed 000's 180-degree equidistant
+//! fisheye looking down at the two circles on the floor; seed 003's equiangular camera looking at the LED ring.
 
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 use rigcal::camera::{Camera, ModelKind};
@@ -7,7 +7,7 @@ use rigcal::imageio::GreyImage;
 use rigcal::rng::Rng;
 
 use crate::render::{render, Discs, Look};
-use crate::target::TwoCirclesTarget;
+use crate::target::{LedRingTarget, TwoCirclesTarget};
 
 /// Seed 000's circles: 0.30 and 0.15 m radius, 0.80 m apart.
 pub const SEED000_TARGET: TwoCirclesTarget = TwoCirclesTarget { big_radius: 0.30, small_radius: 0.15, spacing: 0.80 };
@@ -58,4 +58,74 @@ pub fn render_seed000(
 ) -> GreyImage {
     let discs = Discs::two_circles(target, 200.0, 40.0, 10.0, 20.0);
     render(camera, cam_from_target, &discs, 20.0, &Look { subsamples: 8, blur: 0.8, noise: 2.0, seed })
+}
+
+/// Seed 003's LED ring: a circle of 0.17 m radius, the tail LED 0.20 m behind and 0.10 m below its centre.
+pub const SEED003_TARGET: LedRingTarget = LedRingTarget { radius: 0.17, tail_led: [0.20, 0.0, -0.10] };
+
+/// Seed 003's camera: 640x480, the `equiangular` model (eq. 3) with a horizontal field of view of 60.8 degrees
+/// (`fx = fy = w / eps`), the principal point at the image centre.
+pub fn equiangular_seed003() -> Camera {
+    let f = 640.0 / 60.8f64.to_radians();
+    Camera::new(ModelKind::from_name("equiangular").expect("registered model"), vec![f, f, 319.5, 239.5], 640, 480)
+        .expect("valid parameters")
+}
+
+/// A random view of the ring at `range` metres: its centre within 20 degrees (horizontally) and 15 (vertically)
+/// of the optical axis, its normal between `min_angle` and `max_angle` radians off the line of sight (pointing
+/// away from the camera), any yaw. Returns `cam_from_target`.
+pub fn random_ring_view(rng: &mut Rng, range: f64, min_angle: f64, max_angle: f64) -> Isometry3<f64> {
+    let (ax, ay) = (rng.uniform(-20f64, 20.0).to_radians(), rng.uniform(-15f64, 15.0).to_radians());
+    let d = Vector3::new(ax.tan(), ay.tan(), 1.0).normalize();
+    let e1 = d.cross(&Vector3::y()).normalize();
+    let e2 = d.cross(&e1);
+    let (alpha, phi) = (rng.uniform(min_angle, max_angle), rng.uniform(0.0, std::f64::consts::TAU));
+    let n = d * alpha.cos() + (e1 * phi.cos() + e2 * phi.sin()) * alpha.sin();
+    let helper = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let x0 = (helper - n * n.dot(&helper)).normalize();
+    let yaw = rng.uniform(0.0, std::f64::consts::TAU);
+    let x = x0 * yaw.cos() + n.cross(&x0) * yaw.sin();
+    let rot = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[x, n.cross(&x), n]));
+    Isometry3::from_parts(Translation3::from(d * range), UnitQuaternion::from_rotation_matrix(&rot))
+}
+
+/// Seed 003's look, in colour: the LEDs' trace (a band 2 cm wide about the circle, cyan: red 20, green 200, blue
+/// 230) and the tail LED (a disc of 1.2 cm radius facing the camera, red: 250, 30, 30; `tail: false`
+/// leaves it out) on a dark grey scene (15); blur 0.8 px and noise 2 grey levels in each plane, 8x8 samples on
+/// edge pixels. The two are rendered separately (the tail LED is off the ring's plane) as coverages and mixed as
+/// light sources add. Returns the red, green and blue planes.
+pub fn render_seed003(
+    camera: &Camera,
+    cam_from_target: &Isometry3<f64>,
+    target: &LedRingTarget,
+    tail: bool,
+    seed: u64,
+) -> [GreyImage; 3] {
+    let (r, half_width) = (target.radius, 0.01);
+    let ring = move |x: f64, y: f64| if ((x * x + y * y).sqrt() - r).abs() <= half_width { 1.0 } else { 0.0 };
+    let sharp = Look { subsamples: 8, blur: 0.0, noise: 0.0, seed };
+    let ring_cover = render(camera, cam_from_target, &ring, 0.0, &sharp);
+    let tail_cover = if tail {
+        // The LED seen as a disc facing the camera (a small light source looks round from any side).
+        let at = cam_from_target * nalgebra::Point3::from(Vector3::from(target.tail_led));
+        let facing =
+            UnitQuaternion::rotation_between(&Vector3::z(), &at.coords).unwrap_or_else(UnitQuaternion::identity);
+        let cam_from_tail = Isometry3::from_parts(Translation3::from(at.coords), facing);
+        let led = |x: f64, y: f64| if x * x + y * y <= 0.012 * 0.012 { 1.0 } else { 0.0 };
+        render(camera, &cam_from_tail, &led, 0.0, &sharp)
+    } else {
+        GreyImage::new(camera.width as usize, camera.height as usize, 0.0)
+    };
+    let colours = [(20.0, 250.0), (200.0, 30.0), (230.0, 30.0)];
+    let mut planes = colours.map(|(ring_level, tail_level)| {
+        let mut p = GreyImage::new(ring_cover.width, ring_cover.height, 0.0);
+        for ((o, &c), &t) in p.data.iter_mut().zip(&ring_cover.data).zip(&tail_cover.data) {
+            *o = (15.0 + (ring_level - 15.0) * c as f64 + (tail_level - 15.0) * t as f64).min(255.0) as f32;
+        }
+        rigcal::synth::gaussian_blur(&p, 0.8)
+    });
+    for (k, p) in planes.iter_mut().enumerate() {
+        rigcal::synth::add_noise(p, 2.0, seed.wrapping_mul(3).wrapping_add(k as u64));
+    }
+    planes
 }

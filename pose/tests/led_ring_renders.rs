@@ -1,0 +1,88 @@
+//! Seed 003's LED-ring estimator on renders of its scene (640x480, the equiangular model with a 60.8-degree
+//! horizontal field of view, a ring of 0.17 m radius, the tail LED 0.20 m behind and 0.10 m below), against the
+//! renders' ground truth, as percentages of the range (the paper's eq. 13); and the bad inputs.
+
+use nalgebra::Vector3;
+use rigcal::rng::Rng;
+use rigcal_pose::circle::angle_between;
+use rigcal_pose::led_ring::{colour_scores, estimate, LedRingOptions};
+use rigcal_pose::scene::{equiangular_seed003, random_ring_view, render_seed003, SEED003_TARGET};
+
+/// Errors of one frame: lateral and along-axis position (of the range), the normal's angle, the yaw, radians.
+fn errors(range: f64, frames: usize, seed: u64, tail: bool) -> Vec<(f64, f64, f64, f64, bool)> {
+    let camera = equiangular_seed003();
+    let mut rng = Rng::new(seed);
+    let mut out = Vec::new();
+    for k in 0..frames {
+        let pose = random_ring_view(&mut rng, range, 30f64.to_radians(), 65f64.to_radians());
+        let planes = render_seed003(&camera, &pose, &SEED003_TARGET, tail, seed * 100 + k as u64);
+        let (cyan, red) = colour_scores(&planes);
+        let est = estimate(&camera, &cyan, Some(&red), &SEED003_TARGET, &LedRingOptions::default());
+        assert!(est.found, "{range} m, frame {k}: {:?}", est.warnings);
+        if !est.yaw_known {
+            eprintln!("{range} m, frame {k}: {:?}", est.warnings);
+        }
+        let got = est.cam_from_target.unwrap();
+        let dt = got.translation.vector - pose.translation.vector;
+        let n_true: Vector3<f64> = pose.rotation * Vector3::z();
+        let n_got: Vector3<f64> = got.rotation * Vector3::z();
+        let x_true: Vector3<f64> = pose.rotation * Vector3::x();
+        let x_got: Vector3<f64> = got.rotation * Vector3::x();
+        // The yaw error: the angle between the x axes projected on the true plane.
+        let proj = |v: Vector3<f64>| (v - n_true * n_true.dot(&v)).normalize();
+        let yaw = angle_between(&proj(x_true), &proj(x_got));
+        let lateral = (dt.x * dt.x + dt.y * dt.y).sqrt() / range;
+        out.push((lateral, dt.z.abs() / range, angle_between(&n_true, &n_got), yaw, est.yaw_known));
+    }
+    out
+}
+
+fn rms(v: impl Iterator<Item = f64>) -> f64 {
+    let v: Vec<f64> = v.collect();
+    (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
+}
+
+/// Issue 13, item 3 (the paper's figures as bounds, on renders): position errors x <= 1.5 % of the range along
+/// the axis, y and z <= 0.5 % across it; the plane (pitch and roll) within 0.6 % of 2 pi; the yaw within 1.5 %
+/// of 2 pi at 7 m; the tail LED gives the yaw in every frame.
+#[test]
+fn led_ring_from_1_5_to_7_m() {
+    for (range, seed) in [(1.5, 1), (4.0, 2), (7.0, 3)] {
+        let e = errors(range, 6, seed, true);
+        let (lat, along) = (rms(e.iter().map(|x| x.0)), rms(e.iter().map(|x| x.1)));
+        let (plane, yaw) = (rms(e.iter().map(|x| x.2)), rms(e.iter().map(|x| x.3)));
+        eprintln!(
+            "{range} m: lateral {:.3} %, along {:.3} %, plane {:.3} % of 2 pi, yaw {:.3} % of 2 pi",
+            lat * 100.0,
+            along * 100.0,
+            plane / std::f64::consts::TAU * 100.0,
+            yaw / std::f64::consts::TAU * 100.0
+        );
+        assert!(e.iter().all(|x| x.4), "{range} m: yaw unknown in a frame");
+        assert!(along <= 0.015 && lat <= 0.005, "{range} m: along {along}, lateral {lat}");
+        assert!(plane <= 0.006 * std::f64::consts::TAU, "{range} m: plane {plane}");
+        assert!(yaw <= 0.015 * std::f64::consts::TAU, "{range} m: yaw {yaw}");
+    }
+}
+
+/// Without the tail LED: the pose without yaw, flagged, never a panic.
+#[test]
+fn led_ring_without_tail_is_flagged() {
+    let camera = equiangular_seed003();
+    let mut rng = Rng::new(9);
+    let pose = random_ring_view(&mut rng, 3.0, 40f64.to_radians(), 50f64.to_radians());
+    let (cyan, red) = colour_scores(&render_seed003(&camera, &pose, &SEED003_TARGET, false, 4));
+    let est = estimate(&camera, &cyan, Some(&red), &SEED003_TARGET, &LedRingOptions::default());
+    assert!(est.found && !est.yaw_known && !est.warnings.is_empty(), "{:?}", est.warnings);
+    assert!(est.warnings[0].starts_with("no tail LED"), "{:?}", est.warnings);
+    // One of the two planes is the ring's.
+    let n_true: Vector3<f64> = pose.rotation * Vector3::z();
+    let ring = est.ring.unwrap();
+    let best = ring.iter().map(|p| angle_between(&p.normal, &n_true)).fold(f64::INFINITY, f64::min);
+    assert!(best < 2f64.to_radians(), "plane error {best}");
+    // An empty and a NaN image: not found.
+    for img in [rigcal::imageio::GreyImage::new(640, 480, 15.0), rigcal::imageio::GreyImage::new(640, 480, f32::NAN)] {
+        let est = estimate(&camera, &img, None, &SEED003_TARGET, &LedRingOptions::default());
+        assert!(!est.found && !est.warnings.is_empty());
+    }
+}
