@@ -64,7 +64,7 @@ enum Command {
     Validate(validate_cmd::Args),
     /// The projection difference of two calibrations of one camera, after the rotation between their frames.
     Diff(diff_cmd::Args),
-    /// The pose of a target (seed 000's two circles) in each image through a calibrated camera.
+    /// The pose of a target (seed 000's two circles, seed 003's LED ring) in each image through a calibrated camera.
     Pose(pose_cmd::Args),
     /// List the camera models and their parameters.
     Models,

@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand};
 use rigcal_pose::run::{run, write_report, PoseJob};
 
 /// The target's pose in each image: `rigcal pose two-circles --calib camera.yaml --target two-circles.yaml
-/// images/ --report poses.json`.
+/// images/ --report poses.json` (or `led-ring` with a `type: led-ring` target file).
 #[derive(Parser, Debug)]
 pub struct Args {
     #[command(subcommand)]
@@ -20,6 +20,8 @@ pub struct Args {
 enum TargetCommand {
     /// Seed 000's two coplanar circles of different radii (target file `type: two-circles`).
     TwoCircles(Common),
+    /// Seed 003's LED ring and tail LED (target file `type: led-ring`; colour images: cyan ring, red tail).
+    LedRing(Common),
 }
 
 /// What every estimator takes.
@@ -50,9 +52,12 @@ struct Common {
 
 /// `rigcal pose`.
 pub fn run_pose(args: Args) -> Result<ExitCode> {
-    let TargetCommand::TwoCircles(c) = args.target;
+    let (c, kind) = match args.target {
+        TargetCommand::TwoCircles(c) => (c, "two-circles"),
+        TargetCommand::LedRing(c) => (c, "led-ring"),
+    };
     let job = PoseJob { calib: c.calib, camera: c.camera, target: c.target, images: c.images };
-    let report = run(&job)?;
+    let report = run(&job, kind)?;
     write_report(&c.report, &report).with_context(|| format!("writing {}", c.report.display()))?;
     let found = report.images.iter().filter(|i| i.found).count();
     for img in &report.images {

@@ -6,7 +6,10 @@ mod common;
 use common::{assert_no_panic, fixture, rigcal, text};
 use rigcal::calibfile::{CalibrationFile, CameraEntry, Provenance};
 use rigcal_pose::run::PoseReport;
-use rigcal_pose::scene::{camera_above, fisheye_180, render_seed000, SEED000_TARGET};
+use rigcal_pose::scene::{
+    camera_above, equiangular_seed003, fisheye_180, random_ring_view, render_seed000, render_seed003, SEED000_TARGET,
+    SEED003_TARGET,
+};
 
 #[test]
 fn pose_two_circles_writes_the_report_and_refuses_bad_input() {
@@ -162,4 +165,58 @@ fn pose_two_circles_on_the_file_rigcal_calibrate_wrote() {
         assert!((height - 5.0).abs() < 0.03, "{}: height {height}", entry.file);
         assert!(n.angle(&n_true) < 2f64.to_radians());
     }
+}
+
+/// `rigcal pose led-ring` on colour renders of seed 003's scene through the equiangular camera's file: the ring
+/// and the tail LED give the whole pose; without the tail LED the pose is flagged; a two-circles target file is
+/// refused for the led-ring estimator.
+#[test]
+fn pose_led_ring_on_colour_images() {
+    let dir = tempfile::tempdir().unwrap();
+    let camera = equiangular_seed003();
+    let calib = dir.path().join("equiangular.yaml");
+    CalibrationFile::new(vec![CameraEntry::new("cam0", &camera, None, None)], Provenance::now(None, 0, 0, 0.0))
+        .save(&calib)
+        .unwrap();
+    let images = dir.path().join("images");
+    std::fs::create_dir(&images).unwrap();
+    let mut rng = rigcal::rng::Rng::new(5);
+    let pose = random_ring_view(&mut rng, 3.0, 0.6, 1.0);
+    rigcal::imageio::save_rgb_png(
+        &images.join("a_tail.png"),
+        &render_seed003(&camera, &pose, &SEED003_TARGET, true, 1),
+    )
+    .unwrap();
+    rigcal::imageio::save_rgb_png(
+        &images.join("b_no_tail.png"),
+        &render_seed003(&camera, &pose, &SEED003_TARGET, false, 2),
+    )
+    .unwrap();
+    let report = dir.path().join("poses.json");
+    let run = |target: &str| {
+        rigcal(&[
+            "pose",
+            "led-ring",
+            "--calib",
+            calib.to_str().unwrap(),
+            "--target",
+            target,
+            images.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ])
+    };
+    let o = run(fixture("targets/led-ring.yaml").to_str().unwrap());
+    assert!(o.status.success(), "{}", text(&o));
+    let r: PoseReport = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert!(r.images[0].found && r.images[0].warnings.is_empty(), "{:?}", r.images[0].warnings);
+    let got = r.images[0].cam_from_target.unwrap().to_isometry();
+    assert!((got.translation.vector - pose.translation.vector).norm() < 0.03);
+    let x_err = (got.rotation * nalgebra::Vector3::x()).angle(&(pose.rotation * nalgebra::Vector3::x()));
+    assert!(x_err < 3f64.to_radians(), "yaw error {x_err}");
+    assert!(r.images[1].found && r.images[1].warnings.iter().any(|w| w.contains("no tail LED")));
+    let o = run(fixture("targets/two-circles.yaml").to_str().unwrap());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("two-circles.yaml") && text(&o).contains("led-ring estimator"), "{}", text(&o));
+    assert_no_panic(&o);
 }

@@ -70,11 +70,23 @@ pub fn load_camera(calib: &Path, name: Option<&str>) -> Result<(Camera, String)>
     Ok((file.camera(&name)?, name))
 }
 
-/// Runs the job's target's estimator on every image. Errors: the calibration or target file, an image that
-/// cannot be read, an image whose size is not the camera's (naming both files). A target not seen is no error.
-pub fn run(job: &PoseJob) -> Result<PoseReport> {
+/// Runs the job's target's estimator on every image; `kind` is the estimator asked for (`two-circles`,
+/// `led-ring`), which the target file's `type` must be. Errors: the calibration or target file (or a target of
+/// another type), an image that cannot be read, an image whose size is not the camera's (naming both files). A
+/// target not seen is no error.
+pub fn run(job: &PoseJob, kind: &str) -> Result<PoseReport> {
     let (camera, name) = load_camera(&job.calib, job.camera.as_deref())?;
     let target = load_target(&job.target)?;
+    let file_kind = match target {
+        Target::TwoCircles(_) => "two-circles",
+        Target::LedRing(_) => "led-ring",
+    };
+    if file_kind != kind {
+        return Err(PoseError::Target {
+            path: job.target.clone(),
+            message: format!("a {file_kind} target, but the {kind} estimator was asked for"),
+        });
+    }
     let files = collect_image_files(&job.images)?;
     let mut images = Vec::with_capacity(files.len());
     for file in files {
