@@ -5,9 +5,10 @@
 //!    green and blue planes into the paper's cyan score `1.5 b + 0.5 g - 2 r` and red score `2 r - g - b`
 //!    (clamped at 0), the images [`estimate`] takes; a grey image serves as both (the tail LED is then the
 //!    brightest blob other than the ring, and is lost where it overlaps the ring's trace).
-//! 1. Blobs of the ring image ([`crate::edges::find_blobs`]); the ring is the elliptic blob (its boundary pixels fitted in
-//!    normalised coordinates, RMS residual below [`LedRingOptions::max_rough_residual`] of the semi-minor axis)
-//!    with the largest axis: the LEDs are the scene's main light sources (the paper's assumption 1).
+//! 1. Blobs of the ring image ([`crate::edges::find_blobs`]); the ring is the elliptic blob (its boundary pixels
+//!    fitted in normalised coordinates, RMS residual below [`LedRingOptions::max_rough_residual`] of the
+//!    semi-minor axis) with the longest boundary (not the largest axis: an arc of a broken trace fits a larger
+//!    ellipse): the LEDs are the scene's main light sources (the paper's assumption 1).
 //! 2. The trace's centre line: at [`LedRingOptions::samples`] points of the ellipse, projected to pixels through
 //!    the camera, the ridge's sub-pixel centre across the trace ([`crate::edges::ridge_offset`], along the
 //!    normal of the projected ellipse); those points unprojected and fitted again, twice. Fitting the centre
@@ -19,7 +20,9 @@
 //!    brightest blob other than the ring; its intensity-weighted centroid. For each of the two poses, the yaw
 //!    about the normal that puts the tail LED's projection nearest that centroid (a scan in 1-degree steps, then
 //!    a golden-section refinement); the pose and yaw with the smaller pixel distance win. This reprojection search
-//!    replaces the paper's eqs. 10-12 (inconsistent as printed) and also decides the two-fold ambiguity. With no
+//!    replaces the paper's eqs. 10-12 (inconsistent as printed) and also decides the two-fold ambiguity; when
+//!    both planes fit the tail LED, their residuals less than [`AMBIGUOUS_TAIL_PX`] apart (the tail's predicted
+//!    paths over the yaw cross where it is seen), the nearer is given with a warning. With no
 //!    tail LED, or one farther than [`LedRingOptions::max_tail_px`] from every prediction, the pose is returned
 //!    without yaw (`yaw_known: false`, its `x` the camera's `x` projected on the plane, the first of the two
 //!    planes) and flagged; temporal continuity (the previous frame's plane) is the caller's to add.
@@ -50,7 +53,7 @@ pub struct LedRingOptions {
     pub samples: usize,
     /// Half length of the profiles across the trace, pixels.
     pub ridge_half: f64,
-    /// Largest distance between the tail LED and its best prediction, pixels.
+    /// Largest distance between the tail LED and its best prediction, pixels, beyond the tail LED's own radius.
     pub max_tail_px: f64,
     /// Least height of the tail LED's peak over its surround in its own image (the red score), grey levels.
     pub min_tail_contrast: f64,
@@ -84,13 +87,17 @@ pub struct LedRingEstimate {
     pub ring: Option<[CirclePose; 2]>,
     /// The ring's ellipse (centre line) in normalised coordinates, when found.
     pub ellipse: Option<Ellipse>,
-    /// The tail LED's pixel distance to its prediction at the chosen pose, when used.
+    /// The tail LED's pixel distance to its prediction at the chosen pose, when used (the fit's tolerance is
+    /// [`LedRingOptions::max_tail_px`] plus the LED's radius in the image).
     pub tail_px: Option<f64>,
     /// What went wrong or looks doubtful.
     pub warnings: Vec<String>,
     /// Time of the estimate, milliseconds (without decoding the image).
     pub ms: f64,
 }
+
+/// Two planes whose tail-LED residuals differ by less than this (pixels) are not told apart.
+pub const AMBIGUOUS_TAIL_PX: f64 = 1.0;
 
 /// The pose of the ring's frame for a plane pose and a yaw: `z` the normal, `x` the reference direction turned by
 /// `yaw` about it.
@@ -183,17 +190,19 @@ fn blob_centroid(img: &GreyImage, blob: &Blob) -> Option<(Vector2<f64>, f64)> {
     (sw > 0.0 && sw.is_finite()).then(|| (Vector2::new(su / sw, sv / sw), sw))
 }
 
-/// The brightest spot of an image: the intensity-weighted centroid, within 4 px of the brightest pixel, of the
-/// excess over a quarter of the way from the local base (the lowest value on the border of a 13-pixel box about
-/// it) to the peak, and that excess's sum; `None` when the peak stands less than `min_contrast` above the base.
-pub fn brightest_spot(img: &GreyImage, min_contrast: f64) -> Option<(Vector2<f64>, f64)> {
+/// The brightest spot of an image: the intensity-weighted centroid of the excess over a quarter of the way from
+/// the local base (the lowest value on the border of a 25-pixel box about the brightest pixel) to the peak, over
+/// the 8-connected region above that level around the brightest pixel (at most [`MAX_SPOT_PIXELS`]), and that
+/// excess's sum and the region's radius (`sqrt(pixels / pi)`); `None` when the peak stands less than
+/// `min_contrast` above the base.
+pub fn brightest_spot(img: &GreyImage, min_contrast: f64) -> Option<(Vector2<f64>, f64, f64)> {
     let (w, h) = (img.width, img.height);
     let (k, &peak) = img.data.iter().enumerate().filter(|(_, v)| v.is_finite()).max_by(|a, b| a.1.total_cmp(b.1))?;
     let (pu, pv) = ((k % w) as i64, (k / w) as i64);
     let at = |u: i64, v: i64| img.at(u.clamp(0, w as i64 - 1) as usize, v.clamp(0, h as i64 - 1) as usize) as f64;
     let mut base = f64::INFINITY;
-    for d in -6..=6 {
-        base = base.min(at(pu + d, pv - 6)).min(at(pu + d, pv + 6)).min(at(pu - 6, pv + d)).min(at(pu + 6, pv + d));
+    for d in -12..=12 {
+        base = base.min(at(pu + d, pv - 12)).min(at(pu + d, pv + 12)).min(at(pu - 12, pv + d)).min(at(pu + 12, pv + d));
     }
     let peak = peak as f64;
     if !(peak - base >= min_contrast) {
@@ -201,16 +210,30 @@ pub fn brightest_spot(img: &GreyImage, min_contrast: f64) -> Option<(Vector2<f64
     }
     let level = base + 0.25 * (peak - base);
     let (mut sw, mut su, mut sv) = (0.0, 0.0, 0.0);
-    for v in (pv - 4).max(0)..=(pv + 4).min(h as i64 - 1) {
-        for u in (pu - 4).max(0)..=(pu + 4).min(w as i64 - 1) {
-            let e = (at(u, v) - level).max(0.0);
-            sw += e;
-            su += e * u as f64;
-            sv += e * v as f64;
+    let mut seen = std::collections::HashSet::new();
+    let mut stack = vec![(pu, pv)];
+    seen.insert((pu, pv));
+    while let Some((u, v)) = stack.pop() {
+        let e = img.at(u as usize, v as usize) as f64 - level;
+        sw += e;
+        su += e * u as f64;
+        sv += e * v as f64;
+        for (du, dv) in [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
+            let (nu, nv) = (u + du, v + dv);
+            if nu < 0 || nv < 0 || nu >= w as i64 || nv >= h as i64 || seen.len() >= MAX_SPOT_PIXELS {
+                continue;
+            }
+            if img.at(nu as usize, nv as usize) as f64 > level && seen.insert((nu, nv)) {
+                stack.push((nu, nv));
+            }
         }
     }
-    (sw > 0.0).then(|| (Vector2::new(su / sw, sv / sw), sw))
+    let radius = (seen.len() as f64 / std::f64::consts::PI).sqrt();
+    (sw > 0.0).then(|| (Vector2::new(su / sw, sv / sw), sw, radius))
 }
+
+/// Most pixels of a spot measured by [`brightest_spot`].
+pub const MAX_SPOT_PIXELS: usize = 4096;
 
 /// The ring's centre line: ridge centres across the trace at points of `ellipse` (normalised coordinates),
 /// unprojected, fitted again.
@@ -292,7 +315,7 @@ pub fn estimate(
         if e.rms_residual > opts.max_rough_residual * e.semi_minor {
             continue;
         }
-        if ring.as_ref().is_none_or(|(_, r)| e.semi_major > r.semi_major) {
+        if ring.as_ref().is_none_or(|(r, _)| blob.boundary.len() > blobs[*r].boundary.len()) {
             cut = blob.touches_border;
             ring = Some((i, e));
         }
@@ -332,33 +355,51 @@ pub fn estimate(
     };
     // The tail LED: the brightest other blob away from the ring.
     let tail = Vector3::from(target.tail_led);
+    // The tail LED's centroid and radius (pixels): a spot partly covered by the ring's trace (where the colours mix)
+    // moves its centroid by up to about its radius, which widens the tolerance of its fit.
     let tail_blob: Option<(Vector2<f64>, f64)> = match tail_image {
         // Its own image: the brightest spot (a global threshold misses an LED of a few pixels in a noisy image).
-        Some(t) => brightest_spot(t, opts.min_tail_contrast),
+        Some(t) => brightest_spot(t, opts.min_tail_contrast).map(|(c, _, r)| (c, r)),
         // The ring's image: the brightest blob other than the ring.
         None => blobs
             .iter()
             .enumerate()
             .filter(|(i, _)| *i != ring_index)
             .filter_map(|(_, b)| blob_centroid(image, b))
-            .max_by(|a, b| a.1.total_cmp(&b.1)),
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(c, weight)| (c, (weight / 255.0 / std::f64::consts::PI).sqrt())),
     };
+    let tolerance = opts.max_tail_px + tail_blob.map_or(0.0, |t| t.1);
     let mut choice: Option<(usize, f64, f64)> = None;
+    let mut residuals = [f64::INFINITY; 2];
     if let Some((observed, _)) = tail_blob {
         for (b, pose) in poses.iter().enumerate() {
             if let Some((yaw, d)) = best_yaw(camera, pose, &tail, &observed) {
+                residuals[b] = d;
                 if choice.is_none_or(|(_, _, bd)| d < bd) {
                     choice = Some((b, yaw, d));
                 }
             }
         }
     }
+    // Both planes can put the tail LED where it is seen (its predicted paths over the yaw cross there): then the
+    // two residuals differ by less than [`AMBIGUOUS_TAIL_PX`].
+    let (lo, hi) = (residuals[0].min(residuals[1]), residuals[0].max(residuals[1]));
+    if hi <= tolerance
+        && hi - lo < AMBIGUOUS_TAIL_PX
+        && crate::circle::angle_between(&poses[0].normal, &poses[1].normal) > 2f64.to_radians()
+    {
+        warnings.push(
+            "both of the ring's planes fit the tail LED: the plane and the yaw are ambiguous (the one nearer is given)"
+                .to_string(),
+        );
+    }
     let (branch, yaw, tail_px, yaw_known) = match (tail_blob, choice) {
         (None, _) => {
             warnings.push("no tail LED: pose without yaw, and the ring's two planes are not told apart".to_string());
             (0, 0.0, None, false)
         }
-        (Some(_), Some((b, yaw, d))) if d <= opts.max_tail_px => (b, yaw, Some(d), true),
+        (Some(_), Some((b, yaw, d))) if d <= tolerance => (b, yaw, Some(d), true),
         (Some(_), c) => {
             warnings.push(format!(
                 "the tail LED fits no pose (nearest prediction {:.1} px away): pose without yaw, the ring's two planes not told apart",
