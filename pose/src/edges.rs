@@ -1,7 +1,7 @@
 //! Blobs and their sub-pixel edge points.
 //!
-//! 1. Global thresholds ([`thresholds`]: Otsu's on a 256-bin histogram, then Otsu's again on the blobs' side of
-//!    it) separate the blobs from their surround; [`Polarity`] says whether the blobs are the bright or the dark
+//! 1. Global thresholds ([`thresholds`]: Otsu's on a 1024-bin histogram, then Otsu's again on the blobs' side
+//!    of it) separate the blobs from their surround; [`Polarity`] says whether the blobs are the bright or the dark
 //!    side.
 //! 2. The outer contours of the thresholded image (kornia-imgproc's Suzuki-Abe border following,
 //!    `find_contours` with `RetrievalMode::External`) give each blob's boundary pixels. A blob whose boundary
@@ -68,71 +68,101 @@ pub struct Blob {
 /// Half length of the sampled intensity profile, pixels.
 pub const PROFILE_HALF: f64 = 3.0;
 
-/// Otsu's threshold of the finite values of `values` within `[lo, hi]` (a 256-bin histogram between the
-/// extremes found there) and the means of its two classes, or `None` for fewer than two distinct values.
-pub fn otsu_threshold_in(values: &[f32], lo_bound: f32, hi_bound: f32) -> Option<(f64, f64, f64)> {
-    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-    let inside = |v: f32| v.is_finite() && v >= lo_bound && v <= hi_bound;
-    for &v in values {
-        if inside(v) {
-            lo = lo.min(v);
-            hi = hi.max(v);
-        }
-    }
-    if !(hi > lo) {
-        return None;
-    }
-    let bins = 256usize;
-    let scale = (bins as f32 - 1.0) / (hi - lo);
-    let mut hist = vec![0u64; bins];
-    for &v in values {
-        if inside(v) {
-            hist[((v - lo) * scale) as usize] += 1;
-        }
-    }
-    let centre = |b: usize| lo as f64 + (b as f64 + 0.5) / scale as f64;
-    let total: u64 = hist.iter().sum();
-    let sum_all: f64 = hist.iter().enumerate().map(|(b, &c)| c as f64 * centre(b)).sum();
-    let (mut w0, mut sum0) = (0u64, 0.0f64);
-    let mut best: Option<(f64, usize, f64, f64)> = None;
-    for (b, &count) in hist.iter().enumerate().take(bins - 1) {
-        w0 += count;
-        sum0 += count as f64 * centre(b);
-        let w1 = total - w0;
-        if w0 == 0 || w1 == 0 {
-            continue;
-        }
-        let (m0, m1) = (sum0 / w0 as f64, (sum_all - sum0) / w1 as f64);
-        let between = w0 as f64 * w1 as f64 * (m0 - m1) * (m0 - m1);
-        if best.is_none_or(|(bv, ..)| between > bv) {
-            best = Some((between, b, m0, m1));
-        }
-    }
-    let (_, b, m0, m1) = best?;
-    Some((lo as f64 + (b as f64 + 1.0) / scale as f64, m0, m1))
+/// Bins of the histogram the thresholds are chosen on.
+pub const HISTOGRAM_BINS: usize = 1024;
+
+/// A histogram of an image's finite values, [`HISTOGRAM_BINS`] bins between its extremes, over every second pixel
+/// of every second row of images of more than 256x256 pixels (a quarter of the pixels: the thresholds barely
+/// move, and the two passes over a megapixel cost a quarter).
+struct Histogram {
+    lo: f64,
+    width: f64,
+    counts: Vec<u64>,
 }
 
-/// Otsu's threshold of an image and the means of its two classes, or `None` for a flat or non-finite image.
+impl Histogram {
+    /// `None` for an image without two distinct finite values.
+    fn of(img: &GreyImage) -> Option<Histogram> {
+        let step = if img.width * img.height > 256 * 256 { 2 } else { 1 };
+        let sample =
+            || img.data.chunks(img.width.max(1)).step_by(step).flat_map(move |row| row.iter().step_by(step).copied());
+        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+        for v in sample() {
+            // NaN and infinities fail both comparisons' purpose: skip them explicitly.
+            if v.is_finite() {
+                if v < lo {
+                    lo = v;
+                }
+                if v > hi {
+                    hi = v;
+                }
+            }
+        }
+        if !(hi > lo) {
+            return None;
+        }
+        let scale = (HISTOGRAM_BINS as f32 - 1.0) / (hi - lo);
+        let mut counts = vec![0u64; HISTOGRAM_BINS];
+        for v in sample() {
+            if v.is_finite() {
+                counts[(((v - lo) * scale) as usize).min(HISTOGRAM_BINS - 1)] += 1;
+            }
+        }
+        Some(Histogram { lo: lo as f64, width: 1.0 / scale as f64, counts })
+    }
+
+    fn centre(&self, b: usize) -> f64 {
+        self.lo + (b as f64 + 0.5) * self.width
+    }
+
+    /// Otsu's split of the bins `range`: the threshold (the upper edge of the last bin of the lower class), the
+    /// index of that bin and the two classes' means.
+    fn otsu(&self, range: std::ops::Range<usize>) -> Option<(f64, usize, f64, f64)> {
+        let counts = &self.counts[range.clone()];
+        let total: u64 = counts.iter().sum();
+        let sum_all: f64 = counts.iter().enumerate().map(|(k, &c)| c as f64 * self.centre(range.start + k)).sum();
+        let (mut w0, mut sum0) = (0u64, 0.0f64);
+        let mut best: Option<(f64, usize, f64, f64)> = None;
+        for (k, &count) in counts.iter().enumerate().take(counts.len().saturating_sub(1)) {
+            w0 += count;
+            sum0 += count as f64 * self.centre(range.start + k);
+            let w1 = total - w0;
+            if w0 == 0 || w1 == 0 {
+                continue;
+            }
+            let (m0, m1) = (sum0 / w0 as f64, (sum_all - sum0) / w1 as f64);
+            let between = w0 as f64 * w1 as f64 * (m0 - m1) * (m0 - m1);
+            if best.is_none_or(|(bv, ..)| between > bv) {
+                best = Some((between, range.start + k, m0, m1));
+            }
+        }
+        let (_, b, m0, m1) = best?;
+        Some((self.lo + (b as f64 + 1.0) * self.width, b, m0, m1))
+    }
+}
+
+/// Otsu's threshold of an image (on a [`HISTOGRAM_BINS`]-bin histogram between its extremes, of a quarter of the
+/// pixels of a large image) and the means of its two classes, or `None` for a flat or non-finite image.
 pub fn otsu_threshold(img: &GreyImage) -> Option<(f64, f64, f64)> {
-    otsu_threshold_in(&img.data, f32::NEG_INFINITY, f32::INFINITY)
+    Histogram::of(img)?.otsu(0..HISTOGRAM_BINS).map(|(t, _, m0, m1)| (t, m0, m1))
 }
 
-/// The thresholds tried: Otsu's of the image, then Otsu's of the blobs' side of it (bright blobs: the class above
+/// The thresholds tried: Otsu's of the image, then Otsu's of the blobs' side of it (bright blobs: the bins above
 /// the first threshold), each kept when its two classes' means differ by at least `min_contrast`. A scene of
 /// three levels (a dark surround, a grey plane, bright discs) needs the second: the first separates the surround
-/// from the plane and the discs together.
+/// from the plane and the discs together. One histogram serves both.
 pub fn thresholds(img: &GreyImage, polarity: Polarity, min_contrast: f64) -> Vec<f64> {
     let mut out = Vec::new();
-    let Some((t1, m0, m1)) = otsu_threshold(img) else { return out };
+    let Some(hist) = Histogram::of(img) else { return out };
+    let Some((t1, b1, m0, m1)) = hist.otsu(0..HISTOGRAM_BINS) else { return out };
     if m1 - m0 >= min_contrast {
         out.push(t1);
     }
-    let t1f = t1 as f32;
     let second = match polarity {
-        Polarity::Bright => otsu_threshold_in(&img.data, t1f, f32::INFINITY),
-        Polarity::Dark => otsu_threshold_in(&img.data, f32::NEG_INFINITY, t1f),
+        Polarity::Bright => hist.otsu(b1 + 1..HISTOGRAM_BINS),
+        Polarity::Dark => hist.otsu(0..b1 + 1),
     };
-    if let Some((t2, n0, n1)) = second {
+    if let Some((t2, _, n0, n1)) = second {
         if n1 - n0 >= min_contrast {
             out.push(t2);
         }
