@@ -220,3 +220,90 @@ fn pose_led_ring_on_colour_images() {
     assert!(text(&o).contains("two-circles.yaml") && text(&o).contains("led-ring estimator"), "{}", text(&o));
     assert_no_panic(&o);
 }
+
+/// Issue 13, item 4, for the LED ring: `rigcal synth` renders 12 checkerboard views through seed 003's
+/// equiangular camera, `rigcal calibrate` fits an `equiangular` camera to them, and `rigcal pose led-ring` reads
+/// that file for colour renders of the ring at 4 m.
+#[test]
+fn pose_led_ring_on_the_file_rigcal_calibrate_wrote() {
+    let dir = tempfile::tempdir().unwrap();
+    let camera = equiangular_seed003();
+    let set = dir.path().join("boards");
+    let params = camera.params.iter().map(|p| format!("{p}")).collect::<Vec<_>>().join(",");
+    let s = set.to_str().unwrap();
+    let o = rigcal(&[
+        "synth",
+        "-o",
+        s,
+        "--size",
+        "640x480",
+        "--model",
+        "equiangular",
+        "--params",
+        &params,
+        "--views",
+        "12",
+        "--board",
+        "9x6",
+        "--square",
+        "0.04",
+        "--seed",
+        "4",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let calib = dir.path().join("calibrated.yaml");
+    let o = rigcal(&[
+        "calibrate",
+        s,
+        "--board",
+        "9x6",
+        "--square",
+        "0.04",
+        "--model",
+        "equiangular",
+        "-o",
+        calib.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let fitted = CalibrationFile::load(&calib).unwrap().camera("cam0").unwrap();
+    assert_ne!(fitted.params, camera.params, "the file holds the fit, not the truth");
+    let images = dir.path().join("images");
+    std::fs::create_dir(&images).unwrap();
+    let mut rng = rigcal::rng::Rng::new(8);
+    let poses: Vec<_> = (0..3).map(|_| random_ring_view(&mut rng, 4.0, 0.6, 1.0)).collect();
+    for (k, pose) in poses.iter().enumerate() {
+        let planes = render_seed003(&camera, pose, &SEED003_TARGET, true, 20 + k as u64);
+        rigcal::imageio::save_rgb_png(&images.join(format!("{k}.png")), &planes).unwrap();
+    }
+    let report = dir.path().join("poses.json");
+    let o = rigcal(&[
+        "pose",
+        "led-ring",
+        "--calib",
+        calib.to_str().unwrap(),
+        "--target",
+        fixture("targets/led-ring.yaml").to_str().unwrap(),
+        images.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let r: PoseReport = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    for (entry, pose) in r.images.iter().zip(&poses) {
+        assert!(entry.found, "{}: {:?}", entry.file, entry.warnings);
+        let got = entry.cam_from_target.unwrap().to_isometry();
+        let dt = (got.translation.vector - pose.translation.vector).norm();
+        let n_err = (got.rotation * nalgebra::Vector3::z()).angle(&(pose.rotation * nalgebra::Vector3::z()));
+        eprintln!(
+            "{}: position error {dt:.4} m, plane error {:.2} deg, {:?}",
+            entry.file,
+            n_err.to_degrees(),
+            entry.warnings
+        );
+        assert!(dt < 0.04, "{}: position error {dt}", entry.file);
+        if entry.warnings.is_empty() {
+            assert!(n_err < 2f64.to_radians(), "{}: plane error {n_err}", entry.file);
+        }
+    }
+}
