@@ -228,6 +228,11 @@ pub fn estimate(
     let rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, normal]));
     let cam_from_target =
         Isometry3::from_parts(Translation3::from(big_centre), UnitQuaternion::from_rotation_matrix(&rot));
+    if let Some(n) = saturated_pixels(image) {
+        warnings.push(format!(
+            "the image is saturated ({n} pixels at its maximum): the edges move outwards, the circles look nearer"
+        ));
+    }
     if best.disagreement > 0.5 * opts.max_normal_disagreement {
         warnings.push(format!("the circles' normals differ by {:.1} degrees", best.disagreement.to_degrees()));
     }
@@ -242,6 +247,17 @@ pub fn estimate(
         ms: start.elapsed().as_secs_f64() * 1e3,
     }
 }
+
+/// The number of pixels at the image's maximum when they are more than [`SATURATED_PIXELS`] (a clipped plateau:
+/// noise leaves a few at most), else `None`.
+pub fn saturated_pixels(image: &GreyImage) -> Option<usize> {
+    let max = image.data.iter().copied().filter(|v| v.is_finite()).fold(f32::NEG_INFINITY, f32::max);
+    let n = image.data.iter().filter(|&&v| v == max).count();
+    (n > SATURATED_PIXELS).then_some(n)
+}
+
+/// Pixels at the maximum beyond which an image counts as saturated.
+pub const SATURATED_PIXELS: usize = 50;
 
 /// The distance of the target's plane from the camera centre, metres, for a pose (`z` of the target along the
 /// plane's normal).

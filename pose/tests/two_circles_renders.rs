@@ -142,3 +142,48 @@ fn bad_scenes_are_not_found() {
         assert!(!est.found && !est.warnings.is_empty());
     }
 }
+
+/// Distractor discs of other sizes beside the target: still found, at the right pose. Over-exposure (the circles
+/// clipped at 255): found, flagged as saturated (the clipped edges move outwards: the circles look 10 cm nearer). A pinhole camera that sees the big circle cut by the
+/// image border: not found, with the border named.
+#[test]
+fn distractors_exposure_and_the_border() {
+    let camera = fisheye_180();
+    let t = &SEED000_TARGET;
+    let pose = camera_above(5.0, 0.12, 0.7, 0.3, [0.4, 0.1]);
+    let look = Look { subsamples: 8, blur: 0.8, noise: 2.0, seed: 3 };
+    let mut discs = Discs::two_circles(t, 200.0, 40.0, 10.0, 20.0);
+    discs.discs.extend([
+        (Vector2::new(-1.5, 0.8), 0.1, 200.0),
+        (Vector2::new(2.2, -1.0), 0.4, 200.0),
+        (Vector2::new(0.5, 2.0), 0.22, 200.0),
+    ]);
+    let img = render(&camera, &pose, &discs, 20.0, &look);
+    let est = estimate(&camera, &img, t, &TwoCirclesOptions::default());
+    assert!(est.found, "{:?}", est.warnings);
+    let got = est.cam_from_target.unwrap();
+    assert!((got.translation.vector - pose.translation.vector).norm() < 0.05, "{:?}", got.translation);
+    // Over-exposed: gain 3, clipped.
+    let mut img = render(&camera, &pose, &Discs::two_circles(t, 200.0, 40.0, 10.0, 20.0), 20.0, &look);
+    img.data.iter_mut().for_each(|v| *v = (*v * 3.0).min(255.0));
+    let est = estimate(&camera, &img, t, &TwoCirclesOptions::default());
+    assert!(est.found, "over-exposed: {:?}", est.warnings);
+    assert!(est.warnings.iter().any(|w| w.contains("saturated")), "{:?}", est.warnings);
+    let h = plane_distance(&est.cam_from_target.unwrap());
+    eprintln!("over-exposed: height {h:.3} m");
+    assert!((h - 5.0).abs() < 0.3, "over-exposed: height {h}");
+    // A pinhole 640x480 whose image border cuts the big circle.
+    let pinhole = rigcal::camera::Camera::new(
+        rigcal::camera::ModelKind::from_name("pinhole-radtan5").unwrap(),
+        vec![500.0, 500.0, 319.5, 239.5, 0.0, 0.0, 0.0, 0.0, 0.0],
+        640,
+        480,
+    )
+    .unwrap();
+    // The big circle's centre 1.92 m to the side at 3 m: on the left border (tan 32.6 degrees = 320 / 500).
+    let cut = camera_above(3.0, 0.0, 0.0, 0.0, [1.92, 0.0]);
+    let img = render(&pinhole, &cut, &Discs::two_circles(t, 200.0, 40.0, 10.0, 20.0), 20.0, &look);
+    let est = estimate(&pinhole, &img, t, &TwoCirclesOptions::default());
+    assert!(!est.found, "border-cut: found");
+    assert!(est.warnings.iter().any(|w| w.contains("border")), "{:?}", est.warnings);
+}
