@@ -25,13 +25,15 @@ enum TargetCommand {
 }
 
 /// What every estimator takes.
-///
-/// Writes `poses.json`: `{"images": [{"file", "found", "cam_from_target": {"R", "t"}, "ms", "warnings"}]}`, one
-/// entry per image (`cam_from_target` only when found; `ms` the estimate's time without decoding the image), and
-/// prints one line per image. A target not seen (none, several, edge-on, cut by the border) is `found: false`
-/// with a warning. Errors (exit status 2): an unreadable calibration, target or image file, an image whose size
-/// is not the camera's, a target file with a negative length.
 #[derive(Parser, Debug)]
+#[command(
+    after_help = "Writes poses.json: {\"images\": [{\"file\", \"found\", \"cam_from_target\": {\"R\", \"t\"}, \"ms\", \"warnings\"}]}, \
+one entry per image (cam_from_target only when found: rows of R, t in metres; ms the estimate's time without \
+decoding the image), and prints one line per image. A target not seen (none, several, edge-on, cut by the border) \
+is found: false with a warning; an LED ring without its tail LED is found without yaw, with a warning. Errors \
+(exit status 2): an unreadable calibration, target or image file, an image whose size is not the camera's, a \
+target file with a negative length or of another type. docs/pose.md has the details."
+)]
 struct Common {
     /// The calibration file (`rigcal calibrate`'s).
     #[arg(long)]
@@ -39,7 +41,7 @@ struct Common {
     /// The camera's name in it (needed when it has several).
     #[arg(long)]
     camera: Option<String>,
-    /// The target file (YAML, lengths in metres; `fixtures/targets/two-circles.yaml`).
+    /// The target file (YAML, lengths in metres; examples in `fixtures/targets/`).
     #[arg(long)]
     target: PathBuf,
     /// Image files or folders of them.
