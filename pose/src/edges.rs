@@ -348,6 +348,7 @@ mod tests {
         let dists: Vec<f64> = blob.edges.iter().map(|p| ((p.x - cx).powi(2) + (p.y - cy).powi(2)).sqrt() - r).collect();
         let mean = dists.iter().sum::<f64>() / dists.len() as f64;
         let worst = dists.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+        eprintln!("mean radial offset {mean}");
         assert!(mean.abs() < 0.06, "mean radial offset {mean}");
         assert!(worst < 0.15, "worst radial offset {worst}");
         // Dark polarity finds the surround, not the disc (it touches the border).
