@@ -187,3 +187,44 @@ fn distractors_exposure_and_the_border() {
     assert!(!est.found, "border-cut: found");
     assert!(est.warnings.iter().any(|w| w.contains("border")), "{:?}", est.warnings);
 }
+
+/// Any registered central model: seed 000's circles rendered through each model's first registry example (its
+/// parameters and image size), the camera above the target at the lowest whole height from 3 m at which both
+/// circles are in the image, 8 degrees of tilt; the estimate through the same model finds the height within 1 %
+/// and the plane within 1 degree.
+#[test]
+fn two_circles_through_every_model() {
+    let t = &SEED000_TARGET;
+    let look = Look { subsamples: 8, blur: 0.8, noise: 2.0, seed: 5 };
+    for kind in rigcal::camera::ModelKind::all().filter(|k| k.is_central()) {
+        let Some(e) = kind.info().examples.first() else { continue };
+        let camera = rigcal::camera::Camera::new(kind, e.params.to_vec(), e.width, e.height).unwrap();
+        let inside = |pose: &nalgebra::Isometry3<f64>| {
+            [(-0.35, 0.0), (0.0, 0.35), (0.0, -0.35), (0.8, 0.2), (0.8, -0.2), (1.0, 0.0)].iter().all(|&(x, y)| {
+                camera.project(&(pose * nalgebra::Point3::new(x, y, 0.0)).coords).is_some_and(|p| {
+                    p.x > 8.0 && p.y > 8.0 && p.x < e.width as f64 - 9.0 && p.y < e.height as f64 - 9.0
+                })
+            })
+        };
+        let Some((height, pose)) = (3..30)
+            .map(|h| (h as f64, camera_above(h as f64, 8f64.to_radians(), 0.4, 0.3, [0.4, 0.0])))
+            .find(|(_, p)| inside(p))
+        else {
+            panic!("{}: no height shows the target", kind.name());
+        };
+        let img = render(&camera, &pose, &Discs::two_circles(t, 200.0, 40.0, 10.0, 20.0), 20.0, &look);
+        let est = estimate(&camera, &img, t, &TwoCirclesOptions::default());
+        assert!(est.found, "{}: {:?}", kind.name(), est.warnings);
+        let got = est.cam_from_target.unwrap();
+        let dh = plane_distance(&got) - height;
+        let n_err = angle_between(&(got.rotation * Vector3::z()), &(pose.rotation * Vector3::z()));
+        eprintln!(
+            "{}: {height} m, height error {:.2} cm, plane error {:.2} deg",
+            kind.name(),
+            dh * 100.0,
+            n_err.to_degrees()
+        );
+        assert!(dh.abs() < 0.01 * height, "{}: height error {dh}", kind.name());
+        assert!(n_err < 1f64.to_radians(), "{}: plane error {n_err}", kind.name());
+    }
+}
