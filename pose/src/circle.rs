@@ -45,7 +45,8 @@ pub struct CirclePose {
     pub distance: f64,
 }
 
-/// The normalised image coordinates `(x / z, y / z)` of pixels, through the camera model: pixels whose ray does
+/// The normalised image coordinates `(x / z, y / z)` of pixels, through the camera model (a central one: the
+/// rays' origins are not used): pixels whose ray does
 /// not exist or lies more than [`MAX_RAY_ANGLE`] off the axis are left out. The second value counts them.
 pub fn normalised_points(camera: &Camera, pixels: &[Vector2<f64>]) -> (Vec<Vector2<f64>>, usize) {
     let min_z = MAX_RAY_ANGLE.cos();

@@ -25,6 +25,16 @@ pub enum PoseError {
         /// What is wrong.
         message: String,
     },
+    /// A camera model that is not central (the estimators intersect rays through one centre).
+    #[error(
+        "calibration file {path}: camera '{camera}' has a non-central model; the pose estimators need a central one"
+    )]
+    NonCentral {
+        /// The file.
+        path: PathBuf,
+        /// The camera's name.
+        camera: String,
+    },
     /// An image whose size is not the calibrated camera's.
     #[error("image {image} is {width}x{height} but camera '{camera}' of {calib} is calibrated for {calib_width}x{calib_height}")]
     ImageSize {

@@ -53,7 +53,8 @@ pub struct PoseJob {
     pub images: Vec<PathBuf>,
 }
 
-/// The camera of a calibration file: the one named, or the only one.
+/// The camera of a calibration file: the one named, or the only one; a non-central model is refused (the
+/// estimators intersect rays through one centre).
 pub fn load_camera(calib: &Path, name: Option<&str>) -> Result<(Camera, String)> {
     let file = CalibrationFile::load(calib)?;
     let name = match name {
@@ -67,7 +68,11 @@ pub fn load_camera(calib: &Path, name: Option<&str>) -> Result<(Camera, String)>
             });
         }
     };
-    Ok((file.camera(&name)?, name))
+    let camera = file.camera(&name)?;
+    if !camera.is_central() {
+        return Err(PoseError::NonCentral { path: calib.to_path_buf(), camera: name });
+    }
+    Ok((camera, name))
 }
 
 /// Runs the job's target's estimator on every image; `kind` is the estimator asked for (`two-circles`,
