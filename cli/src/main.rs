@@ -16,6 +16,7 @@ mod convert_cmd;
 mod detect_cmd;
 mod diff_cmd;
 mod handeye_cmd;
+mod pose_cmd;
 mod project_cmd;
 mod rectify_cmd;
 mod refit_cmd;
@@ -66,6 +67,8 @@ enum Command {
     RefitWater(refit_cmd::Args),
     /// The projection difference of two calibrations of one camera, after the rotation between their frames.
     Diff(diff_cmd::Args),
+    /// The pose of a target (seed 000's two circles, seed 003's LED ring) in each image through a calibrated camera.
+    Pose(pose_cmd::Args),
     /// List the camera models and their parameters.
     Models,
 }
@@ -87,6 +90,7 @@ fn main() -> ExitCode {
         Command::Validate(a) => validate_cmd::run(a),
         Command::RefitWater(a) => refit_cmd::run(a),
         Command::Diff(a) => diff_cmd::run(a),
+        Command::Pose(a) => pose_cmd::run_pose(a),
         Command::Models => {
             for m in rigcal::camera::MODELS {
                 out!("{:<20} {:<55} {}", m.name, m.params.join(" "), m.description);

@@ -1,0 +1,309 @@
+//! `rigcal pose two-circles`: renders of seed 000's scene through a calibration file's fisheye, the report, and
+//! the bad inputs (an image of another size, a target with a negative radius, an image without the target).
+
+mod common;
+
+use common::{assert_no_panic, fixture, rigcal, text};
+use rigcal::calibfile::{CalibrationFile, CameraEntry, Provenance};
+use rigcal_pose::run::PoseReport;
+use rigcal_pose::scene::{
+    camera_above, equiangular_seed003, fisheye_180, random_ring_view, render_seed000, render_seed003, SEED000_TARGET,
+    SEED003_TARGET,
+};
+
+#[test]
+fn pose_two_circles_writes_the_report_and_refuses_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let camera = fisheye_180();
+    let calib = dir.path().join("fisheye.yaml");
+    CalibrationFile::new(vec![CameraEntry::new("cam0", &camera, None, None)], Provenance::now(None, 0, 0, 0.0))
+        .save(&calib)
+        .unwrap();
+    let images = dir.path().join("images");
+    std::fs::create_dir(&images).unwrap();
+    let pose = camera_above(5.0, 0.15, 1.0, 0.4, [0.5, 0.2]);
+    let img = render_seed000(&camera, &pose, &SEED000_TARGET, 1);
+    rigcal::imageio::save_grey_png(&images.join("a_target.png"), &img).unwrap();
+    let away = camera_above(5.0, 0.0, 0.0, 0.0, [40.0, 0.0]);
+    rigcal::imageio::save_grey_png(&images.join("b_empty.png"), &render_seed000(&camera, &away, &SEED000_TARGET, 2))
+        .unwrap();
+    let report = dir.path().join("poses.json");
+    let target = fixture("targets/two-circles.yaml");
+    let args = |imgs: &str, target: &str| {
+        vec![
+            "pose".to_string(),
+            "two-circles".into(),
+            "--calib".into(),
+            calib.display().to_string(),
+            "--target".into(),
+            target.to_string(),
+            imgs.to_string(),
+            "--report".into(),
+            report.display().to_string(),
+        ]
+    };
+    let run = |a: Vec<String>| rigcal(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let o = run(args(images.to_str().unwrap(), target.to_str().unwrap()));
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("1 of 2 images"), "{}", text(&o));
+    let r: PoseReport = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r.images.len(), 2);
+    assert!(r.images[0].found && !r.images[1].found && !r.images[1].warnings.is_empty());
+    assert!(r.images[1].cam_from_target.is_none());
+    let got = r.images[0].cam_from_target.unwrap();
+    let t = pose.translation.vector;
+    let err = ((got.t[0] - t.x).powi(2) + (got.t[1] - t.y).powi(2) + (got.t[2] - t.z).powi(2)).sqrt();
+    assert!(err < 0.1, "translation error {err} m");
+    let raw: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert!(raw["images"][0]["cam_from_target"]["R"].is_array() && raw["images"][0]["ms"].is_number());
+
+    // An image of another size: an error naming the image and the calibration file.
+    let small = dir.path().join("small.png");
+    rigcal::imageio::save_grey_png(&small, &rigcal::imageio::GreyImage::new(640, 480, 30.0)).unwrap();
+    let o = run(args(small.to_str().unwrap(), target.to_str().unwrap()));
+    assert_eq!(o.status.code(), Some(2));
+    let t = text(&o);
+    assert!(t.contains("small.png") && t.contains("fisheye.yaml") && t.contains("1024x1024"), "{t}");
+    assert_no_panic(&o);
+
+    // A target with a negative radius: an error naming the target file.
+    let bad = dir.path().join("negative.yaml");
+    std::fs::write(&bad, "type: two-circles\nbig_radius: 0.3\nsmall_radius: -0.15\nspacing: 0.8\n").unwrap();
+    let o = run(args(images.to_str().unwrap(), bad.to_str().unwrap()));
+    assert_eq!(o.status.code(), Some(2));
+    let t = text(&o);
+    assert!(t.contains("negative.yaml") && t.contains("small_radius"), "{t}");
+    assert_no_panic(&o);
+}
+
+/// Issue 13, item 4: the estimator on the file that `rigcal calibrate` wrote for the rendering camera (not on the
+/// renderer's true parameters): `rigcal synth` renders 12 checkerboard views through seed 000's fisheye,
+/// `rigcal calibrate` fits a `kannala-brandt` camera to them, and `rigcal pose two-circles` reads that file for
+/// renders of the two circles at 5 m.
+#[test]
+fn pose_two_circles_on_the_file_rigcal_calibrate_wrote() {
+    let dir = tempfile::tempdir().unwrap();
+    let camera = fisheye_180();
+    let set = dir.path().join("boards");
+    let params = camera.params.iter().map(|p| format!("{p}")).collect::<Vec<_>>().join(",");
+    let s = set.to_str().unwrap();
+    let o = rigcal(&[
+        "synth",
+        "-o",
+        s,
+        "--size",
+        "1024x1024",
+        "--model",
+        "kannala-brandt",
+        "--params",
+        &params,
+        "--views",
+        "12",
+        "--board",
+        "9x6",
+        "--square",
+        "0.05",
+        "--blur",
+        "0",
+        "--subsamples",
+        "2",
+        "--seed",
+        "3",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let calib = dir.path().join("calibrated.yaml");
+    let o = rigcal(&[
+        "calibrate",
+        s,
+        "--board",
+        "9x6",
+        "--square",
+        "0.05",
+        "--model",
+        "kannala-brandt",
+        "-o",
+        calib.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let fitted = CalibrationFile::load(&calib).unwrap().camera("cam0").unwrap();
+    assert_ne!(fitted.params, camera.params, "the file holds the fit, not the truth");
+
+    let images = dir.path().join("images");
+    std::fs::create_dir(&images).unwrap();
+    let poses = [
+        camera_above(5.0, 0.10, 0.5, 0.3, [0.3, 0.4]),
+        camera_above(5.0, 0.20, 2.5, 1.9, [0.6, -0.5]),
+        camera_above(5.0, 0.25, 4.0, -1.0, [0.1, 0.8]),
+    ];
+    for (k, pose) in poses.iter().enumerate() {
+        let img = render_seed000(&camera, pose, &SEED000_TARGET, 10 + k as u64);
+        rigcal::imageio::save_grey_png(&images.join(format!("{k}.png")), &img).unwrap();
+    }
+    let report = dir.path().join("poses.json");
+    let o = rigcal(&[
+        "pose",
+        "two-circles",
+        "--calib",
+        calib.to_str().unwrap(),
+        "--target",
+        fixture("targets/two-circles.yaml").to_str().unwrap(),
+        images.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let r: PoseReport = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    for (entry, pose) in r.images.iter().zip(&poses) {
+        assert!(entry.found, "{}: {:?}", entry.file, entry.warnings);
+        let got = entry.cam_from_target.unwrap().to_isometry();
+        // The camera's height above the plane: the plane's distance from the camera centre.
+        let n = got.rotation * nalgebra::Vector3::z();
+        let height = n.dot(&got.translation.vector);
+        let n_true = pose.rotation * nalgebra::Vector3::z();
+        eprintln!("{}: height {height:.4} m, normal error {:.2} deg", entry.file, n.angle(&n_true).to_degrees());
+        assert!((height - 5.0).abs() < 0.03, "{}: height {height}", entry.file);
+        assert!(n.angle(&n_true) < 2f64.to_radians());
+    }
+}
+
+/// `rigcal pose led-ring` on colour renders of seed 003's scene through the equiangular camera's file: the ring
+/// and the tail LED give the whole pose; without the tail LED the pose is flagged; a two-circles target file is
+/// refused for the led-ring estimator.
+#[test]
+fn pose_led_ring_on_colour_images() {
+    let dir = tempfile::tempdir().unwrap();
+    let camera = equiangular_seed003();
+    let calib = dir.path().join("equiangular.yaml");
+    CalibrationFile::new(vec![CameraEntry::new("cam0", &camera, None, None)], Provenance::now(None, 0, 0, 0.0))
+        .save(&calib)
+        .unwrap();
+    let images = dir.path().join("images");
+    std::fs::create_dir(&images).unwrap();
+    let mut rng = rigcal::rng::Rng::new(5);
+    let pose = random_ring_view(&mut rng, 3.0, 0.6, 1.0);
+    rigcal::imageio::save_rgb_png(
+        &images.join("a_tail.png"),
+        &render_seed003(&camera, &pose, &SEED003_TARGET, true, 1),
+    )
+    .unwrap();
+    rigcal::imageio::save_rgb_png(
+        &images.join("b_no_tail.png"),
+        &render_seed003(&camera, &pose, &SEED003_TARGET, false, 2),
+    )
+    .unwrap();
+    let report = dir.path().join("poses.json");
+    let run = |target: &str| {
+        rigcal(&[
+            "pose",
+            "led-ring",
+            "--calib",
+            calib.to_str().unwrap(),
+            "--target",
+            target,
+            images.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ])
+    };
+    let o = run(fixture("targets/led-ring.yaml").to_str().unwrap());
+    assert!(o.status.success(), "{}", text(&o));
+    let r: PoseReport = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert!(r.images[0].found && r.images[0].warnings.is_empty(), "{:?}", r.images[0].warnings);
+    let got = r.images[0].cam_from_target.unwrap().to_isometry();
+    assert!((got.translation.vector - pose.translation.vector).norm() < 0.03);
+    let x_err = (got.rotation * nalgebra::Vector3::x()).angle(&(pose.rotation * nalgebra::Vector3::x()));
+    assert!(x_err < 3f64.to_radians(), "yaw error {x_err}");
+    assert!(r.images[1].found && r.images[1].warnings.iter().any(|w| w.contains("no tail LED")));
+    let o = run(fixture("targets/two-circles.yaml").to_str().unwrap());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("two-circles.yaml") && text(&o).contains("led-ring estimator"), "{}", text(&o));
+    assert_no_panic(&o);
+}
+
+/// Issue 13, item 4, for the LED ring: `rigcal synth` renders 12 checkerboard views through seed 003's
+/// equiangular camera, `rigcal calibrate` fits an `equiangular` camera to them, and `rigcal pose led-ring` reads
+/// that file for colour renders of the ring at 4 m.
+#[test]
+fn pose_led_ring_on_the_file_rigcal_calibrate_wrote() {
+    let dir = tempfile::tempdir().unwrap();
+    let camera = equiangular_seed003();
+    let set = dir.path().join("boards");
+    let params = camera.params.iter().map(|p| format!("{p}")).collect::<Vec<_>>().join(",");
+    let s = set.to_str().unwrap();
+    let o = rigcal(&[
+        "synth",
+        "-o",
+        s,
+        "--size",
+        "640x480",
+        "--model",
+        "equiangular",
+        "--params",
+        &params,
+        "--views",
+        "12",
+        "--board",
+        "9x6",
+        "--square",
+        "0.04",
+        "--seed",
+        "4",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let calib = dir.path().join("calibrated.yaml");
+    let o = rigcal(&[
+        "calibrate",
+        s,
+        "--board",
+        "9x6",
+        "--square",
+        "0.04",
+        "--model",
+        "equiangular",
+        "-o",
+        calib.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let fitted = CalibrationFile::load(&calib).unwrap().camera("cam0").unwrap();
+    assert_ne!(fitted.params, camera.params, "the file holds the fit, not the truth");
+    let images = dir.path().join("images");
+    std::fs::create_dir(&images).unwrap();
+    let mut rng = rigcal::rng::Rng::new(8);
+    let poses: Vec<_> = (0..3).map(|_| random_ring_view(&mut rng, 4.0, 0.6, 1.0)).collect();
+    for (k, pose) in poses.iter().enumerate() {
+        let planes = render_seed003(&camera, pose, &SEED003_TARGET, true, 20 + k as u64);
+        rigcal::imageio::save_rgb_png(&images.join(format!("{k}.png")), &planes).unwrap();
+    }
+    let report = dir.path().join("poses.json");
+    let o = rigcal(&[
+        "pose",
+        "led-ring",
+        "--calib",
+        calib.to_str().unwrap(),
+        "--target",
+        fixture("targets/led-ring.yaml").to_str().unwrap(),
+        images.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let r: PoseReport = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    for (entry, pose) in r.images.iter().zip(&poses) {
+        assert!(entry.found, "{}: {:?}", entry.file, entry.warnings);
+        let got = entry.cam_from_target.unwrap().to_isometry();
+        let dt = (got.translation.vector - pose.translation.vector).norm();
+        let n_err = (got.rotation * nalgebra::Vector3::z()).angle(&(pose.rotation * nalgebra::Vector3::z()));
+        eprintln!(
+            "{}: position error {dt:.4} m, plane error {:.2} deg, {:?}",
+            entry.file,
+            n_err.to_degrees(),
+            entry.warnings
+        );
+        assert!(dt < 0.04, "{}: position error {dt}", entry.file);
+        if entry.warnings.is_empty() {
+            assert!(n_err < 2f64.to_radians(), "{}: plane error {n_err}", entry.file);
+        }
+    }
+}
