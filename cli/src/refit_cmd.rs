@@ -62,6 +62,10 @@ pub struct Args {
     /// Also write the JSON report here.
     #[arg(long)]
     report: Option<PathBuf>,
+    /// Also write the HTML report here: the parameters' changes, then the in-water calibration's figures (as
+    /// `rigcal calibrate --html`), one self-contained page.
+    #[arg(long)]
+    html: Option<PathBuf>,
     /// Largest radius of the detector's sub-pixel refinement window, pixels (default 12, as calibrate).
     #[arg(long)]
     refine_radius: Option<f64>,
@@ -73,7 +77,9 @@ pub struct Args {
 /// `rigcal refit-water`.
 pub fn run(args: Args) -> Result<ExitCode> {
     crate::args::start_threads(args.threads)?;
-    check_output_folders(std::iter::once(args.out.as_path()).chain(args.report.as_deref()))?;
+    check_output_folders(
+        std::iter::once(args.out.as_path()).chain(args.report.as_deref()).chain(args.html.as_deref()),
+    )?;
     let housing = match args.housing {
         HousingArg::None => RefitHousing::None,
         HousingArg::Flat | HousingArg::Dome => bail!(
@@ -93,12 +99,21 @@ pub fn run(args: Args) -> Result<ExitCode> {
             MonoSource::Images { inputs, board, detect }
         }
     };
-    let plan =
-        RefitPlan { air: args.air.clone(), camera: args.camera.clone(), source, housing, free: args.free.clone() };
+    let plan = RefitPlan {
+        air: args.air.clone(),
+        camera: args.camera.clone(),
+        source,
+        housing,
+        free: args.free.clone(),
+        html: args.html.is_some(),
+    };
     let bar = crate::args::image_bar(crate::args::count_images(&args.inputs), false);
     let outcome = refit::run_with(&plan, &|_| bar.inc(1));
     bar.finish_and_clear();
     let outcome = outcome?;
+    if let Some(h) = &args.html {
+        outcome.write_html(h)?;
+    }
     outcome.write(&args.out, args.report.as_deref())?;
     let r = &outcome.report;
     let air = r.air_rms_px.map(|a| format!(" (the air calibration as it is: {a:.4} px)")).unwrap_or_default();
@@ -121,6 +136,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
     match &args.report {
         Some(p) => out!("wrote {} and {}", args.out.display(), p.display()),
         None => out!("wrote {}", args.out.display()),
+    }
+    if let Some(h) = &args.html {
+        out!("wrote {}", h.display());
     }
     Ok(ExitCode::SUCCESS)
 }

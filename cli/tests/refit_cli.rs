@@ -48,9 +48,13 @@ fn five_water_views_refit_the_air_calibration() {
     let mut args = vec!["refit-water", "--air", air_file.to_str().unwrap()];
     args.extend(water[..5].iter().map(String::as_str));
     args.extend(["--board", "8x6", "--square", "0.03", "-o", refit.to_str().unwrap()]);
-    args.extend(["--report", report.to_str().unwrap()]);
+    let html = dir.path().join("refit.html");
+    args.extend(["--report", report.to_str().unwrap(), "--html", html.to_str().unwrap()]);
     let o = rigcal(&args);
     assert!(o.status.success(), "{}", text(&o));
+    // The page: the calibration page's 7 figures under the refit's table, drawn in headless Chromium.
+    common::assert_page_draws(&html, 7, "refit-water page");
+    assert!(std::fs::read_to_string(&html).unwrap().contains("Refit from air"));
     let r = json(&report);
     let moved: Vec<&str> = r["params"]
         .as_array()

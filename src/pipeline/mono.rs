@@ -169,6 +169,8 @@ pub struct MonoOutcome {
     pub board: Option<Board>,
     /// The HTML report (`plot::calibration_page`), when the plan asked for it.
     pub html: Option<String>,
+    /// The views it was calibrated from (the report's view order; their measured corners).
+    pub views: Vec<CalibView>,
 }
 
 impl MonoOutcome {
@@ -251,7 +253,7 @@ pub fn run_with(plan: &MonoPlan, on_image: OnImage) -> Result<MonoOutcome> {
         let mut report = report(&cal, &views, &plan.name, &missing);
         report.culprits = culprits(&cal);
         let html = plan.html.then(|| crate::plot::calibration_page(&report, &views));
-        return Ok(MonoOutcome { calibration: cal, missing, file, report, board, html });
+        return Ok(MonoOutcome { calibration: cal, missing, file, report, board, html, views });
     }
     let mut models = vec![plan.model];
     for m in &plan.compare {
@@ -309,7 +311,7 @@ pub fn run_with(plan: &MonoPlan, on_image: OnImage) -> Result<MonoOutcome> {
     report.best_model = Some(best_model.name().to_string());
     report.culprits = culprits(&cal);
     let html = plan.html.then(|| crate::plot::calibration_page(&report, &views));
-    Ok(MonoOutcome { calibration: cal, missing, file, report, board, html })
+    Ok(MonoOutcome { calibration: cal, missing, file, report, board, html, views })
 }
 
 /// A model whose sigma exceeds the best one's by this factor is said to fit poorly.

@@ -42,6 +42,8 @@ pub struct RefitPlan {
     pub housing: RefitHousing,
     /// The parameters to re-estimate (default [`DEFAULT_FREE`] where the model has them).
     pub free: Option<Vec<String>>,
+    /// Build the HTML report ([`RefitOutcome::html`]).
+    pub html: bool,
 }
 
 /// One parameter in the report.
@@ -99,12 +101,21 @@ pub struct RefitOutcome {
     pub report: RefitReport,
     /// The in-water calibration file.
     pub file: CalibrationFile,
+    /// The HTML report, when the plan asked for it: the parameters' changes, then the in-water calibration's
+    /// page (`plot::calibration_page`).
+    pub html: Option<String>,
 }
 
 impl RefitOutcome {
     /// Writes the report (when given) and then the file, each atomically.
     pub fn write(&self, out: &std::path::Path, report: Option<&std::path::Path>) -> Result<()> {
         super::write_outputs(&self.file, out, report.map(|p| (p, &self.report)))
+    }
+
+    /// Writes the HTML report atomically (an error when the plan did not ask for it).
+    pub fn write_html(&self, path: &std::path::Path) -> Result<()> {
+        let html = self.html.as_ref().ok_or_else(|| Error::InvalidArgument("no HTML report was built".into()))?;
+        crate::fsutil::write_atomic(path, html.as_bytes())
     }
 }
 
@@ -212,5 +223,34 @@ pub fn run_with(plan: &RefitPlan, on_image: OnImage) -> Result<RefitOutcome> {
         params,
         warnings,
     };
-    Ok(RefitOutcome { report, file: out.file })
+    let html = plan.html.then(|| {
+        let rows: Vec<(String, String)> = std::iter::once((
+            "RMS".to_string(),
+            format!(
+                "{:.4} px after the refit, {} with the air calibration as it is, over {} in-water views",
+                report.rms_px,
+                report.air_rms_px.map_or("-".to_string(), |a| format!("{a:.4} px")),
+                report.views_used
+            ),
+        ))
+        .chain(report.params.iter().map(|p| {
+            let what = if p.free {
+                format!(
+                    "{:.6} -> {:.6}{} ({:+.6}{})",
+                    p.air,
+                    p.water,
+                    p.water_std.map_or(String::new(), |s| format!(" +- {s:.6}")),
+                    p.change,
+                    p.change_sigmas.map_or(String::new(), |s| format!(", {s:+.1} sigma"))
+                )
+            } else {
+                format!("{:.6}, held at its air value", p.air)
+            };
+            (p.name.clone(), what)
+        }))
+        .collect();
+        let title = format!("rigcal refit-water: {} ({}) from {}", report.camera, report.model, report.air);
+        crate::plot::calibration_page_with(&out.report, &out.views, Some((&title, "Refit from air", &rows)))
+    });
+    Ok(RefitOutcome { report, file: out.file, html })
 }

@@ -144,12 +144,26 @@ fn uncertainty_grid(m: &UncertaintyMap, size: (u32, u32)) -> CellGrid {
 /// from (their measured corners, in the report's view order; views without a board come after them in the report
 /// and have none).
 pub fn calibration_page(report: &CalibReport, views: &[CalibView]) -> String {
+    calibration_page_with(report, views, None)
+}
+
+/// A section that heads a page: the page's title, the section's heading and its table rows.
+pub type PageHead<'a> = (&'a str, &'a str, &'a [(String, String)]);
+
+/// [`calibration_page`] headed by another section (`rigcal refit-water`: the refit's parameters, before the
+/// calibration's summary).
+pub fn calibration_page_with(report: &CalibReport, views: &[CalibView], head: Option<PageHead>) -> String {
     let cam = report.cameras.first();
-    let title = match cam {
-        Some(c) => format!("rigcal calibration: {} ({} {}x{})", c.name, c.model, c.width, c.height),
-        None => "rigcal calibration".to_string(),
+    let title = match (head, cam) {
+        (Some((t, _, _)), _) => t.to_string(),
+        (None, Some(c)) => format!("rigcal calibration: {} ({} {}x{})", c.name, c.model, c.width, c.height),
+        (None, None) => "rigcal calibration".to_string(),
     };
     let mut page = Page::new(&title);
+    if let Some((_, heading, rows)) = head {
+        page.heading(heading);
+        page.table(rows);
+    }
     let mut rows = vec![
         ("RMS".to_string(), format!("{} px over the used corners", num(report.rms_px, 4))),
         (
