@@ -35,6 +35,14 @@ fn reprojected(
     cal.camera.project(&mean).expect("point projects")
 }
 
+/// The mean of the predicted standard deviations over the semi-major axis of the projections' sample covariance.
+fn predicted_over_scatter(q: &[Vector2<f64>], predicted: impl Iterator<Item = f64>) -> f64 {
+    let n = q.len() as f64;
+    let mean = q.iter().sum::<Vector2<f64>>() / n;
+    let scatter = q.iter().map(|v| (v - mean) * (v - mean).transpose()).sum::<Matrix2<f64>>() / (n - 1.0);
+    predicted.sum::<f64>() / n / semi_major(&scatter)
+}
+
 #[test]
 fn predicted_projection_uncertainty_matches_the_scatter_of_noisy_calibrations() {
     let model = ModelKind::from_name("pinhole-radtan5").unwrap();
@@ -77,15 +85,9 @@ fn predicted_projection_uncertainty_matches_the_scatter_of_noisy_calibrations() 
         let mut ratios = Vec::new();
         for p in &pixels {
             let q: Vec<Vector2<f64>> = cals.iter().map(|c| reprojected(&truth, &poses, c, p, dist)).collect();
-            let mean = q.iter().sum::<Vector2<f64>>() / DRAWS as f64;
-            let scatter =
-                q.iter().map(|v| (v - mean) * (v - mean).transpose()).sum::<Matrix2<f64>>() / (DRAWS - 1) as f64;
-            let predicted: f64 = cals
-                .iter()
-                .map(|c| c.projection.as_ref().unwrap().projection_std(&c.camera, p, dist).unwrap())
-                .sum::<f64>()
-                / DRAWS as f64;
-            ratios.push(predicted / semi_major(&scatter));
+            let predicted =
+                cals.iter().map(|c| c.projection.as_ref().unwrap().projection_std(&c.camera, p, dist).unwrap());
+            ratios.push(predicted_over_scatter(&q, predicted));
         }
         ratios.sort_by(f64::total_cmp);
         let median = ratios[ratios.len() / 2];
@@ -203,15 +205,8 @@ fn on_renders_the_predicted_uncertainty_matches_the_scatter_of_noise_draws() {
     let mut ratios = Vec::new();
     for p in &pixels {
         let q: Vec<Vector2<f64>> = cals.iter().map(|c| reprojected(&truth, &poses, c, p, None)).collect();
-        let n = q.len() as f64;
-        let mean = q.iter().sum::<Vector2<f64>>() / n;
-        let scatter = q.iter().map(|v| (v - mean) * (v - mean).transpose()).sum::<Matrix2<f64>>() / (n - 1.0);
-        let predicted: f64 = cals
-            .iter()
-            .map(|c| c.projection.as_ref().unwrap().projection_std(&c.camera, p, None).unwrap())
-            .sum::<f64>()
-            / n;
-        ratios.push(predicted / semi_major(&scatter));
+        let predicted = cals.iter().map(|c| c.projection.as_ref().unwrap().projection_std(&c.camera, p, None).unwrap());
+        ratios.push(predicted_over_scatter(&q, predicted));
     }
     ratios.sort_by(f64::total_cmp);
     let median = ratios[ratios.len() / 2];
@@ -330,18 +325,11 @@ fn a_rig_cameras_predicted_uncertainty_matches_the_scatter_of_noisy_joint_calibr
                         cam.camera.project(&(mean / frames.len() as f64)).unwrap()
                     })
                     .collect();
-                let n = q.len() as f64;
-                let mean = q.iter().sum::<Vector2<f64>>() / n;
-                let scatter = q.iter().map(|v| (v - mean) * (v - mean).transpose()).sum::<Matrix2<f64>>() / (n - 1.0);
-                let predicted: f64 = cals
-                    .iter()
-                    .map(|c| {
-                        let cam = &c.cameras[ci];
-                        cam.projection.as_ref().unwrap().projection_std(&cam.camera, p, dist).unwrap()
-                    })
-                    .sum::<f64>()
-                    / n;
-                ratios.push(predicted / semi_major(&scatter));
+                let predicted = cals.iter().map(|c| {
+                    let cam = &c.cameras[ci];
+                    cam.projection.as_ref().unwrap().projection_std(&cam.camera, p, dist).unwrap()
+                });
+                ratios.push(predicted_over_scatter(&q, predicted));
             }
             ratios.sort_by(f64::total_cmp);
             let median = ratios[ratios.len() / 2];
