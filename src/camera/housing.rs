@@ -16,8 +16,8 @@
 //! point's distance from the axis through the centre along `n`, the radial offset reached is
 //! `f(u) = d tan(theta_i) + t tan(theta_g) + (z - d - t) tan(theta_w)`, `sin(theta_g) = u n_inside / n_glass`,
 //! `sin(theta_w) = u n_inside / n_water`; `f` increases with `u`, and `f(u) = r` is solved by Newton's method
-//! kept inside a bracket (bisection when a step leaves it) to `|f(u) - r| <= 1e-12 (1 + r)` metres
-//! ([`PROJECTION_TOLERANCE`]). The camera then projects the inside ray `u r_hat + sqrt(1 - u^2) n`.
+//! kept inside a bracket (bisection when a step leaves it) to `|f(u) - r| <= 1e-14 (1 + r)` metres
+//! ([`PROJECTION_TOLERANCE`]), or, when rounding stops it short of that, the best step found within 1e-9 (1 + r). The camera then projects the inside ray `u r_hat + sqrt(1 - u^2) n`.
 //!
 //! With equal indices (or no glass and `n_water = n_inside`) the housing changes nothing, which the tests check.
 
@@ -27,7 +27,7 @@ use super::{Camera, Ray};
 use crate::error::{Error, Result};
 
 /// Relative tolerance of the projection's 1-D solve: `|f(u) - r| <= PROJECTION_TOLERANCE (1 + r)`.
-pub const PROJECTION_TOLERANCE: f64 = 1e-12;
+pub const PROJECTION_TOLERANCE: f64 = 1e-14;
 
 /// The default refractive index of water (fresh water at 20 degrees, visible light).
 pub const N_WATER: f64 = 1.333;
@@ -144,6 +144,9 @@ impl FlatPort {
         let mut u = (r / point.norm() / kw).min(0.5);
         let (mut lo, mut hi) = (0.0, 1.0);
         let tol = PROJECTION_TOLERANCE * (1.0 + r);
+        let r_hat = radial / r;
+        let direction = |u: f64| r_hat * u + n * (1.0 - u * u).sqrt();
+        let mut best = (f64::INFINITY, u);
         for _ in 0..MAX_ITERATIONS {
             let (g, dg) = f(u);
             if !g.is_finite() {
@@ -151,9 +154,11 @@ impl FlatPort {
                 u = 0.5 * (lo + hi);
                 continue;
             }
-            if g.abs() <= tol {
-                let r_hat = radial / r;
-                return Some(r_hat * u + n * (1.0 - u * u).sqrt());
+            if g.abs() < best.0 {
+                best = (g.abs(), u);
+            }
+            if g.abs() <= tol || hi - lo <= f64::EPSILON {
+                break;
             }
             if g > 0.0 {
                 hi = u;
@@ -163,7 +168,7 @@ impl FlatPort {
             let next = u - g / dg;
             u = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
         }
-        None
+        (best.0 <= 1e-9 * (1.0 + r)).then(|| direction(best.1))
     }
 }
 
@@ -236,7 +241,8 @@ mod tests {
                 }
             }
         }
-        assert!(worst < 1e-7, "{worst} px");
+        eprintln!("unprojection then projection: worst {worst:.1e} px");
+        assert!(worst < 1e-9, "{worst} px");
     }
 
     #[test]
