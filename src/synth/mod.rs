@@ -37,7 +37,7 @@ pub use poses::{
     corners_in_view, generate_poses, generate_poses_with, project_corners, simple_rig, tilt_deg, PoseOptions,
 };
 pub use post::{add_noise, apply_gradient, encode_image, gaussian_blur, quantise_u16, quantise_u8, OutputFormat};
-pub use raster::{render_view, render_view_f64, Appearance, MAX_SUBSAMPLES};
+pub use raster::{render_housed_scaled, render_view, render_view_f64, Appearance, MAX_SUBSAMPLES};
 pub use truth::{
     load_truth, write_atomic, GroundTruth, TruthBoard, TruthCamera, TruthImage, TruthRender, TruthView, TRUTH_FILE,
 };
@@ -125,8 +125,23 @@ pub fn render_blurred(
     subsamples: u32,
     sigma: f64,
 ) -> GreyImage {
+    render_blurred_housed(camera, None, cam_from_board, board, appearance, subsamples, sigma)
+}
+
+/// [`render_blurred`] through a flat port (`None`: in air): each sub-sample's ray is traced through the port's
+/// two surfaces by Snell's law (issue 11); the true corners are [`crate::camera::housing::HousedCamera::project`]
+/// of the board's corners.
+pub fn render_blurred_housed(
+    camera: &Camera,
+    port: Option<crate::camera::housing::FlatPort>,
+    cam_from_board: &Isometry3<f64>,
+    board: &Board,
+    appearance: &Appearance,
+    subsamples: u32,
+    sigma: f64,
+) -> GreyImage {
     let k = BLUR_SUPERSAMPLE;
-    let fine = raster::render_view_scaled(camera, cam_from_board, board, appearance, subsamples, k);
+    let fine = raster::render_housed_scaled(camera, port, cam_from_board, board, appearance, subsamples, k);
     let (w, h) = (camera.width as usize, camera.height as usize);
     let fine = GreyImage { width: w * k, height: h * k, data: fine.into_iter().map(|v| v as f32).collect() };
     let fine = gaussian_blur(&fine, sigma * k as f64);

@@ -20,6 +20,7 @@ use nalgebra::{Isometry3, Matrix3, Vector2, Vector3};
 use rayon::prelude::*;
 
 use crate::board::Board;
+use crate::camera::housing::FlatPort;
 use crate::camera::Camera;
 use crate::imageio::GreyImage;
 
@@ -397,16 +398,25 @@ pub(crate) struct RayCaster<'a> {
     origin: Vector3<f64>,
     /// Whether every ray starts at that origin (then the rays' origins, zero, are not added).
     central: bool,
+    /// A flat port the rays refract through (their origins then lie on its outer surface).
+    port: Option<FlatPort>,
 }
 
 impl<'a> RayCaster<'a> {
     pub(crate) fn new(camera: &'a Camera, cam_from_board: &Isometry3<f64>) -> Self {
+        Self::housed(camera, None, cam_from_board)
+    }
+
+    /// The caster of a camera behind a flat port (`None`: in air): each ray is traced through the port's two
+    /// surfaces by Snell's law ([`FlatPort::ray_in_water`]) before it meets the plane.
+    pub(crate) fn housed(camera: &'a Camera, port: Option<FlatPort>, cam_from_board: &Isometry3<f64>) -> Self {
         let board_from_cam = cam_from_board.inverse();
         RayCaster {
             camera,
             rot: board_from_cam.rotation.to_rotation_matrix().into_inner(),
             origin: board_from_cam.translation.vector,
-            central: camera.is_central(),
+            central: camera.is_central() && port.is_none(),
+            port,
         }
     }
 
@@ -415,9 +425,13 @@ impl<'a> RayCaster<'a> {
     #[inline]
     pub(crate) fn hit(&self, u: f64, v: f64) -> [f64; 2] {
         const MISS: [f64; 2] = [f64::NAN, f64::NAN];
-        let Some(ray) = self.camera.unproject(&Vector2::new(u, v)) else {
+        let Some(mut ray) = self.camera.unproject(&Vector2::new(u, v)) else {
             return MISS;
         };
+        if let Some(port) = &self.port {
+            let Some(wet) = port.ray_in_water(&ray.direction) else { return MISS };
+            ray = wet;
+        }
         let dir = self.rot * ray.direction;
         // The ray's start in the board frame (the camera centre for a central model).
         let start = if self.central { self.origin } else { self.origin + self.rot * ray.origin };
@@ -485,6 +499,20 @@ pub fn render_view_scaled(
     subsamples: u32,
     scale: usize,
 ) -> Vec<f64> {
+    render_housed_scaled(camera, None, cam_from_board, board, appearance, subsamples, scale)
+}
+
+/// [`render_view_scaled`] through a flat port (`None`: in air): every sub-sample's ray is traced through the
+/// port's surfaces by Snell's law.
+pub fn render_housed_scaled(
+    camera: &Camera,
+    port: Option<FlatPort>,
+    cam_from_board: &Isometry3<f64>,
+    board: &Board,
+    appearance: &Appearance,
+    subsamples: u32,
+    scale: usize,
+) -> Vec<f64> {
     let k = scale.max(1);
     let n_pixel = subsamples.clamp(1, MAX_SUBSAMPLES) as usize;
     let n = n_pixel.div_ceil(k).max(1);
@@ -495,7 +523,7 @@ pub fn render_view_scaled(
         return out;
     }
     let layout = Layout::new(board, appearance);
-    let caster = RayCaster::new(camera, cam_from_board);
+    let caster = RayCaster::housed(camera, port, cam_from_board);
     // Board points of the pixel corners.
     let lw = w + 1;
     let mut lattice = vec![[f64::NAN; 2]; lw * (h + 1)];
