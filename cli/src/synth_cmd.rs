@@ -85,9 +85,38 @@ pub struct Args {
     /// Toe-in of the rig cameras towards the middle, degrees.
     #[arg(long, default_value_t = 3.0)]
     toe_in: f64,
+    /// Render through a housing: `flat` (a flat port, the --port-* and --n-* flags; every sub-sample's ray is
+    /// traced through its two surfaces by Snell's law, the true corners are the exact housed projection) or
+    /// `none` (in air).
+    #[arg(long, value_enum, default_value = "none")]
+    housing: SynthHousing,
+    /// Flat port: distance from the camera's centre to the port's inner surface, metres.
+    #[arg(long, default_value_t = 0.08)]
+    port_distance: f64,
+    /// Flat port: glass thickness, metres.
+    #[arg(long, default_value_t = 0.01)]
+    port_thickness: f64,
+    /// Flat port: its normal X,Y,Z in the camera frame (out of the housing).
+    #[arg(long, default_value = "0,0,1", allow_hyphen_values = true)]
+    port_normal: String,
+    /// Flat port: refractive index of the glass.
+    #[arg(long, default_value_t = 1.49)]
+    n_glass: f64,
+    /// Flat port: refractive index of the water.
+    #[arg(long, default_value_t = rigcal::camera::housing::N_WATER)]
+    n_water: f64,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+}
+
+/// The housing of the renders.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SynthHousing {
+    /// In air.
+    None,
+    /// Behind a flat port.
+    Flat,
 }
 
 /// Builds the checked plan from the flags.
@@ -118,6 +147,23 @@ fn plan(args: &Args) -> Result<SynthPlan> {
         Some(path) => ViewSpec::Explicit(read_transforms(path)?),
         None => ViewSpec::Generated { count: args.views, options },
     };
+    if args.housing == SynthHousing::Flat {
+        let n: Vec<f64> = args
+            .port_normal
+            .split(',')
+            .map(|v| v.trim().parse::<f64>().with_context(|| format!("--port-normal: '{v}' is not a number")))
+            .collect::<Result<_>>()?;
+        let [x, y, z] = n.as_slice() else { anyhow::bail!("--port-normal: expected X,Y,Z, got {} numbers", n.len()) };
+        let normal = nalgebra::Vector3::new(*x, *y, *z);
+        plan.port = Some(rigcal::camera::housing::FlatPort::new(
+            normal,
+            args.port_distance,
+            args.port_thickness,
+            1.0,
+            args.n_glass,
+            args.n_water,
+        )?);
+    }
     plan.blur = args.blur;
     plan.noise = args.noise;
     plan.gradient = args.gradient;

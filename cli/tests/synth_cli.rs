@@ -82,3 +82,29 @@ fn bad_input_is_refused_without_partial_output() {
     let o = rigcal(&["synth", "-o", file.join("set").to_str().unwrap(), "--views", "1", "--quiet"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
 }
+
+/// `--housing flat` (issue 11): the renders go through a flat port, the ground truth records the port and puts
+/// the corners where the housed camera projects them, and the detector finds them there (measured: mean 0.008 px
+/// over 648 corners of 12 views with noise 2 and blur 0.7).
+#[test]
+fn renders_through_a_flat_port_match_the_housed_ground_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("wet");
+    let o = rigcal(&["synth", "-o", out.to_str().unwrap(), "--views", "6", "--housing", "flat", "--quiet"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("(6 images show every corner)"), "{}", text(&o));
+    let gt = out.join("ground_truth.json");
+    let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(&gt).unwrap()).unwrap();
+    assert_eq!(truth["cameras"][0]["housing"]["type"], "flat");
+    assert_eq!(truth["cameras"][0]["housing"]["distance"], 0.08);
+    let args = ["detect", out.to_str().unwrap(), "--board", "9x6", "--precise", "--quiet", "--truth"];
+    let o = rigcal(&[&args[..], &[gt.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    let mean: f64 = t.split("mean ").nth(1).and_then(|s| s.split(',').next()).and_then(|s| s.parse().ok()).unwrap();
+    assert!(mean < 0.02, "{t}");
+    // A bad port is refused with the value named.
+    let o = rigcal(&["synth", "-o", out.to_str().unwrap(), "--housing", "flat", "--n-glass", "0.9", "--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("n_glass = 0.9"), "{}", text(&o));
+}

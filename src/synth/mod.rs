@@ -30,7 +30,7 @@ pub mod truth;
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Point3, Vector2};
 
 pub use planar::{render_planar, PlanarPattern};
 pub use poses::{
@@ -108,6 +108,9 @@ pub struct SynthPlan {
     pub format: OutputFormat,
     /// Seed of the poses, gradient directions and noise.
     pub seed: u64,
+    /// A flat port every camera looks through (the same in each camera's frame; `None`: in air). The renders
+    /// trace each sub-sample's ray through it, and the true corners are the housed projection.
+    pub port: Option<crate::camera::housing::FlatPort>,
 }
 
 /// Cells per pixel side of the fine grid on which the optical blur is applied before pixel integration.
@@ -203,6 +206,7 @@ impl SynthPlan {
             bit_depth: 8,
             format: OutputFormat::Png,
             seed: 1,
+            port: None,
         }
     }
 
@@ -321,9 +325,19 @@ impl SynthPlan {
     /// The views' `rig_from_board` poses: generated for camera 0, or as given.
     pub fn rig_from_board(&self) -> Result<Vec<Isometry3<f64>>> {
         match &self.views {
-            ViewSpec::Generated { count, options } => {
-                generate_poses_with(&self.cameras[0].camera, &self.board, *count, options, self.seed)
-            }
+            ViewSpec::Generated { count, options } => match &self.port {
+                None => generate_poses_with(&self.cameras[0].camera, &self.board, *count, options, self.seed),
+                Some(port) => {
+                    // Behind a flat port the water magnifies about `n_water / n_inside`: the poses are drawn for
+                    // that pinhole, so that the boards fill the housed camera's view as they would in air.
+                    let c = &self.cameras[0].camera;
+                    let k = c.model.pinhole(&c.params);
+                    let m = port.n_water / port.n_inside;
+                    let params = vec![k.fx * m, k.fy * m, k.cx, k.cy, 0.0, 0.0];
+                    let wet = Camera::new(ModelKind::PinholeK1k2, params, c.width, c.height)?;
+                    generate_poses_with(&wet, &self.board, *count, options, self.seed)
+                }
+            },
             ViewSpec::Explicit(poses) => Ok(poses.clone()),
         }
     }
@@ -333,10 +347,21 @@ impl SynthPlan {
     pub fn render_image(&self, rig_from_board: &Isometry3<f64>, view: usize, camera: usize) -> GreyImage {
         let rc = &self.cameras[camera];
         let cam_from_board = rc.cam_from_rig * rig_from_board;
+        let (b, a) = (&self.board, &self.appearance);
         let img = if self.blur > 0.0 {
-            render_blurred(&rc.camera, &cam_from_board, &self.board, &self.appearance, self.subsamples, self.blur)
+            render_blurred_housed(&rc.camera, self.port, &cam_from_board, b, a, self.subsamples, self.blur)
         } else {
-            render_view(&rc.camera, &cam_from_board, &self.board, &self.appearance, self.subsamples)
+            match self.port {
+                None => render_view(&rc.camera, &cam_from_board, b, a, self.subsamples),
+                port => GreyImage {
+                    width: rc.camera.width as usize,
+                    height: rc.camera.height as usize,
+                    data: raster::render_housed_scaled(&rc.camera, port, &cam_from_board, b, a, self.subsamples, 1)
+                        .into_iter()
+                        .map(|v| v as f32)
+                        .collect(),
+                },
+            }
         };
         self.light_and_noise(img, view, camera)
     }
@@ -410,7 +435,17 @@ pub fn render_set_with_progress(
                 .map_err(|reason| Error::Image { path: path.clone(), reason })?;
             write_atomic(&path, &bytes)?;
             let cam_from_board = rc.cam_from_rig * rig_from_board;
-            let corners = project_corners(&rc.camera, &plan.board, &cam_from_board);
+            let corners: Vec<Option<Vector2<f64>>> = match &plan.port {
+                None => project_corners(&rc.camera, &plan.board, &cam_from_board),
+                Some(port) => {
+                    let housed = crate::camera::housing::HousedCamera { camera: rc.camera.clone(), port: Some(*port) };
+                    plan.board
+                        .corners()
+                        .iter()
+                        .map(|o| housed.project(&(cam_from_board * Point3::from(*o)).coords))
+                        .collect()
+                }
+            };
             let all_visible = corners.iter().all(|c| c.is_some_and(|px| rc.camera.contains(&px)));
             visible += all_visible as usize;
             images.push(TruthImage {
@@ -458,7 +493,10 @@ pub fn render_set_with_progress(
             .cameras
             .iter()
             .zip(&names)
-            .map(|(rc, n)| TruthCamera::from_camera(n, &rc.camera, &rc.cam_from_rig))
+            .map(|(rc, n)| TruthCamera {
+                housing: plan.port.as_ref().map(crate::calibfile::HousingEntry::flat),
+                ..TruthCamera::from_camera(n, &rc.camera, &rc.cam_from_rig)
+            })
             .collect(),
         views,
     };

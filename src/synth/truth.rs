@@ -105,6 +105,10 @@ pub struct TruthCamera {
     pub param_order: Vec<String>,
     /// The camera's pose in the rig (identity for camera 0).
     pub cam_from_rig: RigidFile,
+    /// The flat port it rendered through (`rigcal synth --housing flat`), as a calibration file's
+    /// `cameras[].housing`; absent in air.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub housing: Option<crate::calibfile::HousingEntry>,
 }
 
 /// One view: a board pose and its image in every camera.
@@ -143,6 +147,7 @@ impl TruthCamera {
             params: ParamMap(names.iter().zip(&camera.params).map(|(n, v)| (n.to_string(), *v)).collect()),
             param_order: names.iter().map(|n| n.to_string()).collect(),
             cam_from_rig: RigidFile::from(cam_from_rig),
+            housing: None,
         }
     }
 
