@@ -36,11 +36,12 @@
 use std::path::Path;
 use std::time::{SystemTime, UNIX_EPOCH};
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
 use crate::board::Board;
-use crate::camera::housing::{FlatPort, HousedCamera};
+use crate::camera::housing::HousedCamera;
+pub use crate::camera::housing::HousingEntry;
 use crate::camera::ParamMap;
 use crate::camera::{Camera, ModelKind};
 use crate::error::{CalibFileError, Error, Result};
@@ -240,63 +241,6 @@ pub struct CameraEntry {
     /// for a camera in air, or one whose model absorbs the water (a central refit).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub housing: Option<HousingEntry>,
-}
-
-/// A camera's housing in the file (`crate::camera::housing`): `type: flat` with the port's `normal` (unit, out of
-/// the housing, camera frame), `distance` from the camera's centre to its inner surface and `thickness`
-/// (metres), and the refractive indices `n_inside` (default 1.0), `n_glass`, `n_water` (default 1.333).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
-pub enum HousingEntry {
-    /// A flat port.
-    Flat {
-        /// Unit normal, out of the housing, camera frame.
-        normal: [f64; 3],
-        /// Camera centre to the inner surface, metres.
-        distance: f64,
-        /// Glass thickness, metres.
-        thickness: f64,
-        /// Index inside the housing.
-        #[serde(default = "default_n_inside")]
-        n_inside: f64,
-        /// Index of the glass.
-        n_glass: f64,
-        /// Index of the water.
-        #[serde(default = "default_n_water")]
-        n_water: f64,
-    },
-}
-
-fn default_n_inside() -> f64 {
-    1.0
-}
-
-fn default_n_water() -> f64 {
-    crate::camera::housing::N_WATER
-}
-
-impl HousingEntry {
-    /// The entry of a flat port.
-    pub fn flat(port: &FlatPort) -> Self {
-        let n = port.normal;
-        HousingEntry::Flat {
-            normal: [n.x, n.y, n.z],
-            distance: port.distance,
-            thickness: port.thickness,
-            n_inside: port.n_inside,
-            n_glass: port.n_glass,
-            n_water: port.n_water,
-        }
-    }
-
-    /// The port (its checks: `FlatPort::new`).
-    pub fn port(&self) -> Result<FlatPort> {
-        match *self {
-            HousingEntry::Flat { normal, distance, thickness, n_inside, n_glass, n_water } => {
-                FlatPort::new(Vector3::from(normal), distance, thickness, n_inside, n_glass, n_water)
-            }
-        }
-    }
 }
 
 /// The board of the calibration.

@@ -22,6 +22,7 @@
 //! With equal indices (or no glass and `n_water = n_inside`) the housing changes nothing, which the tests check.
 
 use nalgebra::{Vector2, Vector3};
+use serde::{Deserialize, Serialize};
 
 use super::{Camera, Ray};
 use crate::error::{Error, Result};
@@ -196,6 +197,63 @@ impl HousedCamera {
         match &self.port {
             None => Some(ray),
             Some(port) => port.ray_in_water(&ray.direction),
+        }
+    }
+}
+
+/// A camera's housing in the file (`crate::camera::housing`): `type: flat` with the port's `normal` (unit, out of
+/// the housing, camera frame), `distance` from the camera's centre to its inner surface and `thickness`
+/// (metres), and the refractive indices `n_inside` (default 1.0), `n_glass`, `n_water` (default 1.333).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum HousingEntry {
+    /// A flat port.
+    Flat {
+        /// Unit normal, out of the housing, camera frame.
+        normal: [f64; 3],
+        /// Camera centre to the inner surface, metres.
+        distance: f64,
+        /// Glass thickness, metres.
+        thickness: f64,
+        /// Index inside the housing.
+        #[serde(default = "default_n_inside")]
+        n_inside: f64,
+        /// Index of the glass.
+        n_glass: f64,
+        /// Index of the water.
+        #[serde(default = "default_n_water")]
+        n_water: f64,
+    },
+}
+
+fn default_n_inside() -> f64 {
+    1.0
+}
+
+fn default_n_water() -> f64 {
+    N_WATER
+}
+
+impl HousingEntry {
+    /// The entry of a flat port.
+    pub fn flat(port: &FlatPort) -> Self {
+        let n = port.normal;
+        HousingEntry::Flat {
+            normal: [n.x, n.y, n.z],
+            distance: port.distance,
+            thickness: port.thickness,
+            n_inside: port.n_inside,
+            n_glass: port.n_glass,
+            n_water: port.n_water,
+        }
+    }
+
+    /// The port (its checks: `FlatPort::new`).
+    pub fn port(&self) -> Result<FlatPort> {
+        match *self {
+            HousingEntry::Flat { normal, distance, thickness, n_inside, n_glass, n_water } => {
+                FlatPort::new(Vector3::from(normal), distance, thickness, n_inside, n_glass, n_water)
+            }
         }
     }
 }

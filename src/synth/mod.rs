@@ -494,7 +494,7 @@ pub fn render_set_with_progress(
             .iter()
             .zip(&names)
             .map(|(rc, n)| TruthCamera {
-                housing: plan.port.as_ref().map(crate::calibfile::HousingEntry::flat),
+                housing: plan.port.as_ref().map(crate::camera::housing::HousingEntry::flat),
                 ..TruthCamera::from_camera(n, &rc.camera, &rc.cam_from_rig)
             })
             .collect(),

@@ -108,7 +108,7 @@ pub struct TruthCamera {
     /// The flat port it rendered through (`rigcal synth --housing flat`), as a calibration file's
     /// `cameras[].housing`; absent in air.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub housing: Option<crate::calibfile::HousingEntry>,
+    pub housing: Option<crate::camera::housing::HousingEntry>,
 }
 
 /// One view: a board pose and its image in every camera.
