@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use rigcal_pose::run::{run, write_report, PoseJob};
+use rigcal_pose::run::{run, run_cable as cable_lines, write_line_report, write_report, PoseJob};
 
 /// The target's pose in each image: `rigcal pose two-circles --calib camera.yaml --target two-circles.yaml
 /// images/ --report poses.json` (or `led-ring` with a `type: led-ring` target file).
@@ -22,6 +22,31 @@ enum TargetCommand {
     TwoCircles(Common),
     /// Seed 003's LED ring and tail LED (target file `type: led-ring`; colour images: cyan ring, red tail).
     LedRing(Common),
+    /// Seed 000's cable on the floor, the camera looking straight down from a known height (no target file).
+    Cable(CableArgs),
+}
+
+/// `rigcal pose cable`.
+#[derive(Parser, Debug)]
+#[command(
+    after_help = "Writes lines.json: {\"images\": [{\"file\", \"found\", \"line_in_cam\": {\"point\", \"direction\"}, \"angle_rad\", \"intercept_m\", \"ms\", \"warnings\"}]}: the cable's centre line on the floor plane z = HEIGHT of the camera frame (point: its point nearest the camera's nadir), the paper's angle theta from the camera's x axis and the perpendicular offset from the nadir. A cable not seen is found: false with a warning. docs/pose.md has the details."
+)]
+struct CableArgs {
+    /// The calibration file (`rigcal calibrate`'s).
+    #[arg(long)]
+    calib: PathBuf,
+    /// The camera's name in it (needed when it has several).
+    #[arg(long)]
+    camera: Option<String>,
+    /// The floor's distance below the camera along its optical axis, metres (from the sonar).
+    #[arg(long, allow_hyphen_values = true)]
+    height: f64,
+    /// Image files or folders of them.
+    #[arg(required = true)]
+    images: Vec<PathBuf>,
+    /// Where to write the report (JSON).
+    #[arg(long)]
+    report: PathBuf,
 }
 
 /// What every estimator takes.
@@ -57,6 +82,7 @@ pub fn run_pose(args: Args) -> Result<ExitCode> {
     let (c, kind) = match args.target {
         TargetCommand::TwoCircles(c) => (c, "two-circles"),
         TargetCommand::LedRing(c) => (c, "led-ring"),
+        TargetCommand::Cable(c) => return run_cable(c),
     };
     let job = PoseJob { calib: c.calib, camera: c.camera, target: c.target, images: c.images };
     let report = run(&job, kind)?;
@@ -71,5 +97,22 @@ pub fn run_pose(args: Args) -> Result<ExitCode> {
         }
     }
     out!("{found} of {} images: target found; report {}", report.images.len(), c.report.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `rigcal pose cable`.
+fn run_cable(c: CableArgs) -> Result<ExitCode> {
+    let report = cable_lines(&c.calib, c.camera.as_deref(), c.height, &c.images)?;
+    write_line_report(&c.report, &report).with_context(|| format!("writing {}", c.report.display()))?;
+    for img in &report.images {
+        match (img.angle_rad, img.intercept_m) {
+            (Some(a), Some(b)) => {
+                out!("{}: cable at {:.2} deg, offset {:.4} m, {:.1} ms", img.file, a.to_degrees(), b, img.ms)
+            }
+            _ => out!("{}: not found ({})", img.file, img.warnings.join("; ")),
+        }
+    }
+    let found = report.images.iter().filter(|i| i.found).count();
+    out!("{found} of {} images: cable found; report {}", report.images.len(), c.report.display());
     Ok(ExitCode::SUCCESS)
 }

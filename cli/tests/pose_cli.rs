@@ -307,3 +307,45 @@ fn pose_led_ring_on_the_file_rigcal_calibrate_wrote() {
         }
     }
 }
+
+/// `rigcal pose cable` (issue 14, item 1): `lines.json` with the cable's line on the floor, its angle and offset;
+/// an image without a cable is `found: false`; a height that is not positive is an error.
+#[test]
+fn pose_cable_writes_lines_json() {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector2};
+    use rigcal_pose::render::{render, Look};
+    let dir = tempfile::tempdir().unwrap();
+    let camera = fisheye_180();
+    let calib = dir.path().join("fisheye.yaml");
+    CalibrationFile::new(vec![CameraEntry::new("cam0", &camera, None, None)], Provenance::now(None, 0, 0, 0.0))
+        .save(&calib)
+        .unwrap();
+    let images = dir.path().join("images");
+    std::fs::create_dir(&images).unwrap();
+    // A 30 mm cable 5 m below at 30 degrees, 0.4 m from the nadir; and a bare floor.
+    let (angle, offset) = (30f64.to_radians(), 0.4);
+    let n = Vector2::new(-angle.sin(), angle.cos());
+    let cable = move |x: f64, y: f64| if (n.dot(&Vector2::new(x, y)) - offset).abs() < 0.015 { 40.0 } else { 170.0 };
+    let floor = Isometry3::from_parts(Translation3::new(0.0, 0.0, 5.0), UnitQuaternion::identity());
+    let look = Look { subsamples: 4, blur: 0.8, noise: 2.0, seed: 5 };
+    rigcal::imageio::save_grey_png(&images.join("a_cable.png"), &render(&camera, &floor, &cable, 170.0, &look))
+        .unwrap();
+    let bare = |_: f64, _: f64| 170.0;
+    rigcal::imageio::save_grey_png(&images.join("b_bare.png"), &render(&camera, &floor, &bare, 170.0, &look)).unwrap();
+    let report = dir.path().join("lines.json");
+    let (c, i, r) = (calib.to_str().unwrap(), images.to_str().unwrap(), report.to_str().unwrap());
+    let o = rigcal(&["pose", "cable", "--calib", c, "--height", "5", i, "--report", r]);
+    assert_no_panic(&o);
+    assert!(o.status.success(), "{}", text(&o));
+    let lines: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let first = &lines["images"][0];
+    assert_eq!(first["found"], true, "{first}");
+    assert!((first["angle_rad"].as_f64().unwrap() - angle).abs() < 0.01, "{first}");
+    assert!((first["intercept_m"].as_f64().unwrap() - offset).abs() < 0.01, "{first}");
+    assert_eq!(first["line_in_cam"]["point"][2], 5.0);
+    assert_eq!(lines["images"][1]["found"], false);
+    assert!(lines["images"][1]["angle_rad"].is_null());
+    let o = rigcal(&["pose", "cable", "--calib", c, "--height", "-5", i, "--report", r]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--height -5"), "{}", text(&o));
+}

@@ -21,6 +21,7 @@
 // `if !(x > 0.0)` is deliberate throughout: a NaN falls on the refusing side.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod cable;
 pub mod circle;
 pub mod edges;
 pub mod ellipse;

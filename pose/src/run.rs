@@ -149,3 +149,79 @@ pub fn write_report(path: &Path, report: &PoseReport) -> Result<()> {
     rigcal::fsutil::write_atomic(path, text.as_bytes())?;
     Ok(())
 }
+
+/// One image's entry of `lines.json` (`rigcal pose cable`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ImageLine {
+    /// The image file.
+    pub file: String,
+    /// Whether the cable was found.
+    pub found: bool,
+    /// Its centre line on the floor, camera frame (`crate::cable`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub line_in_cam: Option<crate::cable::Line3>,
+    /// The paper's theta: the line's angle from the camera's x axis, radians.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub angle_rad: Option<f64>,
+    /// The line's perpendicular offset from the camera's nadir, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intercept_m: Option<f64>,
+    /// Time of the estimate, milliseconds (without decoding the image).
+    pub ms: f64,
+    /// What went wrong or looks doubtful.
+    pub warnings: Vec<String>,
+}
+
+/// The report of `rigcal pose cable`, `lines.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LineReport {
+    /// One entry per image.
+    pub images: Vec<ImageLine>,
+}
+
+/// Seed 000's cable tracking over image files: the camera of `calib` (or the one named), the floor `height`
+/// metres below it. Errors as [`run`] (the calibration file, an unreadable image, an image of another size).
+pub fn run_cable(calib: &Path, camera: Option<&str>, height: f64, images: &[PathBuf]) -> Result<LineReport> {
+    let (cam, name) = load_camera(calib, camera)?;
+    if !(height.is_finite() && height > 0.0) {
+        return Err(PoseError::Target {
+            path: calib.to_path_buf(),
+            message: format!("--height {height}: not a positive length (metres)"),
+        });
+    }
+    let files = collect_image_files(images)?;
+    let mut out = Vec::with_capacity(files.len());
+    for file in files {
+        let img = load_grey(&file)?;
+        if img.width != cam.width as usize || img.height != cam.height as usize {
+            return Err(PoseError::ImageSize {
+                image: file,
+                width: img.width,
+                height: img.height,
+                calib: calib.to_path_buf(),
+                camera: name,
+                calib_width: cam.width,
+                calib_height: cam.height,
+            });
+        }
+        let e = crate::cable::estimate(&cam, &img, height, &crate::cable::CableOptions::default());
+        out.push(ImageLine {
+            file: file.display().to_string(),
+            found: e.found,
+            line_in_cam: e.line_in_cam,
+            angle_rad: e.angle_rad,
+            intercept_m: e.intercept_m,
+            ms: e.ms,
+            warnings: e.warnings,
+        });
+    }
+    Ok(LineReport { images: out })
+}
+
+/// Writes `lines.json` through a temporary file and a rename.
+pub fn write_line_report(path: &Path, report: &LineReport) -> Result<()> {
+    let mut text = serde_json::to_string_pretty(report)?;
+    text.push('\n');
+    rigcal::fsutil::write_atomic(path, text.as_bytes())?;
+    Ok(())
+}
