@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use rigcal_pose::run::{run, run_cable as cable_lines, write_line_report, write_report, PoseJob};
+use rigcal_pose::run::{run, run_cable as cable_lines, write_report, PoseJob};
 
 /// The target's pose in each image: `rigcal pose two-circles --calib camera.yaml --target two-circles.yaml
 /// images/ --report poses.json` (or `led-ring` with a `type: led-ring` target file).
@@ -103,7 +103,7 @@ pub fn run_pose(args: Args) -> Result<ExitCode> {
 /// `rigcal pose cable`.
 fn run_cable(c: CableArgs) -> Result<ExitCode> {
     let report = cable_lines(&c.calib, c.camera.as_deref(), c.height, &c.images)?;
-    write_line_report(&c.report, &report).with_context(|| format!("writing {}", c.report.display()))?;
+    write_report(&c.report, &report).with_context(|| format!("writing {}", c.report.display()))?;
     for img in &report.images {
         match (img.angle_rad, img.intercept_m) {
             (Some(a), Some(b)) => {

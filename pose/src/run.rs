@@ -142,8 +142,8 @@ pub fn run(job: &PoseJob, kind: &str) -> Result<PoseReport> {
     Ok(PoseReport { images })
 }
 
-/// Writes the report as JSON through a temporary file and a rename.
-pub fn write_report(path: &Path, report: &PoseReport) -> Result<()> {
+/// Writes the report (`poses.json`, `lines.json`) as JSON through a temporary file and a rename.
+pub fn write_report<T: Serialize>(path: &Path, report: &T) -> Result<()> {
     let mut text = serde_json::to_string_pretty(report)?;
     text.push('\n');
     rigcal::fsutil::write_atomic(path, text.as_bytes())?;
@@ -216,12 +216,4 @@ pub fn run_cable(calib: &Path, camera: Option<&str>, height: f64, images: &[Path
         });
     }
     Ok(LineReport { images: out })
-}
-
-/// Writes `lines.json` through a temporary file and a rename.
-pub fn write_line_report(path: &Path, report: &LineReport) -> Result<()> {
-    let mut text = serde_json::to_string_pretty(report)?;
-    text.push('\n');
-    rigcal::fsutil::write_atomic(path, text.as_bytes())?;
-    Ok(())
 }
