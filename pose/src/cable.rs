@@ -186,13 +186,14 @@ mod tests {
 
     #[test]
     fn regions_are_four_connected_and_sorted() {
-        // Two diagonal pixels are two regions; a row of three is one.
+        // (0, 0), (1, 1) and (2, 2) touch only diagonally: three regions; (2, 2) and (3, 2) share a side: one.
         let (w, h) = (4, 3);
         let mut mask = vec![false; w * h];
-        for k in [0, 5, 8, 9, 10] {
+        for k in [0, 5, 10, 11] {
             mask[k] = true;
         }
         let r = regions(&mask, w, h);
-        assert_eq!(r.iter().map(Vec::len).collect::<Vec<_>>(), vec![3, 1, 1]);
+        assert_eq!(r.iter().map(Vec::len).collect::<Vec<_>>(), vec![2, 1, 1]);
+        assert_eq!(r[0], vec![10, 11]);
     }
 }
