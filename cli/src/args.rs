@@ -64,11 +64,8 @@ pub fn start_threads(threads: Option<usize>) -> Result<()> {
 
 /// The number of images the inputs name (files, folders, patterns with `*`), for a progress bar; 0 when they
 /// cannot be listed (the command then reports the error itself).
-pub fn count_images<S: AsRef<str>>(inputs: &[S]) -> usize {
-    let mut files = Vec::new();
-    for i in inputs {
-        files.extend(rigcal::pipeline::inputs::input_files(i.as_ref()).unwrap_or_default());
-    }
+pub fn count_images<P: AsRef<std::path::Path>>(inputs: &[P]) -> usize {
+    let files = rigcal::pipeline::inputs::expand_inputs(inputs).unwrap_or_default();
     rigcal::imageio::collect_image_files(&files).map_or(0, |f| f.len())
 }
 

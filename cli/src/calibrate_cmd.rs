@@ -138,13 +138,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 let detect = crate::args::refine_options(DetectOptions::precise(), args.refine_radius)?;
                 // A pattern with `*` in its file name (quoted, so the shell left it) is expanded as `rig` and
                 // `validate` expand theirs.
-                let mut inputs = Vec::new();
-                for i in &args.inputs {
-                    match i.to_str() {
-                        Some(s) if s.contains('*') => inputs.extend(rigcal::pipeline::inputs::input_files(s)?),
-                        _ => inputs.push(i.clone()),
-                    }
-                }
+                let inputs = rigcal::pipeline::inputs::expand_inputs(&args.inputs)?;
                 MonoSource::Images { inputs, board, detect }
             }
         }

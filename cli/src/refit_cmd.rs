@@ -91,10 +91,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let source = match &args.detections {
         Some(path) => MonoSource::Detections { path: path.clone(), board },
         None => {
-            let mut inputs = Vec::new();
-            for i in &args.inputs {
-                inputs.extend(rigcal::pipeline::inputs::input_files(i)?);
-            }
+            let inputs = rigcal::pipeline::inputs::expand_inputs(&args.inputs)?;
             let detect = crate::args::refine_options(DetectOptions::precise(), args.refine_radius)?;
             MonoSource::Images { inputs, board, detect }
         }

@@ -16,14 +16,13 @@ pub const SEED000_TARGET: TwoCirclesTarget = TwoCirclesTarget { big_radius: 0.30
 /// 180 degrees across: `f = 512 / (pi / 2)`.
 pub fn fisheye_180() -> Camera {
     let f = 512.0 / std::f64::consts::FRAC_PI_2;
-    // The parameters are valid for the model, so `Camera::new` cannot refuse them.
-    Camera::new(
-        ModelKind::from_name("kannala-brandt").expect("registered model"),
-        vec![f, f, 511.5, 511.5, 0.0, 0.0, 0.0, 0.0],
-        1024,
-        1024,
-    )
-    .expect("valid parameters")
+    // Constant parameters the model allows (the tests build them through `Camera::new`).
+    Camera {
+        model: ModelKind::KannalaBrandt,
+        params: vec![f, f, 511.5, 511.5, 0.0, 0.0, 0.0, 0.0],
+        width: 1024,
+        height: 1024,
+    }
 }
 
 /// The camera `height` metres above the target's plane, its axis `tilt` radians off the plane's normal
@@ -67,8 +66,8 @@ pub const SEED003_TARGET: LedRingTarget = LedRingTarget { radius: 0.17, tail_led
 /// (`fx = fy = w / eps`), the principal point at the image centre.
 pub fn equiangular_seed003() -> Camera {
     let f = 640.0 / 60.8f64.to_radians();
-    Camera::new(ModelKind::from_name("equiangular").expect("registered model"), vec![f, f, 319.5, 239.5], 640, 480)
-        .expect("valid parameters")
+    // Constant parameters the model allows (the tests build them through `Camera::new`).
+    Camera { model: ModelKind::Equiangular, params: vec![f, f, 319.5, 239.5], width: 640, height: 480 }
 }
 
 /// A random view of the ring at `range` metres: its centre within 20 degrees (horizontally) and 15 (vertically)

@@ -228,3 +228,11 @@ fn two_circles_through_every_model() {
         assert!(n_err < 1f64.to_radians(), "{}: plane error {n_err}", kind.name());
     }
 }
+
+/// The scenes' constant cameras are valid cameras of their models.
+#[test]
+fn the_scene_cameras_pass_the_models_checks() {
+    for cam in [fisheye_180(), rigcal_pose::scene::equiangular_seed003()] {
+        rigcal::camera::Camera::new(cam.model, cam.params.clone(), cam.width, cam.height).unwrap();
+    }
+}

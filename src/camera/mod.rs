@@ -412,6 +412,8 @@ impl ModelKind {
     pub const KannalaBrandt: ModelKind = ModelKind::named("kannala-brandt");
     /// Scaramuzza's polynomial model (OCamCalib).
     pub const Scaramuzza: ModelKind = ModelKind::named("scaramuzza");
+    /// The equiangular pixel model (seed 003, eq. 3).
+    pub const Equiangular: ModelKind = ModelKind::named("equiangular");
 }
 
 /// Whether two strings are equal (usable in constants).

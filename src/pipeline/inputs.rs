@@ -48,6 +48,19 @@ pub fn input_files(input: &str) -> Result<Vec<PathBuf>> {
     Ok(files)
 }
 
+/// Every input's paths ([`input_files`]): a pattern with `*` in its file name expanded, sorted; a file or folder
+/// as given (a path that is not UTF-8 is kept as it is: it cannot be a pattern).
+pub fn expand_inputs<P: AsRef<Path>>(inputs: &[P]) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    for i in inputs {
+        match i.as_ref().to_str() {
+            Some(s) => files.extend(input_files(s)?),
+            None => files.push(i.as_ref().to_path_buf()),
+        }
+    }
+    Ok(files)
+}
+
 /// A camera's views with their frame ids ([`Error::DuplicateFrame`] when two images give the same id).
 pub fn frame_views(camera: &str, views: Vec<CalibView>, how: FrameMatch) -> Result<Vec<RigView>> {
     let mut ids: BTreeMap<String, String> = BTreeMap::new();

@@ -15,9 +15,11 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use super::mono::{self, MonoPlan, MonoSource, OnImage};
-use crate::calib::FixedParam;
+use crate::calib::fixed::{fit_board_poses, FixedView};
+use crate::calib::{FixedParam, Loss};
 use crate::calibfile::CalibrationFile;
 use crate::error::{Error, Result};
+use crate::transform::Transform;
 
 /// The parameters refitted by default, where the model has them.
 pub const DEFAULT_FREE: [&str; 3] = ["fx", "fy", "k1"];
@@ -86,7 +88,7 @@ pub struct RefitReport {
     pub views_total: usize,
     /// RMS of the in-water views' corners after the refit, pixels.
     pub rms_px: f64,
-    /// The same with the air calibration unchanged (each view's board pose fitted), pixels.
+    /// The same views with the air calibration unchanged (each view's board pose fitted), pixels.
     pub air_rms_px: Option<f64>,
     /// Every parameter: air, water, the change and its size in standard deviations.
     pub params: Vec<RefitParam>,
@@ -195,15 +197,16 @@ pub fn run_with(plan: &RefitPlan, on_image: OnImage) -> Result<RefitOutcome> {
             }
         })
         .collect();
-    // The air calibration as it is on the same views: every parameter held.
-    let held = {
-        let mut p = MonoPlan::new(plan.source.clone(), air.model);
-        p.initial = Some(air.params.clone());
-        p.fixed =
-            names.iter().zip(&air.params).map(|(n, v)| FixedParam { name: n.to_string(), value: Some(*v) }).collect();
-        p.drop_outlier_views = false;
-        mono::run_with(&p, &|_| {}).ok().map(|o| o.calibration.rms_px)
-    };
+    // The air calibration as it is on the same views (already detected): each view's board pose fitted.
+    let fixed: Vec<FixedView> =
+        out.views.iter().enumerate().map(|(frame, view)| FixedView { camera: 0, frame, view }).collect();
+    let held =
+        fit_board_poses(std::slice::from_ref(&air), &[Transform::identity()], &fixed, fixed.len(), Loss::Squared)
+            .ok()
+            .and_then(|fit| {
+                let e: Vec<f64> = fit.residuals.iter().flatten().flatten().map(|r| r.norm_squared()).collect();
+                (!e.is_empty()).then(|| (e.iter().sum::<f64>() / e.len() as f64).sqrt())
+            });
     let mut warnings = cal.warnings.clone();
     if cal.views_used() < 3 {
         warnings.push(format!("only {} in-water view(s) used: the refit is unsteady", cal.views_used()));

@@ -220,13 +220,11 @@ fn load_camera(
     } else {
         let source = match &cam.detections {
             Some(path) => super::mono::MonoSource::Detections { path: path.clone(), board: plan.board },
-            None => {
-                let mut files = Vec::new();
-                for i in &cam.inputs {
-                    files.extend(super::inputs::input_files(i)?);
-                }
-                super::mono::MonoSource::Images { inputs: files, board: plan.board, detect: plan.detect.clone() }
-            }
+            None => super::mono::MonoSource::Images {
+                inputs: super::inputs::expand_inputs(&cam.inputs)?,
+                board: plan.board,
+                detect: plan.detect.clone(),
+            },
         };
         let (views, missing, size, _) =
             super::mono::load_views_with(&super::mono::MonoPlan::new(source, camera.model), on_image)?;
