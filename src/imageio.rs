@@ -53,16 +53,27 @@ impl GreyImage {
         self.data[y * self.width + x]
     }
     /// Bilinear interpolation at a pixel coordinate (pixel centres at integers), clamped at the borders.
+    #[inline]
     pub fn bilinear(&self, u: f64, v: f64) -> f64 {
         let x0 = u.floor();
         let y0 = v.floor();
         let fx = u - x0;
         let fy = v - y0;
         let (x0, y0) = (x0 as isize, y0 as isize);
-        let a = self.at_clamped(x0, y0) as f64;
-        let b = self.at_clamped(x0 + 1, y0) as f64;
-        let c = self.at_clamped(x0, y0 + 1) as f64;
-        let d = self.at_clamped(x0 + 1, y0 + 1) as f64;
+        let (a, b, c, d) = if x0 >= 0 && y0 >= 0 && x0 + 1 < self.width as isize && y0 + 1 < self.height as isize {
+            // Inside: the four pixels without clamping.
+            let i = y0 as usize * self.width + x0 as usize;
+            let (r0, r1) = (&self.data[i..i + 2], &self.data[i + self.width..i + self.width + 2]);
+            (r0[0], r0[1], r1[0], r1[1])
+        } else {
+            (
+                self.at_clamped(x0, y0),
+                self.at_clamped(x0 + 1, y0),
+                self.at_clamped(x0, y0 + 1),
+                self.at_clamped(x0 + 1, y0 + 1),
+            )
+        };
+        let (a, b, c, d) = (a as f64, b as f64, c as f64, d as f64);
         (a * (1.0 - fx) + b * fx) * (1.0 - fy) + (c * (1.0 - fx) + d * fx) * fy
     }
 }

@@ -36,36 +36,56 @@ fn gaussian_blur_body(img: &GreyImage, sigma: f32, radius_sigmas: f32) -> GreyIm
     let r = (k.len() / 2) as isize;
     let (w, h) = (img.width, img.height);
     let mut tmp = vec![0.0f32; w * h];
-    // Horizontal pass.
+    // Horizontal pass, on a copy of each row padded by its border values.
     let ru = r as usize;
     let mut padded = vec![0.0f32; w + 2 * ru];
-    for y in 0..h {
-        let row = &img.data[y * w..(y + 1) * w];
+    for (row, out) in img.data.chunks_exact(w).zip(tmp.chunks_exact_mut(w)) {
         padded[ru..ru + w].copy_from_slice(row);
         let (first, last) = (row[0], row[w - 1]);
         padded[..ru].fill(first);
         padded[ru + w..].fill(last);
-        // Tap by tap, so that the inner loop runs along memory and vectorises.
-        let out = &mut tmp[y * w..(y + 1) * w];
-        for (i, kv) in k.iter().enumerate() {
-            for (o, s) in out.iter_mut().zip(&padded[i..i + w]) {
-                *o += kv * s;
-            }
-        }
+        convolve(&k, |t, x| &padded[x + t..], out);
     }
-    // Vertical pass, row by row so the inner loop runs along memory.
+    // Vertical pass: output row y from rows y - r ..= y + r (clamped).
     let mut data = vec![0.0f32; w * h];
-    for y in 0..h {
-        let out = &mut data[y * w..(y + 1) * w];
-        for (i, kv) in k.iter().enumerate() {
-            let yy = (y as isize + i as isize - r).clamp(0, h as isize - 1) as usize;
-            let src = &tmp[yy * w..(yy + 1) * w];
-            for (o, s) in out.iter_mut().zip(src) {
-                *o += kv * s;
-            }
-        }
+    for (y, out) in data.chunks_exact_mut(w).enumerate() {
+        let row = |t: usize| (y as isize + t as isize - r).clamp(0, h as isize - 1) as usize * w;
+        convolve(&k, |t, x| &tmp[row(t) + x..], out);
     }
     GreyImage { width: w, height: h, data }
+}
+
+/// Outputs of [`convolve`] computed together, in registers: eight vectors of eight, so that eight independent
+/// sums hide the latency of the additions.
+const BLOCK: usize = 64;
+
+/// `out[x] = sum_t k[t] src(t, x)[0]`, where `src(t, x)` is the input tap `t` of output `x` followed by those of
+/// the outputs after it; the taps added in order from 0, so the result is the same to the bit whatever the block
+/// size or the instruction set. Blocks of [`BLOCK`] outputs are summed in registers and written once.
+#[inline(always)]
+fn convolve<'a>(k: &[f32], src: impl Fn(usize, usize) -> &'a [f32], out: &mut [f32]) {
+    let mut x = 0;
+    let mut blocks = out.chunks_exact_mut(BLOCK);
+    for o in &mut blocks {
+        let mut acc = [0.0f32; BLOCK];
+        for (t, &kv) in k.iter().enumerate() {
+            // A fixed-size array, so that the lanes' sums vectorise.
+            if let Some(s) = src(t, x).first_chunk::<BLOCK>() {
+                for (a, v) in acc.iter_mut().zip(s) {
+                    *a += kv * v;
+                }
+            }
+        }
+        o.copy_from_slice(&acc);
+        x += BLOCK;
+    }
+    for (i, o) in blocks.into_remainder().iter_mut().enumerate() {
+        let mut acc = 0.0f32;
+        for (t, &kv) in k.iter().enumerate() {
+            acc += kv * src(t, x + i)[0];
+        }
+        *o = acc;
+    }
 }
 
 #[cfg(test)]
@@ -82,6 +102,49 @@ mod tests {
             let a = gaussian_blur_radius(&img, sigma, DETECT_RADIUS_SIGMAS);
             let b = gaussian_blur_body(&img, sigma, DETECT_RADIUS_SIGMAS);
             assert!(a.data.iter().zip(&b.data).all(|(x, y)| x.to_bits() == y.to_bits()), "sigma {sigma}");
+        }
+    }
+
+    /// The blocked convolution against the plain sum, tap by tap in the same order (as the filter was first
+    /// written): equal to the bit, borders included, on widths with and without a remainder of blocks.
+    #[test]
+    fn blur_equals_the_tap_by_tap_sum_to_the_bit() {
+        for (w, h) in [(101, 37), (32, 5), (7, 40)] {
+            let mut img = GreyImage::new(w, h, 0.0);
+            for (i, v) in img.data.iter_mut().enumerate() {
+                *v = ((i * 7919) % 251) as f32 * 0.73;
+            }
+            for sigma in [0.4f32, 1.5, 3.7] {
+                let k = gaussian_kernel(sigma, DETECT_RADIUS_SIGMAS);
+                let r = (k.len() / 2) as isize;
+                let at = |d: &[f32], x: isize, y: isize| {
+                    d[y.clamp(0, h as isize - 1) as usize * w + x.clamp(0, w as isize - 1) as usize]
+                };
+                let mut tmp = vec![0.0f32; w * h];
+                for y in 0..h as isize {
+                    for x in 0..w as isize {
+                        let mut acc = 0.0f32;
+                        for (t, kv) in k.iter().enumerate() {
+                            acc += kv * at(&img.data, x + t as isize - r, y);
+                        }
+                        tmp[y as usize * w + x as usize] = acc;
+                    }
+                }
+                let b = gaussian_blur(&img, sigma);
+                for y in 0..h as isize {
+                    for x in 0..w as isize {
+                        let mut acc = 0.0f32;
+                        for (t, kv) in k.iter().enumerate() {
+                            acc += kv * at(&tmp, x, y + t as isize - r);
+                        }
+                        assert_eq!(
+                            acc.to_bits(),
+                            b.data[y as usize * w + x as usize].to_bits(),
+                            "{w}x{h} sigma {sigma}"
+                        );
+                    }
+                }
+            }
         }
     }
 }

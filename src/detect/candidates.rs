@@ -67,28 +67,34 @@ impl<'a> ResponseMap<'a> {
         if w <= 2 * b || h <= 2 * b {
             return out;
         }
+        /// Pixels whose largest value is compared with the floor at once (most of an image is below it).
+        const SPAN: usize = 16;
         for y in b..h - b {
             let row = &r[y * w..(y + 1) * w];
-            // Indexed on purpose: the hottest loop of the detector, kept as it was measured.
-            #[allow(clippy::needless_range_loop)]
-            for x in b..w - b {
-                let v = row[x];
-                if v < floor {
+            for x0 in (b..w - b).step_by(SPAN) {
+                let x1 = (x0 + SPAN).min(w - b);
+                // A branch-free test over the span (it vectorises), most spans failing it.
+                if !row[x0..x1].iter().fold(false, |any, &v| any | (v >= floor)) {
                     continue;
                 }
-                let mut is_max = true;
-                'win: for yy in y - NMS_RADIUS..=y + NMS_RADIUS {
-                    for xx in x - NMS_RADIUS..=x + NMS_RADIUS {
-                        let o = r[yy * w + xx];
-                        // Ties are broken by position so that a plateau yields one maximum.
-                        if o > v || (o == v && (yy, xx) < (y, x)) {
-                            is_max = false;
-                            break 'win;
+                for (x, &v) in row.iter().enumerate().take(x1).skip(x0) {
+                    if v < floor {
+                        continue;
+                    }
+                    let mut is_max = true;
+                    'win: for yy in y - NMS_RADIUS..=y + NMS_RADIUS {
+                        for xx in x - NMS_RADIUS..=x + NMS_RADIUS {
+                            let o = r[yy * w + xx];
+                            // Ties are broken by position so that a plateau yields one maximum.
+                            if o > v || (o == v && (yy, xx) < (y, x)) {
+                                is_max = false;
+                                break 'win;
+                            }
                         }
                     }
-                }
-                if is_max {
-                    out.push((x, y, v));
+                    if is_max {
+                        out.push((x, y, v));
+                    }
                 }
             }
         }
@@ -188,15 +194,26 @@ pub enum RingFailure {
     NotAJunction,
 }
 
+/// `(cos a, sin a, cos 2a, sin 2a)` of the ring's sample angles `a = 2 pi k / RING_SAMPLES`, computed once.
+fn ring_angles() -> &'static [[f64; 4]; RING_SAMPLES] {
+    static TABLE: std::sync::OnceLock<[[f64; 4]; RING_SAMPLES]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        std::array::from_fn(|k| {
+            let a = k as f64 * std::f64::consts::TAU / RING_SAMPLES as f64;
+            [a.cos(), a.sin(), (2.0 * a).cos(), (2.0 * a).sin()]
+        })
+    })
+}
+
 /// Samples a ring around `p` and checks for the X-junction pattern: four alternating sectors, point-symmetric,
 /// dominated by the second harmonic. Returns the directions of the two lines through the corner.
 pub fn ring_test(s: &GreyImage, p: &Vector2<f64>, radius: f64) -> Result<[Vector2<f64>; 2], RingFailure> {
     use RingFailure::{NotAJunction, TooManyCrossings};
     let n = RING_SAMPLES;
+    let angles = ring_angles();
     let mut v = [0.0f64; RING_SAMPLES];
-    for (k, val) in v.iter_mut().enumerate() {
-        let a = k as f64 * std::f64::consts::TAU / n as f64;
-        *val = s.bilinear(p.x + radius * a.cos(), p.y + radius * a.sin());
+    for (val, [cos, sin, ..]) in v.iter_mut().zip(angles) {
+        *val = s.bilinear(p.x + radius * cos, p.y + radius * sin);
     }
     let mean = v.iter().sum::<f64>() / n as f64;
     let (mut lo, mut hi) = (f64::MAX, f64::MIN);
@@ -210,12 +227,11 @@ pub fn ring_test(s: &GreyImage, p: &Vector2<f64>, radius: f64) -> Result<[Vector
     }
     // Harmonics 1 and 2.
     let (mut c1, mut s1, mut c2, mut s2) = (0.0, 0.0, 0.0, 0.0);
-    for (k, &x) in v.iter().enumerate() {
-        let a = k as f64 * std::f64::consts::TAU / n as f64;
-        c1 += (x - mean) * a.cos();
-        s1 += (x - mean) * a.sin();
-        c2 += (x - mean) * (2.0 * a).cos();
-        s2 += (x - mean) * (2.0 * a).sin();
+    for (&x, [cos, sin, cos2, sin2]) in v.iter().zip(angles) {
+        c1 += (x - mean) * cos;
+        s1 += (x - mean) * sin;
+        c2 += (x - mean) * cos2;
+        s2 += (x - mean) * sin2;
     }
     let h1 = (c1 * c1 + s1 * s1).sqrt();
     let h2 = (c2 * c2 + s2 * s2).sqrt();

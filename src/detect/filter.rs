@@ -3,14 +3,23 @@
 use crate::imageio::GreyImage;
 pub use crate::imgproc::gaussian_blur;
 
-/// Halves the image by averaging 2x2 blocks. Pixel `i` of the result has its centre at `2 i + 0.5` in the input.
-pub fn downsample2(img: &GreyImage) -> GreyImage {
+simd_dispatch!(
+    /// Halves the image by averaging 2x2 blocks. Pixel `i` of the result has its centre at `2 i + 0.5` in the input.
+    pub fn downsample2(img: &GreyImage) -> GreyImage = downsample2_body
+);
+
+/// [`downsample2`]: the two rows' pairs summed first (as the first version did), so the result is the same to the
+/// bit with or without AVX2.
+#[inline(always)]
+fn downsample2_body(img: &GreyImage) -> GreyImage {
     let (w, h) = (img.width / 2, img.height / 2);
-    let mut data = Vec::with_capacity(w * h);
-    for y in 0..h {
-        let r0 = &img.data[2 * y * img.width..2 * y * img.width + 2 * w];
-        let r1 = &img.data[(2 * y + 1) * img.width..(2 * y + 1) * img.width + 2 * w];
-        data.extend(r0.chunks_exact(2).zip(r1.chunks_exact(2)).map(|(a, b)| 0.25 * (a[0] + a[1] + b[0] + b[1])));
+    let mut data = vec![0.0f32; w * h];
+    for (y, out) in data.chunks_exact_mut(w.max(1)).enumerate().take(h) {
+        let r0 = &img.data[2 * y * img.width..][..2 * w];
+        let r1 = &img.data[(2 * y + 1) * img.width..][..2 * w];
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = 0.25 * (r0[2 * i] + r0[2 * i + 1] + r1[2 * i] + r1[2 * i + 1]);
+        }
     }
     GreyImage { width: w, height: h, data }
 }

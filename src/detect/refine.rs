@@ -160,13 +160,12 @@ impl CornerFitter {
     /// bent ones want [`CornerFitter::fit_bent`], whose window is centred on the corner.
     pub fn refit_bent(&mut self, kept: &mut KeptFit, bends: [Vector2<f64>; 2]) -> Option<Refined> {
         kept.win.bends = bends;
-        self.scratch.resize(kept.win.len());
-        let (cost, jtj, jtr) = normal_equations(&kept.win, &kept.q, &mut self.scratch);
+        let (cost, jtj, jtr) = normal_equations(&kept.win, &kept.q);
         let mut a = jtj;
         for k in 0..9 {
             a[(k, k)] += 1e-9 * (jtj[(k, k)] + 1e-9);
         }
-        let step = a.cholesky()?.solve(&jtr);
+        let step = cholesky_solve(&a, &jtr)?;
         let q = kept.q - step;
         finish(&q, &kept.start, cost, &kept.win)
     }
@@ -196,12 +195,12 @@ impl CornerFitter {
             if !self.win.fill(img, centre, radius, self.prefilter.as_mut()) {
                 return None;
             }
-            self.scratch.resize(self.win.len());
+            self.scratch.resize(self.win.padded_len());
             if round == 0 {
                 // Linear parameters (mu, A, gx, gy) by weighted least squares with the geometry fixed.
                 linear_init(&self.win, &mut q, &mut self.scratch)?;
             }
-            cost = levenberg_marquardt(&self.win, &mut q, &mut self.scratch);
+            cost = levenberg_marquardt(&self.win, &mut q);
             let c = Vector2::new(q[0], q[1]);
             if !(c.x.is_finite() && c.y.is_finite()) || (c - start).norm() > MAX_MOVE {
                 return None;
@@ -225,21 +224,48 @@ pub struct KeptFit {
 }
 
 /// Window pixels in structure-of-arrays form (so that the model vectorises over pixels), coordinates relative to
-/// an integer origin so that `f32` keeps full sub-pixel precision.
+/// an integer origin so that `f32` keeps full sub-pixel precision. Padded to a multiple of [`LANES`] pixels with
+/// weight zero.
 #[derive(Clone, Default)]
 struct Window {
     ox: f64,
     oy: f64,
     /// The lines' curvature vectors ([`CornerFitter::fit_bent`]).
     bends: [Vector2<f64>; 2],
+    /// Pixels in the window (the arrays hold as many again as the padding needs).
+    n: usize,
     x: Vec<f32>,
     y: Vec<f32>,
     v: Vec<f32>,
     w: Vec<f32>,
+    /// The weighted moments `sum w`, `sum w x`, `sum w y`, `sum w x^2`, `sum w x y`, `sum w y^2` (coordinates
+    /// about the origin): the products with each other of the Jacobian's columns that do not depend on the state
+    /// (see [`STATE_COLUMNS`]).
+    moments: [f64; 6],
 }
 
 impl Window {
+    /// Pixels in the window.
     fn len(&self) -> usize {
+        self.n
+    }
+
+    /// The moments about `(cx, cy)` (window coordinates): `sum w`, `sum w dx`, `sum w dy`, `sum w dx^2`,
+    /// `sum w dx dy`, `sum w dy^2` with `dx = x - cx`, `dy = y - cy`.
+    fn moments_about(&self, cx: f64, cy: f64) -> [f64; 6] {
+        let [m0, mx, my, mxx, mxy, myy] = self.moments;
+        [
+            m0,
+            mx - cx * m0,
+            my - cy * m0,
+            mxx - 2.0 * cx * mx + cx * cx * m0,
+            mxy - cx * my - cy * mx + cx * cy * m0,
+            myy - 2.0 * cy * my + cy * cy * m0,
+        ]
+    }
+
+    /// Pixels in the arrays, padding included.
+    fn padded_len(&self) -> usize {
         self.x.len()
     }
 
@@ -259,21 +285,40 @@ impl Window {
         self.y.clear();
         self.v.clear();
         self.w.clear();
+        let mut m = [0.0f64; 6];
         for y in cy - r..=cy + r {
+            let dy = y as f64 - centre.y;
+            let row = &img.data[y as usize * img.width..];
+            let prow = patch.map(|p| &p[(y - (cy - r)) as usize * side..]);
             for x in cx - r..=cx + r {
-                let (dx, dy) = (x as f64 - centre.x, y as f64 - centre.y);
+                let dx = x as f64 - centre.x;
                 let rho2 = (dx * dx + dy * dy) / (radius * radius);
                 if rho2 >= 1.0 {
                     continue;
                 }
-                self.x.push((x - cx) as f32);
-                self.y.push((y - cy) as f32);
-                self.v.push(match &patch {
-                    Some(p) => p[(y - (cy - r)) as usize * side + (x - (cx - r)) as usize],
-                    None => img.at(x as usize, y as usize),
+                let (xo, yo, w) = ((x - cx) as f32, (y - cy) as f32, (1.0 - rho2) as f32);
+                self.x.push(xo);
+                self.y.push(yo);
+                self.v.push(match prow {
+                    Some(p) => p[(x - (cx - r)) as usize],
+                    None => row[x as usize],
                 });
-                self.w.push((1.0 - rho2) as f32);
+                self.w.push(w);
+                let (xo, yo, w) = (xo as f64, yo as f64, w as f64);
+                let (wx, wy) = (w * xo, w * yo);
+                m[0] += w;
+                m[1] += wx;
+                m[2] += wy;
+                m[3] += wx * xo;
+                m[4] += wx * yo;
+                m[5] += wy * yo;
             }
+        }
+        self.n = self.x.len();
+        self.moments = m;
+        let padded = self.n.div_ceil(LANES) * LANES;
+        for a in [&mut self.x, &mut self.y, &mut self.v, &mut self.w] {
+            a.resize(padded, 0.0);
         }
         self.len() >= MIN_WINDOW_PIXELS
     }
@@ -361,8 +406,8 @@ pub fn bend_at(p: Vector2<f64>, line: [Vector2<f64>; 3]) -> Vector2<f64> {
 }
 
 /// Levenberg-Marquardt from `q`; each pass computes cost and normal equations together. Returns the cost.
-fn levenberg_marquardt(px: &Window, q: &mut V9, scratch: &mut Scratch) -> f64 {
-    let (mut cost, mut jtj, mut jtr) = normal_equations(px, q, scratch);
+fn levenberg_marquardt(px: &Window, q: &mut V9) -> f64 {
+    let (mut cost, mut jtj, mut jtr) = normal_equations(px, q);
     let mut lambda = 1e-6;
     for _ in 0..MAX_ITER {
         let mut accepted = None;
@@ -371,12 +416,12 @@ fn levenberg_marquardt(px: &Window, q: &mut V9, scratch: &mut Scratch) -> f64 {
             for k in 0..9 {
                 a[(k, k)] += lambda * (jtj[(k, k)] + 1e-9);
             }
-            let Some(step) = a.cholesky().map(|c| c.solve(&jtr)) else {
+            let Some(step) = cholesky_solve(&a, &jtr) else {
                 lambda *= 10.0;
                 continue;
             };
             let cand = *q - step;
-            let (c, ja, jb) = normal_equations(px, &cand, scratch);
+            let (c, ja, jb) = normal_equations(px, &cand);
             if c.is_finite() && c <= cost {
                 accepted = Some((cand, c, ja, jb, Vector2::new(step[0], step[1]).norm()));
                 break;
@@ -396,92 +441,145 @@ fn levenberg_marquardt(px: &Window, q: &mut V9, scratch: &mut Scratch) -> f64 {
     cost
 }
 
-/// Per-pass buffers: the Jacobian's columns (weighted and not) and the weighted residuals.
+/// Solves `a x = b` for a symmetric positive definite 9x9 `a` by Cholesky (`a = L L^T`, in place on a copy of
+/// the lower triangle), or `None` when `a` is not positive definite (a pivot not above zero, or not finite). The
+/// fit's normal equations are this small and solved this often that a fixed-size loop beats a general one.
+fn cholesky_solve(a: &M9, b: &V9) -> Option<V9> {
+    let mut l = [[0.0f64; 9]; 9];
+    for i in 0..9 {
+        for j in 0..=i {
+            let mut sum = a[(i, j)];
+            for (lik, ljk) in l[i][..j].iter().zip(&l[j][..j]) {
+                sum -= lik * ljk;
+            }
+            if i == j {
+                if !(sum > 0.0 && sum.is_finite()) {
+                    return None;
+                }
+                l[i][i] = sum.sqrt();
+            } else {
+                l[i][j] = sum / l[j][j];
+            }
+        }
+    }
+    // L y = b, then L^T x = y.
+    let mut y = [0.0f64; 9];
+    for i in 0..9 {
+        let mut sum = b[i];
+        for k in 0..i {
+            sum -= l[i][k] * y[k];
+        }
+        y[i] = sum / l[i][i];
+    }
+    let mut x = V9::zeros();
+    for i in (0..9).rev() {
+        let mut sum = y[i];
+        for k in i + 1..9 {
+            sum -= l[k][i] * x[k];
+        }
+        x[i] = sum / l[i][i];
+    }
+    Some(x)
+}
+
+/// Per-pass buffers of [`linear_init`].
 #[derive(Default)]
 struct Scratch {
-    j: [Vec<f32>; 9],
-    wj: [Vec<f32>; 9],
-    wr: Vec<f32>,
     r: Vec<f32>,
 }
 
 impl Scratch {
     fn resize(&mut self, n: usize) {
-        for c in self.j.iter_mut().chain(self.wj.iter_mut()) {
-            c.resize(n, 0.0);
-        }
-        self.wr.resize(n, 0.0);
         self.r.resize(n, 0.0);
     }
 }
 
-simd_dispatch!(
-    /// [`normal_equations_body`], vectorised 8 lanes wide where the CPU has AVX2 and FMA.
-    fn normal_equations(win: &Window, q: &V9, sc: &mut Scratch) -> (f64, M9, V9) = normal_equations_body
-);
+#[cfg(target_arch = "x86_64")]
+mod avx2;
 
-/// Weighted cost, J^T W J and J^T W r of the model at `q` over the window: the model is evaluated for every pixel
-/// in `f32` lanes, then the 45 distinct products are dot products of columns.
-#[inline(always)]
-fn normal_equations_body(win: &Window, q: &V9, sc: &mut Scratch) -> (f64, M9, V9) {
-    let n = win.len();
-    let m = ModelF32::new(q, win.ox, win.oy, &win.bends);
-    {
-        let [j0, j1, j2, j3, j4, j5, j6, j7, j8] = &mut sc.j;
-        let (j0, j1, j2, j3, j4) = (&mut j0[..n], &mut j1[..n], &mut j2[..n], &mut j3[..n], &mut j4[..n]);
-        let (j5, j6, j7, j8) = (&mut j5[..n], &mut j6[..n], &mut j7[..n], &mut j8[..n]);
-        let r = &mut sc.r[..n];
-        let (xs, ys, vs) = (&win.x[..n], &win.y[..n], &win.v[..n]);
-        for i in 0..n {
-            let (f, g) = m.eval(xs[i], ys[i]);
-            r[i] = f - vs[i];
-            j0[i] = g[0];
-            j1[i] = g[1];
-            j2[i] = g[2];
-            j3[i] = g[3];
-            j4[i] = g[4];
-            j5[i] = g[5];
-            j6[i] = g[6];
-            j7[i] = g[7];
-            j8[i] = g[8];
-        }
+/// Weighted cost, J^T W J and J^T W r of the model at `q` over the window: with AVX2 and FMA intrinsics where the
+/// CPU has them ([`avx2`]), else [`normal_equations_portable`].
+fn normal_equations(win: &Window, q: &V9) -> (f64, M9, V9) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::has_avx2_fma() {
+        // SAFETY: the CPU has the features the function is compiled for.
+        return unsafe { avx2::normal_equations(win, q) };
     }
-    let w = &win.w[..n];
-    for k in 0..9 {
-        for ((o, a), b) in sc.wj[k][..n].iter_mut().zip(&sc.j[k][..n]).zip(w) {
-            *o = a * b;
-        }
-    }
-    for ((o, a), b) in sc.wr[..n].iter_mut().zip(&sc.r[..n]).zip(w) {
-        *o = a * b;
-    }
-    let cost = dot(&sc.wr[..n], &sc.r[..n]);
-    let mut jtj = M9::zeros();
-    let mut jtr = V9::zeros();
-    for a in 0..9 {
-        jtr[a] = dot(&sc.wj[a][..n], &sc.r[..n]);
-        for b in a..9 {
-            let v = dot(&sc.wj[a][..n], &sc.j[b][..n]);
-            jtj[(a, b)] = v;
-            jtj[(b, a)] = v;
-        }
-    }
-    (cost, jtj, jtr)
+    normal_equations_portable(win, q)
 }
 
-/// Dot product in eight independent `f32` lanes (so that it vectorises), summed in `f64`.
-#[inline(always)]
-fn dot(a: &[f32], b: &[f32]) -> f64 {
-    let mut acc = [0.0f32; 8];
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for k in 0..8 {
-            acc[k] += x[k] * y[k];
+/// Lanes of a block of pixels: the window is padded to a multiple of this with pixels of weight zero.
+const LANES: usize = 8;
+
+/// The unknowns whose Jacobian columns change with the model's state; the others' columns are 1 (`mu`, 5), dx
+/// (`gx`, 7) and dy (`gy`, 8), and their products with each other are the window's weighted moments
+/// ([`Window::moments`]), not summed per pass.
+const STATE_COLUMNS: [usize; 6] = [0, 1, 2, 3, 4, 6];
+
+/// [`normal_equations`] without intrinsics, over blocks of [`LANES`] pixels: per block the model and its gradient,
+/// then per-lane `f32` sums of the products of the state-dependent columns with each other (21) and with 1, dx, dy
+/// (18), of J^T W r and of the cost; [`assemble`] sums the lanes in `f64`.
+fn normal_equations_portable(win: &Window, q: &V9) -> (f64, M9, V9) {
+    let m = ModelF32::new(q, win.ox, win.oy, &win.bends);
+    let mut vv = [[0.0f32; LANES]; 21];
+    let mut vc = [[0.0f32; LANES]; 18];
+    let mut jr = [[0.0f32; LANES]; 9];
+    let mut cost = [0.0f32; LANES];
+    let blocks = win.x.chunks_exact(LANES).zip(win.y.chunks_exact(LANES));
+    let blocks = blocks.zip(win.v.chunks_exact(LANES)).zip(win.w.chunks_exact(LANES));
+    for (((xs, ys), vs), ws) in blocks {
+        for l in 0..LANES {
+            let (f, j) = m.eval(xs[l], ys[l]);
+            let r = f - vs[l];
+            let wr = ws[l] * r;
+            cost[l] += wr * r;
+            for (o, jk) in jr.iter_mut().zip(j) {
+                o[l] += jk * wr;
+            }
+            let mut p = 0;
+            for (ia, &a) in STATE_COLUMNS.iter().enumerate() {
+                let wa = ws[l] * j[a];
+                for &b in &STATE_COLUMNS[ia..] {
+                    vv[p][l] += wa * j[b];
+                    p += 1;
+                }
+                vc[3 * ia][l] += wa;
+                vc[3 * ia + 1][l] += wa * j[7];
+                vc[3 * ia + 2][l] += wa * j[8];
+            }
         }
     }
-    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| (*x as f64) * (*y as f64)).sum();
-    acc.iter().map(|&v| v as f64).sum::<f64>() + tail
+    let sum = |v: &[f32; LANES]| v.iter().map(|&x| x as f64).sum::<f64>();
+    assemble(win, q, &vv.each_ref().map(sum), &vc.each_ref().map(sum), &jr.each_ref().map(sum), sum(&cost))
+}
+
+/// The normal equations from the sums of [`normal_equations_portable`] (the products of the state-dependent
+/// columns with each other `vv` and with 1, dx, dy `vc`, J^T W r `jr`, the cost) and the window's moments.
+fn assemble(win: &Window, q: &V9, vv: &[f64; 21], vc: &[f64; 18], jr: &[f64; 9], cost: f64) -> (f64, M9, V9) {
+    let mut jtj = M9::zeros();
+    let mut set = |a: usize, b: usize, v: f64| {
+        jtj[(a, b)] = v;
+        jtj[(b, a)] = v;
+    };
+    let mut p = 0;
+    for (ia, &a) in STATE_COLUMNS.iter().enumerate() {
+        for &b in &STATE_COLUMNS[ia..] {
+            set(a, b, vv[p]);
+            p += 1;
+        }
+        set(a, 5, vc[3 * ia]);
+        set(a, 7, vc[3 * ia + 1]);
+        set(a, 8, vc[3 * ia + 2]);
+    }
+    // 1, dx = x - cx, dy = y - cy against each other, from the moments.
+    let [m0, sx, sy, sxx, sxy, syy] = win.moments_about(q[0] - win.ox, q[1] - win.oy);
+    set(5, 5, m0);
+    set(5, 7, sx);
+    set(5, 8, sy);
+    set(7, 7, sxx);
+    set(7, 8, sxy);
+    set(8, 8, syy);
+    (cost, jtj, V9::from_column_slice(jr))
 }
 
 /// The model in `f32` with coordinates relative to the window origin (see [`Model`] for the formula).
@@ -565,27 +663,37 @@ impl ModelF32 {
     }
 }
 
-/// `exp(-t)` for `t >= 0` in `f32`, branch-free (relative error below 3e-7; `t` clamped at 80).
+/// `1.5 * 2^23`: added to `x log2(e)`, it rounds to the nearest integer k, which then sits in the sum's low bits.
+const EXP_SHIFTER: f32 = 12_582_912.0;
+/// The bits of `EXP_SHIFTER` less the exponent bias: subtracted from the sum's bits, it leaves `k + 127`.
+const EXP_BIAS_BITS: u32 = 0x4B40_0000 - 127;
+/// Cody-Waite reduction: ln 2 split into a part exact in few bits and the rest.
+const LN2_HI: f32 = 0.693_359_4;
+const LN2_LO: f32 = -2.121_944_4e-4;
+
+/// `exp(-t)` for `t >= 0` in `f32`, branch-free (relative error below 3e-7; `t` clamped at 80). Integer
+/// operations only on bits, no float-to-integer conversion, so that it vectorises.
 #[inline(always)]
 fn exp_neg_f32(t: f32) -> f32 {
     let x = -t.min(80.0);
-    let k = (x * std::f32::consts::LOG2_E - 0.5) as i32;
-    // Cody-Waite reduction: ln 2 split into a part exact in few bits and the rest.
-    const LN2_HI: f32 = 0.693_359_4;
-    const LN2_LO: f32 = -2.121_944_4e-4;
-    let kf = k as f32;
+    let shifted = x * std::f32::consts::LOG2_E + EXP_SHIFTER;
+    let kf = shifted - EXP_SHIFTER;
     let r = (x - kf * LN2_HI) - kf * LN2_LO;
     let p = 1.0 + r * (1.0 + r * (0.5 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
-    p * f32::from_bits(((k + 127) as u32) << 23)
+    // 2^k: the exponent field k + 127.
+    p * f32::from_bits(shifted.to_bits().wrapping_sub(EXP_BIAS_BITS) << 23)
 }
+
+/// Abramowitz and Stegun 7.1.26: `erf x = 1 - t (A0 + t (A1 + ...)) exp(-x^2)`, `t = 1 / (1 + P |x|)`.
+const ERF_P: f32 = 0.327_591_1;
+const ERF_A: [f32; 5] = [0.254_829_6, -0.284_496_74, 1.421_413_8, -1.453_152, 1.061_405_4];
 
 /// erf from exp(-x^2) in `f32`, branch-free (Abramowitz and Stegun 7.1.26).
 #[inline(always)]
 fn erf_with_exp_f32(x: f32, exp_mx2: f32) -> f32 {
-    const P: f32 = 0.327_591_1;
-    const A: [f32; 5] = [0.254_829_6, -0.284_496_74, 1.421_413_8, -1.453_152, 1.061_405_4];
-    let t = 1.0 / (1.0 + P * x.abs());
-    let poly = t * (A[0] + t * (A[1] + t * (A[2] + t * (A[3] + t * A[4]))));
+    let a = ERF_A;
+    let t = 1.0 / (1.0 + ERF_P * x.abs());
+    let poly = t * (a[0] + t * (a[1] + t * (a[2] + t * (a[3] + t * a[4]))));
     (1.0 - poly * exp_mx2).copysign(x)
 }
 
@@ -600,7 +708,8 @@ fn finish(q: &V9, start: &Vector2<f64>, cost: f64, px: &Window) -> Option<Refine
 }
 
 /// Solves for mu, A, gx, gy with the geometry of `q` fixed: the model is linear in them, with columns
-/// 1, E1 E2, dx and dy; only E1 E2 needs computing, in one cheap vectorised loop.
+/// 1, E1 E2, dx and dy; only E1 E2 is computed per pixel, the products of 1, dx and dy come from the window's
+/// moments.
 fn linear_init(px: &Window, q: &mut V9, sc: &mut Scratch) -> Option<()> {
     let n = px.len();
     let m = ModelF32::new(q, px.ox, px.oy, &px.bends);
@@ -612,15 +721,26 @@ fn linear_init(px: &Window, q: &mut V9, sc: &mut Scratch) -> Option<()> {
         let u2 = (m.c2 * dx + m.s2 * dy - 0.5 * m.k2 * t2 * t2) * m.inv_s;
         *e = erf_with_exp_f32(u1, exp_neg_f32(u1 * u1)) * erf_with_exp_f32(u2, exp_neg_f32(u2 * u2));
     }
-    let mut ata = SMatrix::<f64, 4, 4>::zeros();
-    let mut atb = SVector::<f64, 4>::zeros();
+    // sum w e, w e^2, w e dx, w e dy; sum w v, w v e, w v dx, w v dy.
+    let mut s = [0.0f64; 8];
     for i in 0..n {
         let (dx, dy) = ((px.x[i] - m.cx) as f64, (px.y[i] - m.cy) as f64);
-        let a = SVector::<f64, 4>::new(1.0, sc.r[i] as f64, dx, dy);
-        let w = px.w[i] as f64;
-        ata += (w * a) * a.transpose();
-        atb += (w * px.v[i] as f64) * a;
+        let (w, e, v) = (px.w[i] as f64, sc.r[i] as f64, px.v[i] as f64);
+        let (we, wv) = (w * e, w * v);
+        for (acc, t) in s.iter_mut().zip([we, we * e, we * dx, we * dy, wv, wv * e, wv * dx, wv * dy]) {
+            *acc += t;
+        }
     }
+    let [m0, sx, sy, sxx, sxy, syy] = px.moments_about(m.cx as f64, m.cy as f64);
+    let [se, see, sex, sey, sv, sve, svx, svy] = s;
+    #[rustfmt::skip]
+    let ata = SMatrix::<f64, 4, 4>::new(
+        m0, se, sx, sy,
+        se, see, sex, sey,
+        sx, sex, sxx, sxy,
+        sy, sey, sxy, syy,
+    );
+    let atb = SVector::<f64, 4>::new(sv, sve, svx, svy);
     let sol = ata.cholesky()?.solve(&atb);
     q[5] = sol[0];
     q[6] = sol[1];
@@ -853,5 +973,65 @@ mod tests {
                 assert!(err.norm() > 0.01, "{err:?}");
             }
         }
+    }
+
+    /// The blocked normal equations (constant columns from the window's moments, padding of weight zero) against
+    /// sums in `f64` over the window's pixels of the reference model, on windows whose pixel counts are and are
+    /// not multiples of the lanes, with straight and bent lines.
+    #[test]
+    fn normal_equations_match_the_f64_sums() {
+        let q = V9::from_column_slice(&[20.37, 19.81, 0.2, 1.5, 1.3, 120.0, 80.0, 0.3, 0.1]);
+        let (w, h) = (41, 41);
+        let truth = V9::from_column_slice(&[20.2, 19.9, 0.25, 1.45, 1.1, 118.0, 83.0, 0.2, 0.15]);
+        for bends in test_bends() {
+            let data = (0..w * h).map(|i| model(&truth, bends, (i % w) as f64, (i / w) as f64).0 as f32).collect();
+            let img = GreyImage { width: w, height: h, data };
+            for radius in [5.0, 6.3, 9.0, 12.0] {
+                let mut win = Window { bends, ..Window::default() };
+                assert!(win.fill(&img, Vector2::new(20.3, 19.6), radius, None));
+                for (path, (cost, jtj, jtr)) in
+                    [("dispatched", normal_equations(&win, &q)), ("portable", normal_equations_portable(&win, &q))]
+                {
+                    let reference = Model::new(&q, bends);
+                    let (mut c64, mut a64, mut b64) = (0.0, M9::zeros(), V9::zeros());
+                    for i in 0..win.len() {
+                        let (x, y) = (win.x[i] as f64 + win.ox, win.y[i] as f64 + win.oy);
+                        let (f, g) = reference.eval(x, y);
+                        let jv = V9::from_column_slice(&g);
+                        let r = f - win.v[i] as f64;
+                        let wt = win.w[i] as f64;
+                        c64 += wt * r * r;
+                        a64 += wt * jv * jv.transpose();
+                        b64 += wt * r * jv;
+                    }
+                    let rel = |a: f64, b: f64, scale: f64| (a - b).abs() / scale;
+                    assert!(rel(cost, c64, c64.abs().max(1.0)) < 1e-4, "{path}, radius {radius}: cost {cost} vs {c64}");
+                    let scale = a64.abs().max();
+                    for (a, b) in jtj.iter().zip(a64.iter()) {
+                        assert!(rel(*a, *b, scale) < 1e-5, "{path}, radius {radius}: J^T W J {a} vs {b}");
+                    }
+                    let scale = b64.abs().max();
+                    for (a, b) in jtr.iter().zip(b64.iter()) {
+                        assert!(rel(*a, *b, scale) < 1e-4, "{path}, radius {radius}: J^T W r {a} vs {b}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// The fixed-size Cholesky solve against nalgebra's on a random positive definite system, and its refusal of
+    /// an indefinite one.
+    #[test]
+    fn cholesky_solve_matches_nalgebra() {
+        let mut rng = crate::rng::Rng::new(7);
+        let g = M9::from_fn(|_, _| rng.normal());
+        let a = g * g.transpose() + M9::identity() * 0.1;
+        let b = V9::from_fn(|_, _| rng.normal());
+        let x = cholesky_solve(&a, &b).expect("positive definite");
+        let reference = a.cholesky().expect("positive definite").solve(&b);
+        assert!((x - reference).norm() < 1e-10 * reference.norm(), "{x} vs {reference}");
+        let mut indefinite = a;
+        indefinite[(4, 4)] = -1.0;
+        assert!(cholesky_solve(&indefinite, &b).is_none());
     }
 }
