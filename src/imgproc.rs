@@ -20,22 +20,32 @@ pub fn gaussian_blur(img: &GreyImage, sigma: f32) -> GreyImage {
     gaussian_blur_radius(img, sigma, DETECT_RADIUS_SIGMAS)
 }
 
+/// Separable Gaussian smoothing with clamped borders and a kernel out to `radius_sigmas` deviations (compiled
+/// for AVX2 too, chosen at run time; the same operations, so the same result to the bit).
+pub fn gaussian_blur_radius(img: &GreyImage, sigma: f32, radius_sigmas: f32) -> GreyImage {
+    gaussian_blur_into(img, sigma, radius_sigmas, &mut Vec::new(), Vec::new())
+}
+
 simd_dispatch!(
-    /// Separable Gaussian smoothing with clamped borders and a kernel out to `radius_sigmas` deviations (compiled
-    /// for AVX2 too, chosen at run time; the same operations, so the same result to the bit).
-    pub fn gaussian_blur_radius(img: &GreyImage, sigma: f32, radius_sigmas: f32) -> GreyImage = gaussian_blur_body
+    /// [`gaussian_blur_radius`] into the buffers `tmp` (the horizontal pass) and `out` (the result's pixels),
+    /// whatever they held: a caller that filters many images of one size reuses them and allocates nothing.
+    pub fn gaussian_blur_into(img: &GreyImage, sigma: f32, radius_sigmas: f32, tmp: &mut Vec<f32>, out: Vec<f32>) -> GreyImage = gaussian_blur_body
 );
 
-/// [`gaussian_blur_radius`].
+/// [`gaussian_blur_into`].
 #[inline(always)]
-fn gaussian_blur_body(img: &GreyImage, sigma: f32, radius_sigmas: f32) -> GreyImage {
-    if !(sigma > 0.0 && sigma.is_finite()) || img.width == 0 || img.height == 0 {
-        return img.clone();
+fn gaussian_blur_body(img: &GreyImage, sigma: f32, radius_sigmas: f32, tmp: &mut Vec<f32>, out: Vec<f32>) -> GreyImage {
+    let (w, h) = (img.width, img.height);
+    let mut data = out;
+    data.clear();
+    if !(sigma > 0.0 && sigma.is_finite()) || w == 0 || h == 0 {
+        data.extend_from_slice(&img.data);
+        return GreyImage { width: w, height: h, data };
     }
     let k = gaussian_kernel(sigma, radius_sigmas);
     let r = (k.len() / 2) as isize;
-    let (w, h) = (img.width, img.height);
-    let mut tmp = vec![0.0f32; w * h];
+    tmp.clear();
+    tmp.resize(w * h, 0.0);
     // Horizontal pass, on a copy of each row padded by its border values.
     let ru = r as usize;
     let mut padded = vec![0.0f32; w + 2 * ru];
@@ -47,7 +57,7 @@ fn gaussian_blur_body(img: &GreyImage, sigma: f32, radius_sigmas: f32) -> GreyIm
         convolve(&k, |t, x| &padded[x + t..], out);
     }
     // Vertical pass: output row y from rows y - r ..= y + r (clamped).
-    let mut data = vec![0.0f32; w * h];
+    data.resize(w * h, 0.0);
     for (y, out) in data.chunks_exact_mut(w).enumerate() {
         let row = |t: usize| (y as isize + t as isize - r).clamp(0, h as isize - 1) as usize * w;
         convolve(&k, |t, x| &tmp[row(t) + x..], out);
@@ -100,7 +110,7 @@ mod tests {
         }
         for sigma in [0.4, 1.0, 1.5, 3.7] {
             let a = gaussian_blur_radius(&img, sigma, DETECT_RADIUS_SIGMAS);
-            let b = gaussian_blur_body(&img, sigma, DETECT_RADIUS_SIGMAS);
+            let b = gaussian_blur_body(&img, sigma, DETECT_RADIUS_SIGMAS, &mut Vec::new(), vec![1.0; 3]);
             assert!(a.data.iter().zip(&b.data).all(|(x, y)| x.to_bits() == y.to_bits()), "sigma {sigma}");
         }
     }

@@ -219,14 +219,18 @@ impl CameraModel for PinholeRadtan {
         }
         let d = self.coeffs(params);
         let target = Vector2::new((pixel.x - cx) / fx, (pixel.y - cy) / fy);
-        // Newton's method on distort(x) = target, started at the distorted point.
-        let mut q = target;
-        let mut converged = false;
+        // Newton's method on distort(x) = target, started where the radial factor at the target would put it
+        // (one step of the fixed-point iteration x = target / radial(x), a few Newton steps closer than the
+        // target itself), else at the target.
+        let at_target = distort(&d, target.x, target.y);
+        let rad = at_target.num / at_target.den;
+        let mut q = if rad > 0.0 && rad.is_finite() { target / rad } else { target };
+        let mut last = None;
         for _ in 0..UNDISTORT_MAX_ITER {
             let dist = distort(&d, q.x, q.y);
             let r = dist.pd - target;
             if r.norm() < UNDISTORT_TOL {
-                converged = true;
+                last = Some(dist);
                 break;
             }
             let step = dist.j.try_inverse()? * r;
@@ -238,13 +242,17 @@ impl CameraModel for PinholeRadtan {
                 return None;
             }
         }
-        if !converged {
-            let dist = distort(&d, q.x, q.y);
-            if (dist.pd - target).norm() > 1e-9 {
-                return None;
+        let dist = match last {
+            Some(dist) => dist,
+            None => {
+                let dist = distort(&d, q.x, q.y);
+                if (dist.pd - target).norm() > 1e-9 {
+                    return None;
+                }
+                dist
             }
-        }
-        if !in_domain(&d, &distort(&d, q.x, q.y)) {
+        };
+        if !in_domain(&d, &dist) {
             return None;
         }
         Some(Ray::central(Vector3::new(q.x, q.y, 1.0).normalize()))

@@ -3,7 +3,7 @@
 
 use nalgebra::{Matrix2, Vector2};
 
-use super::filter::saddle_response;
+use super::filter::saddle_response_into;
 use crate::imageio::GreyImage;
 
 /// A candidate X-junction at the working scale.
@@ -38,12 +38,32 @@ pub struct ResponseMap<'a> {
     pub smooth: &'a GreyImage,
     /// The saddle response, same size.
     pub resp: Vec<f32>,
+    /// The largest response (0 when none is positive).
+    pub peak: f32,
 }
 
 impl<'a> ResponseMap<'a> {
     /// Computes the response of a smoothed image.
     pub fn new(smooth: &'a GreyImage) -> Self {
-        Self { resp: saddle_response(smooth), smooth }
+        Self::with_buffer(smooth, Vec::new())
+    }
+
+    /// [`ResponseMap::new`], the response written into `buffer` (whatever it held; see
+    /// [`saddle_response_into`]).
+    pub fn with_buffer(smooth: &'a GreyImage, buffer: Vec<f32>) -> Self {
+        let resp = saddle_response_into(smooth, buffer);
+        // Eight running maxima by select rather than `f32::max` (no NaN handling; the response has none), so
+        // that it vectorises.
+        let mut lanes = [0.0f32; 8];
+        let chunks = resp.chunks_exact(8);
+        let tail = chunks.remainder().iter().fold(0.0f32, |m, &v| if v > m { v } else { m });
+        for c in chunks {
+            for (m, &v) in lanes.iter_mut().zip(c) {
+                *m = if v > *m { v } else { *m };
+            }
+        }
+        let peak = lanes.iter().fold(tail, |m, &v| if v > m { v } else { m });
+        Self { resp, peak, smooth }
     }
 
     /// The median absolute response over a sparse sample of pixels: the level of texture and noise (a board's
@@ -79,6 +99,11 @@ impl<'a> ResponseMap<'a> {
                 }
                 for (x, &v) in row.iter().enumerate().take(x1).skip(x0) {
                     if v < floor {
+                        continue;
+                    }
+                    // Most pixels above the floor lie on the slope of a maximum: the nearest neighbours first.
+                    let near = [r[(y - 1) * w + x], r[(y + 1) * w + x], row[x - 1], row[x + 1]];
+                    if near.iter().any(|&o| o > v) {
                         continue;
                     }
                     let mut is_max = true;

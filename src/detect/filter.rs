@@ -3,17 +3,24 @@
 use crate::imageio::GreyImage;
 pub use crate::imgproc::gaussian_blur;
 
+/// Halves the image by averaging 2x2 blocks. Pixel `i` of the result has its centre at `2 i + 0.5` in the input.
+pub fn downsample2(img: &GreyImage) -> GreyImage {
+    downsample2_into(img, Vec::new())
+}
+
 simd_dispatch!(
-    /// Halves the image by averaging 2x2 blocks. Pixel `i` of the result has its centre at `2 i + 0.5` in the input.
-    pub fn downsample2(img: &GreyImage) -> GreyImage = downsample2_body
+    /// [`downsample2`] into the buffer `out`, whatever it held.
+    pub fn downsample2_into(img: &GreyImage, out: Vec<f32>) -> GreyImage = downsample2_body
 );
 
 /// [`downsample2`]: the two rows' pairs summed first (as the first version did), so the result is the same to the
 /// bit with or without AVX2.
 #[inline(always)]
-fn downsample2_body(img: &GreyImage) -> GreyImage {
+fn downsample2_body(img: &GreyImage, out: Vec<f32>) -> GreyImage {
     let (w, h) = (img.width / 2, img.height / 2);
-    let mut data = vec![0.0f32; w * h];
+    let mut data = out;
+    data.clear();
+    data.resize(w * h, 0.0);
     for (y, out) in data.chunks_exact_mut(w.max(1)).enumerate().take(h) {
         let r0 = &img.data[2 * y * img.width..][..2 * w];
         let r1 = &img.data[(2 * y + 1) * img.width..][..2 * w];
@@ -28,8 +35,15 @@ fn downsample2_body(img: &GreyImage) -> GreyImage {
 /// at X-junctions (for `I = k (n1.p)(n2.p)` it is `k^2 sin^2` of the angle between the lines), near zero on edges and
 /// flat areas, negative on blobs. Zero on the one-pixel border.
 pub fn saddle_response(s: &GreyImage) -> Vec<f32> {
+    saddle_response_into(s, Vec::new())
+}
+
+/// [`saddle_response`] into the buffer `out`, whatever it held.
+pub fn saddle_response_into(s: &GreyImage, out: Vec<f32>) -> Vec<f32> {
     let (w, h) = (s.width, s.height);
-    let mut r = vec![0.0f32; w * h];
+    let mut r = out;
+    r.clear();
+    r.resize(w * h, 0.0);
     if w < 3 || h < 3 {
         return r;
     }

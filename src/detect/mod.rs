@@ -218,15 +218,76 @@ fn detect_at_level(
     opts: &DetectOptions,
     level: u32,
 ) -> Result<Vec<Vec<Vector2<f64>>>, LevelMiss> {
-    let smooth = if level == 1 {
-        filter::gaussian_blur(&filter::downsample2(img), opts.sigma)
-    } else {
-        filter::gaussian_blur(img, opts.sigma)
+    let mut buffers = Buffers::take();
+    let result = search_level(img, size, opts, level, &mut buffers);
+    buffers.put_back();
+    result
+}
+
+/// The working images' pixel buffers, kept per thread between images: the images of a folder have one size, so
+/// after the first the searches allocate none (a fresh multi-megabyte buffer costs its page faults, more than
+/// the filter that fills it: 2 ms of a 1920x1200 search).
+#[derive(Default)]
+struct Buffers {
+    half: Vec<f32>,
+    tmp: Vec<f32>,
+    smooth: Vec<f32>,
+    resp: Vec<f32>,
+}
+
+thread_local! {
+    static BUFFERS: std::cell::Cell<Buffers> = std::cell::Cell::new(Buffers::default());
+}
+
+impl Buffers {
+    /// This thread's buffers (empty ones for a search inside a search).
+    fn take() -> Self {
+        BUFFERS.take()
+    }
+
+    /// Keeps the buffers for this thread's next search.
+    fn put_back(self) {
+        BUFFERS.set(self);
+    }
+}
+
+/// [`detect_at_level`] with its working images in `buffers` (given back there).
+fn search_level(
+    img: &GreyImage,
+    size: BoardSize,
+    opts: &DetectOptions,
+    level: u32,
+    buffers: &mut Buffers,
+) -> Result<Vec<Vec<Vector2<f64>>>, LevelMiss> {
+    let blur = |src: &GreyImage, buffers: &mut Buffers| {
+        let out = std::mem::take(&mut buffers.smooth);
+        crate::imgproc::gaussian_blur_into(src, opts.sigma, crate::imgproc::DETECT_RADIUS_SIGMAS, &mut buffers.tmp, out)
     };
-    let map = ResponseMap::new(&smooth);
+    let smooth = if level == 1 {
+        let half = filter::downsample2_into(img, std::mem::take(&mut buffers.half));
+        let smooth = blur(&half, buffers);
+        buffers.half = half.data;
+        smooth
+    } else {
+        blur(img, buffers)
+    };
+    let map = ResponseMap::with_buffer(&smooth, std::mem::take(&mut buffers.resp));
+    let result = grid_at_level(&map, size, opts, level);
+    buffers.resp = map.resp;
+    buffers.smooth = smooth.data;
+    result
+}
+
+/// The corner candidates of a level's response map and the grid grown from them.
+fn grid_at_level(
+    map: &ResponseMap,
+    size: BoardSize,
+    opts: &DetectOptions,
+    level: u32,
+) -> Result<Vec<Vec<Vector2<f64>>>, LevelMiss> {
     // Responses far below the strongest cannot be corners of a visible board: skipping them makes the
     // non-maximum suppression cheap. The final threshold is set from the maxima below.
-    let peak = map.resp.iter().copied().fold(0.0f32, f32::max);
+    let peak = map.peak;
     let noise = map.typical_response();
     let maxima = map.local_maxima((PREFILTER_FRACTION * peak).max(NOISE_MULTIPLE * noise).max(RESPONSE_FLOOR));
     if maxima.is_empty() {
@@ -244,7 +305,7 @@ fn detect_at_level(
         .filter_map(|&(x, y, _)| map.candidate_at(Vector2::new(x as f64, y as f64), opts.ring_radius))
         .collect();
     let n0 = cands.len();
-    let mut finder = GridFinder::new(cands, &map, opts.ring_radius, (RESCUE_FRACTION * threshold).max(RESPONSE_FLOOR));
+    let mut finder = GridFinder::new(cands, map, opts.ring_radius, (RESCUE_FRACTION * threshold).max(RESPONSE_FLOOR));
     let max_side = size.cols.max(size.rows) as usize;
     let mut best = (0, 0);
     for seed in 0..n0.min(MAX_SEEDS) {
@@ -292,6 +353,11 @@ fn refine_all(img: &GreyImage, grid: &[Vec<Vector2<f64>>], opts: &DetectOptions)
     for r in 0..h {
         for c in 0..w {
             let p = grid[r][c];
+            // The next corner's pixels, fetched while this one is fitted.
+            let next = if c + 1 < w { Some(grid[r][c + 1]) } else { grid.get(r + 1).map(|row| row[0]) };
+            if let Some(n) = next {
+                refine::prefetch_window(img, n, opts.refine_radius);
+            }
             let along = |a: Vector2<f64>, b: Vector2<f64>| (b - a).normalize();
             let row_dir = along(grid[r][c.saturating_sub(1)], grid[r][(c + 1).min(w - 1)]);
             let col_dir = along(grid[r.saturating_sub(1)][c], grid[(r + 1).min(h - 1)][c]);

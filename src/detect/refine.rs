@@ -96,6 +96,32 @@ pub fn fit_corner(img: &GreyImage, start: Vector2<f64>, dirs: [Vector2<f64>; 2],
     CornerFitter::default().fit(img, start, dirs, radius)
 }
 
+/// Asks the CPU to bring the pixel rows of the window of `radius` around `centre` into its cache, ahead of the
+/// window's fit (a hint: no result changes). A grid's corners are fitted along its rows, each window in pixel rows
+/// of a large image that the previous fits did not touch; fetched while the previous corner is fitted, they are
+/// there when needed.
+pub fn prefetch_window(img: &GreyImage, centre: Vector2<f64>, radius: f64) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let r = radius.ceil() as isize;
+        let (cx, cy) = (centre.x.round() as isize, centre.y.round() as isize);
+        if !(cx - r >= 0 && cy - r >= 0 && cx + r < img.width as isize && cy + r < img.height as isize) {
+            return;
+        }
+        for y in cy - r..=cy + r {
+            let row = &img.data[y as usize * img.width + (cx - r) as usize..][..(2 * r + 1) as usize];
+            // A window's row spans at most a few cache lines of 16 floats: its first, every 16th, and last value.
+            for p in row.iter().step_by(16).chain(row.last()) {
+                // SAFETY: SSE is part of the x86-64 baseline; a prefetch reads nothing and cannot fault.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>((p as *const f32).cast::<i8>()) };
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (img, centre, radius);
+}
+
 /// Reusable buffers for fitting many corners without allocating for each.
 #[derive(Default)]
 pub struct CornerFitter {
@@ -411,7 +437,7 @@ fn levenberg_marquardt(px: &Window, q: &mut V9) -> f64 {
     let mut lambda = 1e-6;
     for _ in 0..MAX_ITER {
         let mut accepted = None;
-        for _ in 0..6 {
+        for attempt in 0..6 {
             let mut a = jtj;
             for k in 0..9 {
                 a[(k, k)] += lambda * (jtj[(k, k)] + 1e-9);
@@ -421,6 +447,13 @@ fn levenberg_marquardt(px: &Window, q: &mut V9) -> f64 {
                 continue;
             };
             let cand = *q - step;
+            // A first, undamped-enough proposal that moves the corner less than the tolerance is where the fit
+            // would stop after evaluating it: take it without the evaluation (the cost returned is the one
+            // before it, which it changes by far less than the noise).
+            if attempt == 0 && Vector2::new(step[0], step[1]).norm() < STEP_TOL {
+                *q = cand;
+                return cost;
+            }
             let (c, ja, jb) = normal_equations(px, &cand);
             if c.is_finite() && c <= cost {
                 accepted = Some((cand, c, ja, jb, Vector2::new(step[0], step[1]).norm()));
