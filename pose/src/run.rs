@@ -82,10 +82,7 @@ pub fn load_camera(calib: &Path, name: Option<&str>) -> Result<(Camera, String)>
 pub fn run(job: &PoseJob, kind: &str) -> Result<PoseReport> {
     let (camera, name) = load_camera(&job.calib, job.camera.as_deref())?;
     let target = load_target(&job.target)?;
-    let file_kind = match target {
-        Target::TwoCircles(_) => "two-circles",
-        Target::LedRing(_) => "led-ring",
-    };
+    let file_kind = target.kind();
     if file_kind != kind {
         return Err(PoseError::Target {
             path: job.target.clone(),
@@ -135,6 +132,12 @@ pub fn run(job: &PoseJob, kind: &str) -> Result<PoseReport> {
                     ms: e.ms,
                     warnings: e.warnings,
                 }
+            }
+            Target::CodedTarget(_) => {
+                return Err(PoseError::Target {
+                    path: job.target.clone(),
+                    message: "the coded-target estimator is not implemented yet".into(),
+                })
             }
         };
         images.push(entry);
