@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand};
 use rigcal_pose::run::{run, run_cable as cable_lines, write_report, PoseJob};
 
 /// The target's pose in each image: `rigcal pose two-circles --calib camera.yaml --target two-circles.yaml
-/// images/ --report poses.json` (or `led-ring` with a `type: led-ring` target file).
+/// images/ --report poses.json` (or `coded-target`, `led-ring` with a target file of that type).
 #[derive(Parser, Debug)]
 pub struct Args {
     #[command(subcommand)]
@@ -18,6 +18,9 @@ pub struct Args {
 
 #[derive(Subcommand, Debug)]
 enum TargetCommand {
+    /// Seed 001's coded concentric target: a black disc, a concentric white disc and white code dots (target
+    /// file `type: coded-target`).
+    CodedTarget(Common),
     /// Seed 000's two coplanar circles of different radii (target file `type: two-circles`).
     TwoCircles(Common),
     /// Seed 003's LED ring and tail LED (target file `type: led-ring`; colour images: cyan ring, red tail).
@@ -54,8 +57,8 @@ struct CableArgs {
 #[command(
     after_help = "Writes poses.json: {\"images\": [{\"file\", \"found\", \"cam_from_target\": {\"R\", \"t\"}, \"ms\", \"warnings\"}]}, \
 one entry per image (cam_from_target only when found: rows of R, t in metres; ms the estimate's time without \
-decoding the image), and prints one line per image. A target not seen (none, several, edge-on, cut by the border) \
-is found: false with a warning; an LED ring without its tail LED is found without yaw, with a warning. Errors \
+decoding the image), and prints one line per image. A target not seen (none, several, edge-on, cut by the border, \
+a coded target of another code) is found: false with a warning; an LED ring without its tail LED is found without yaw, with a warning. Errors \
 (exit status 2): an unreadable calibration, target or image file, an image whose size is not the camera's, a \
 target file with a negative length or of another type. docs/pose.md has the details."
 )]
@@ -80,6 +83,7 @@ struct Common {
 /// `rigcal pose`.
 pub fn run_pose(args: Args) -> Result<ExitCode> {
     let (c, kind) = match args.target {
+        TargetCommand::CodedTarget(c) => (c, "coded-target"),
         TargetCommand::TwoCircles(c) => (c, "two-circles"),
         TargetCommand::LedRing(c) => (c, "led-ring"),
         TargetCommand::Cable(c) => return run_cable(c),

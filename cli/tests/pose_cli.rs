@@ -349,3 +349,80 @@ fn pose_cable_writes_lines_json() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("--height -5"), "{}", text(&o));
 }
+
+/// `rigcal pose coded-target` on renders of seed 001's target through the C920's file (Table 5.2, JPEG 80): the
+/// target found at its pose, an image without it not found, a target file of another code finds nothing, and a
+/// coded-target file with the two-circles estimator is refused.
+#[test]
+fn pose_coded_target_writes_the_report() {
+    use rigcal_pose::render::Look;
+    use rigcal_pose::scene::{c920_720p, render_seed001, seed001_target, target_pose};
+    let dir = tempfile::tempdir().unwrap();
+    let camera = c920_720p();
+    let calib = dir.path().join("c920.yaml");
+    CalibrationFile::new(vec![CameraEntry::new("cam0", &camera, None, None)], Provenance::now(None, 0, 0, 0.0))
+        .save(&calib)
+        .unwrap();
+    let images = dir.path().join("images");
+    std::fs::create_dir(&images).unwrap();
+    let target = seed001_target();
+    let pose = target_pose(0.5, -0.3, 1.3, nalgebra::Vector3::new(0.2, -0.1, 2.0));
+    let look = Look { subsamples: 8, blur: 0.7, noise: 3.0, seed: 4 };
+    let img = render_seed001(&camera, &pose, &target, &look, None).unwrap();
+    let jpeg = rigcal::synth::encode_image(&img, 8, rigcal::synth::OutputFormat::Jpeg { quality: 80 }).unwrap();
+    std::fs::write(images.join("a_target.jpg"), jpeg).unwrap();
+    let away = target_pose(0.0, 0.0, 0.0, nalgebra::Vector3::new(5.0, 0.0, 2.0));
+    rigcal::imageio::save_grey_png(
+        &images.join("b_empty.png"),
+        &render_seed001(&camera, &away, &target, &look, None).unwrap(),
+    )
+    .unwrap();
+    let report = dir.path().join("poses.json");
+    let args = |kind: &str, target: &str| {
+        vec![
+            "pose".to_string(),
+            kind.into(),
+            "--calib".into(),
+            calib.display().to_string(),
+            "--target".into(),
+            target.to_string(),
+            images.display().to_string(),
+            "--report".into(),
+            report.display().to_string(),
+        ]
+    };
+    let run = |a: Vec<String>| rigcal(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let fixture_file = fixture("targets/coded-target.yaml");
+    let o = run(args("coded-target", fixture_file.to_str().unwrap()));
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("1 of 2 images"), "{}", text(&o));
+    let r: PoseReport = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert!(r.images[0].found && !r.images[1].found && !r.images[1].warnings.is_empty());
+    let got = r.images[0].cam_from_target.unwrap();
+    let t = pose.translation.vector;
+    let err = ((got.t[0] - t.x).powi(2) + (got.t[1] - t.y).powi(2) + (got.t[2] - t.z).powi(2)).sqrt();
+    assert!(err < 0.01, "translation error {err} m");
+    // Slot 0 along x: the first column of R is the truth's x axis.
+    let x_true = pose.rotation * nalgebra::Vector3::x();
+    let x_got = nalgebra::Vector3::new(got.r[0][0], got.r[1][0], got.r[2][0]);
+    assert!(x_true.dot(&x_got) > 0.999, "{x_true:?} vs {x_got:?}");
+
+    // Another code: nothing found, the code named.
+    let other = dir.path().join("other.yaml");
+    std::fs::write(
+        &other,
+        "type: coded-target\nouter_radius: 0.14\ninner_radius: 0.07\ncode_radius: 0.105\ndot_radius: 0.015\ncode: [1, 1, 0, 1, 0, 0, 1, 0, 0, 0]\n",
+    )
+    .unwrap();
+    let o = run(args("coded-target", other.to_str().unwrap()));
+    assert!(o.status.success(), "{}", text(&o));
+    let r: PoseReport = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert!(r.images.iter().all(|i| !i.found));
+    assert!(r.images[0].warnings.iter().any(|w| w.contains("not the target's")), "{:?}", r.images[0].warnings);
+
+    // The wrong estimator for the file: refused, naming it.
+    let o = run(args("two-circles", fixture_file.to_str().unwrap()));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("coded-target.yaml"), "{}", text(&o));
+    assert_no_panic(&o);
+}

@@ -40,6 +40,10 @@ pub struct BlobOptions {
     pub min_contrast: f64,
     /// Least contrast between the threshold's two classes' means for the image to have blobs at all.
     pub min_image_contrast: f64,
+    /// Whether to find each blob's holes too ([`Blob::holes`]: the borders of the other side's regions inside
+    /// it, Suzuki-Abe's two-level hierarchy, `RetrievalMode::CComp`); seed 001's target is a dark disc whose
+    /// holes are its white inner disc and code dots.
+    pub holes: bool,
 }
 
 impl Default for BlobOptions {
@@ -50,6 +54,7 @@ impl Default for BlobOptions {
             max_boundary: 20_000,
             min_contrast: 8.0,
             min_image_contrast: 15.0,
+            holes: false,
         }
     }
 }
@@ -63,6 +68,11 @@ pub struct Blob {
     pub edges: Vec<Vector2<f64>>,
     /// Whether the boundary touches the image's outermost pixels (the blob may be cut by the border).
     pub touches_border: bool,
+    /// The blob's holes (regions of the other side inside it), each with its boundary (the blob's pixels along
+    /// the hole) and sub-pixel edge points; empty unless [`BlobOptions::holes`]. A hole's holes are blobs of their
+    /// own. Holes of fewer than [`BlobOptions::min_boundary`] boundary pixels are left out; a hole's
+    /// `touches_border` is its blob's.
+    pub holes: Vec<Blob>,
 }
 
 /// Half length of the sampled intensity profile, pixels.
@@ -187,21 +197,45 @@ pub fn find_blobs(img: &GreyImage, opts: &BlobOptions) -> Vec<Blob> {
             Polarity::Dark => img.data.iter().map(|&v| u8::from(v <= t)).collect(),
         };
         let Ok(bin) = Image::<u8, 1>::new(ImageSize { width: w, height: h }, binary) else { continue };
-        let Ok(found) = find_contours(&bin, RetrievalMode::External, ContourApproximationMode::None) else {
+        let mode = if opts.holes { RetrievalMode::CComp } else { RetrievalMode::External };
+        let Ok(found) = find_contours(&bin, mode, ContourApproximationMode::None) else {
             continue;
         };
-        for boundary in found.contours {
-            if boundary.len() < opts.min_boundary || boundary.len() > opts.max_boundary {
+        // With holes, the hierarchy's parent (its fourth entry) links each hole to its blob; without, every contour
+        // is a blob's outer border.
+        let parent = |i: usize| if opts.holes { found.hierarchy.get(i).map_or(-1, |h| h[3]) } else { -1 };
+        let edges_of = |boundary: &[[i32; 2]]| -> Vec<Vector2<f64>> {
+            boundary.iter().filter_map(|p| subpixel_edge(img, p[0], p[1], opts.min_contrast)).collect()
+        };
+        let mut children: Vec<Vec<usize>> = vec![Vec::new(); found.contours.len()];
+        for k in 0..found.contours.len() {
+            if let Ok(p) = usize::try_from(parent(k)) {
+                if p < children.len() {
+                    children[p].push(k);
+                }
+            }
+        }
+        for (i, boundary) in found.contours.iter().enumerate() {
+            if parent(i) >= 0 || boundary.len() < opts.min_boundary || boundary.len() > opts.max_boundary {
                 continue;
             }
-            let bbox = bounding_box(&boundary);
+            let bbox = bounding_box(boundary);
             if boxes.iter().any(|b| overlap_ratio(b, &bbox) > 0.8) {
                 continue;
             }
             let touches_border = bbox[0] <= 0 || bbox[1] <= 0 || bbox[2] >= w as i32 - 1 || bbox[3] >= h as i32 - 1;
-            let edges = boundary.iter().filter_map(|p| subpixel_edge(img, p[0], p[1], opts.min_contrast)).collect();
+            let holes = children[i]
+                .iter()
+                .filter(|&&k| found.contours[k].len() >= opts.min_boundary)
+                .map(|&k| Blob {
+                    boundary: found.contours[k].clone(),
+                    edges: edges_of(&found.contours[k]),
+                    touches_border,
+                    holes: Vec::new(),
+                })
+                .collect();
             boxes.push(bbox);
-            blobs.push(Blob { boundary, edges, touches_border });
+            blobs.push(Blob { boundary: boundary.clone(), edges: edges_of(boundary), touches_border, holes });
         }
     }
     blobs

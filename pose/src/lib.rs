@@ -13,16 +13,18 @@
 //!   poses of a circle of known radius from it;
 //! - [`render`]: renders of circular targets through any camera model, with exact ground truth; [`scene`]:
 //!   the seeds' scenes (seed 000's 180-degree fisheye looking down at the two circles, seed 003's
-//!   equiangular camera and LED ring).
+//!   equiangular camera and LED ring, seed 001's cameras and coded target).
 //!
-//! The estimators: [`two_circles`] (seed 000, section 5), [`led_ring`] (seed 003, section 2). [`target`] reads target files, [`run`] runs an
-//! estimator over images and writes `poses.json`.
+//! The estimators: [`coded_target`] (seed 001, chapter 4), [`two_circles`] (seed 000, section 5), [`led_ring`]
+//! (seed 003, section 2). [`target`] reads target files, [`run`] runs an estimator over images and writes
+//! `poses.json`.
 #![deny(missing_docs)]
 // `if !(x > 0.0)` is deliberate throughout: a NaN falls on the refusing side.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod cable;
 pub mod circle;
+pub mod coded_target;
 pub mod edges;
 pub mod ellipse;
 pub mod error;

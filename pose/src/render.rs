@@ -10,7 +10,8 @@ use rigcal::camera::Camera;
 use rigcal::imageio::GreyImage;
 use rigcal::synth::{add_noise, gaussian_blur, render_planar, PlanarPattern};
 
-use crate::target::TwoCirclesTarget;
+use crate::error::{PoseError, Result};
+use crate::target::{CodedTarget, TwoCirclesTarget};
 
 /// Discs on a plane: each `(centre, radius, intensity)` in the target frame (metres), over a plane of
 /// intensity `plane` that extends `extent` metres from the origin (beyond it, the background).
@@ -55,6 +56,29 @@ impl Discs {
             background,
         }
     }
+}
+
+impl Discs {
+    /// Seed 001's coded target in its frame: the white inner disc and the white code dots (`white`) on the black
+    /// disc (`black`), on a white sheet (`white`) of half width `extent` metres, `background` beyond.
+    pub fn coded_target(target: &CodedTarget, black: f64, white: f64, extent: f64, background: f64) -> Self {
+        let mut discs = vec![(Vector2::zeros(), target.inner_radius, white)];
+        for k in target.dots() {
+            let c = target.slot_centre(k);
+            discs.push((Vector2::new(c[0], c[1]), target.dot_radius, white));
+        }
+        discs.push((Vector2::zeros(), target.outer_radius, black));
+        Discs { discs, plane: white, extent, background }
+    }
+}
+
+/// The image after an 8-bit JPEG encoding at `quality` (1 to 100) and its decoding, through rigcal's encoder
+/// ([`rigcal::synth::encode_image`], the one `rigcal synth` writes with); values rounded and clamped to 0..255.
+pub fn jpeg_roundtrip(img: &GreyImage, quality: u8) -> Result<GreyImage> {
+    let bytes = rigcal::synth::encode_image(img, 8, rigcal::synth::OutputFormat::Jpeg { quality })?;
+    let decoded = image::load_from_memory_with_format(&bytes, image::ImageFormat::Jpeg)
+        .map_err(|e| PoseError::Rigcal(rigcal::Error::InvalidArgument(format!("cannot decode the JPEG: {e}"))))?;
+    Ok(rigcal::imageio::to_grey(&decoded))
 }
 
 /// How a render looks after the geometry: sub-pixel samples, blur, noise.

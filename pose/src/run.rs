@@ -75,8 +75,8 @@ pub fn load_camera(calib: &Path, name: Option<&str>) -> Result<(Camera, String)>
     Ok((camera, name))
 }
 
-/// Runs the job's target's estimator on every image; `kind` is the estimator asked for (`two-circles`,
-/// `led-ring`), which the target file's `type` must be. Errors: the calibration or target file (or a target of
+/// Runs the job's target's estimator on every image; `kind` is the estimator asked for (`coded-target`,
+/// `two-circles`, `led-ring`), which the target file's `type` must be. Errors: the calibration or target file (or a target of
 /// another type), an image that cannot be read, an image whose size is not the camera's (naming both files). A
 /// target not seen is no error.
 pub fn run(job: &PoseJob, kind: &str) -> Result<PoseReport> {
@@ -133,11 +133,20 @@ pub fn run(job: &PoseJob, kind: &str) -> Result<PoseReport> {
                     warnings: e.warnings,
                 }
             }
-            Target::CodedTarget(_) => {
-                return Err(PoseError::Target {
-                    path: job.target.clone(),
-                    message: "the coded-target estimator is not implemented yet".into(),
-                })
+            Target::CodedTarget(t) => {
+                let e = crate::coded_target::estimate(
+                    &camera,
+                    &img,
+                    t,
+                    &crate::coded_target::CodedTargetOptions::default(),
+                );
+                ImagePose {
+                    file: file.display().to_string(),
+                    found: e.found,
+                    cam_from_target: e.cam_from_target.as_ref().map(RigidFile::from),
+                    ms: e.ms,
+                    warnings: e.warnings,
+                }
             }
         };
         images.push(entry);

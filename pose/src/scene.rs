@@ -1,13 +1,14 @@
 //! The seeds' scenes for renders with ground truth (`docs/pose.md`, figures): seed 000's 180-degree equidistant
-//! fisheye looking down at the two circles on the floor; seed 003's equiangular camera looking at the LED ring.
+//! fisheye looking down at the two circles on the floor; seed 003's equiangular camera looking at the LED ring;
+//! seed 001's Zhang-calibrated cameras (Tables 5.2 and 5.3) looking at the coded target on an A3 sheet.
 
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 use rigcal::camera::{Camera, ModelKind};
 use rigcal::imageio::GreyImage;
 use rigcal::rng::Rng;
 
-use crate::render::{render, Discs, Look};
-use crate::target::{LedRingTarget, TwoCirclesTarget};
+use crate::render::{jpeg_roundtrip, render, Discs, Look};
+use crate::target::{CodedTarget, LedRingTarget, TwoCirclesTarget};
 
 /// Seed 000's circles: 0.30 and 0.15 m radius, 0.80 m apart.
 pub const SEED000_TARGET: TwoCirclesTarget = TwoCirclesTarget { big_radius: 0.30, small_radius: 0.15, spacing: 0.80 };
@@ -127,4 +128,121 @@ pub fn render_seed003(
         rigcal::synth::add_noise(p, 2.0, seed.wrapping_mul(3).wrapping_add(k as u64));
     }
     planes
+}
+
+/// Seed 001's target as issue 13 gives it: outer radius 0.14 m (an A3 sheet), inner 0.5 and code ring 0.75 of
+/// it, dots of 0.015 m radius, a code of 10 slots that no rotation maps onto itself (the fixture
+/// `fixtures/targets/coded-target.yaml`).
+pub fn seed001_target() -> CodedTarget {
+    CodedTarget {
+        outer_radius: 0.14,
+        inner_radius: 0.07,
+        code_radius: 0.105,
+        dot_radius: 0.015,
+        code: vec![1, 0, 1, 1, 0, 0, 1, 0, 0, 0],
+    }
+}
+
+/// Seed 001's Logitech C920 at 1280x720, Table 5.2 (`pinhole-k1k2`: alpha, beta, u0, v0, kappa1, kappa2).
+pub fn c920_720p() -> Camera {
+    // Constant parameters the model allows (the tests build them through `Camera::new`).
+    Camera {
+        model: ModelKind::PinholeK1k2,
+        params: vec![923.66, 922.05, 664.03, 371.90, 0.10440, -0.18081],
+        width: 1280,
+        height: 720,
+    }
+}
+
+/// Seed 001's Raspberry Pi Camera v1 at 640x480, Table 5.3 (the camera of Table 6.2's limits).
+pub fn rpi_v1_480p() -> Camera {
+    Camera {
+        model: ModelKind::PinholeK1k2,
+        params: vec![604.92, 613.29, 318.72, 244.96, 0.12422, -0.32018],
+        width: 640,
+        height: 480,
+    }
+}
+
+/// The pose of a target seen facing the camera (its frame aligned with the camera's), then turned by `psi`
+/// about the camera's `x`, `theta` about its `y` and `roll` about its own normal (radians): `R = Rx(psi) Ry(theta)
+/// Rz(roll)`, its centre at `centre` (camera frame, metres). Returns `cam_from_target`.
+pub fn target_pose(psi: f64, theta: f64, roll: f64, centre: Vector3<f64>) -> Isometry3<f64> {
+    let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), psi)
+        * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), theta)
+        * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll);
+    Isometry3::from_parts(Translation3::from(centre), rot)
+}
+
+/// A random pose of the coded target for `camera`: depth `z` (along the optical axis) uniform in `z_range`,
+/// the centre's pixel uniform over the image less a margin of 1.3 outer radii (as imaged facing the camera) plus
+/// 4 pixels, so the whole target is in view; any roll; the tilt either `Tilt::Cone` (the normal within `max`
+/// radians of the camera's axis, uniform in angle, in a random direction) or `Tilt::Box` (`psi` and `theta`
+/// uniform within their bounds, Table 6.2's envelope). `None` when the margin leaves no room (too near for the
+/// image).
+pub fn random_coded_view(
+    rng: &mut Rng,
+    camera: &Camera,
+    target: &CodedTarget,
+    z_range: [f64; 2],
+    tilt: Tilt,
+) -> Option<Isometry3<f64>> {
+    let z = rng.uniform(z_range[0], z_range[1]);
+    let f = camera.params[0].max(camera.params[1]);
+    let margin = 1.3 * target.outer_radius * f / z + 4.0;
+    let (w, h) = (camera.width as f64, camera.height as f64);
+    if 2.0 * margin >= w.min(h) {
+        return None;
+    }
+    let pixel = nalgebra::Vector2::new(rng.uniform(margin, w - 1.0 - margin), rng.uniform(margin, h - 1.0 - margin));
+    let ray = camera.unproject(&pixel)?;
+    let centre = ray.direction * (z / ray.direction.z);
+    let roll = rng.uniform(0.0, std::f64::consts::TAU);
+    let (psi, theta) = match tilt {
+        Tilt::Cone { max } => {
+            let (a, dir) = (rng.uniform(0.0, max), rng.uniform(0.0, std::f64::consts::TAU));
+            // Tilted by `a` about an axis in the camera's x-y plane, after the roll about the target's normal.
+            let axis = nalgebra::Unit::new_normalize(Vector3::new(dir.cos(), dir.sin(), 0.0));
+            let rot =
+                UnitQuaternion::from_axis_angle(&axis, a) * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll);
+            return Some(Isometry3::from_parts(Translation3::from(centre), rot));
+        }
+        Tilt::Box { psi, theta } => (rng.uniform(-psi, psi), rng.uniform(-theta, theta)),
+    };
+    Some(target_pose(psi, theta, roll, centre))
+}
+
+/// How [`random_coded_view`] tilts the target.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Tilt {
+    /// The normal within `max` radians of the optical axis, in any direction.
+    Cone {
+        /// Largest tilt, radians.
+        max: f64,
+    },
+    /// `psi` (about the camera's `x`) and `theta` (about its `y`) uniform within `+-psi`, `+-theta` radians.
+    Box {
+        /// Bound of `psi`, radians.
+        psi: f64,
+        /// Bound of `theta`, radians.
+        theta: f64,
+    },
+}
+
+/// Seed 001's look: the target black (30) and white (220) on a white A3 sheet (a square of 0.297 m, the sheet's
+/// short side), a grey background (120) beyond; 8x8 samples on edge pixels, then `blur`, `noise` and, when
+/// `jpeg` is given, a JPEG encoding at that quality (issue 13, item 1: blur 0.7 px, noise 3, JPEG 80).
+pub fn render_seed001(
+    camera: &Camera,
+    cam_from_target: &Isometry3<f64>,
+    target: &CodedTarget,
+    look: &Look,
+    jpeg: Option<u8>,
+) -> crate::Result<GreyImage> {
+    let discs = Discs::coded_target(target, 30.0, 220.0, 0.1485, 120.0);
+    let img = render(camera, cam_from_target, &discs, 120.0, look);
+    match jpeg {
+        Some(q) => jpeg_roundtrip(&img, q),
+        None => Ok(img),
+    }
 }

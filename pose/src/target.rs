@@ -234,8 +234,7 @@ pub fn load_target(path: &Path) -> Result<Target> {
 /// Parses and checks a target's YAML text.
 pub fn parse_target(text: &str) -> std::result::Result<Target, String> {
     let value: serde_json::Value = serde_saphyr::from_str(text).map_err(|e| e.to_string())?;
-    let kind =
-        value.get("type").and_then(|t| t.as_str()).ok_or("no `type` (coded-target, two-circles, led-ring)")?;
+    let kind = value.get("type").and_then(|t| t.as_str()).ok_or("no `type` (coded-target, two-circles, led-ring)")?;
     match kind {
         "two-circles" | "led-ring" | "coded-target" => {}
         other => return Err(format!("unknown type {other:?} (known: coded-target, two-circles, led-ring)")),
