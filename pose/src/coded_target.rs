@@ -10,10 +10,12 @@
 //!    which accepts any contour smaller than its rectangle's ellipse: a star, a cross; the absolute value refuses
 //!    them), plus the direct least-squares ellipse fit's RMS residual below [`CodedTargetOptions::max_residual`]
 //!    of its semi-minor axis, and the seed's size check (a border of 30 pixels at least).
-//! 3. **Pairing**: an elliptic blob (the outer circle) and an elliptic hole of it (the inner circle) near its
-//!    centre whose area is `(inner_radius / outer_radius)^2` of the blob's within a factor of 2. Both fitted again
-//!    in normalised image coordinates through the camera model ([`crate::circle::normalised_points`]), where a
-//!    circle's image is exactly a conic whatever the lens.
+//! 3. **Pairing**: an elliptic blob (the outer circle) and a hole of it (the inner circle) near its centre whose
+//!    area is `(inner_radius / outer_radius)^2` of the blob's within a factor of 2, elliptic (the fit's residual)
+//!    once the edge points farther than three robust deviations are left out
+//!    ([`crate::ellipse::fit_ellipse_robust`]: near a code dot, an edge profile may find the dot's edge). Both
+//!    fitted again, robustly, in normalised image coordinates through the camera model
+//!    ([`crate::circle::normalised_points`]), where a circle's image is exactly a conic whatever the lens.
 //! 4. **The projected centre**, Kim et al.'s method (seed 001, section 4.7.1, eqs. 4.14-4.15): with the conics
 //!    `Q_o`, `Q_i`, the eigenvalues of `H1 = Q_o^-1 Q_i` are proportional to `(1, 1, (r_i / r_o)^2)`, and for
 //!    the **repeated** one `lambda`, `H2 = Q_o^-1 - lambda Q_i^-1` has rank one, proportional to `c c^T` with `c`
@@ -45,8 +47,11 @@ use rigcal::imageio::GreyImage;
 
 use crate::circle::{angle_between, circle_poses, normalised_points};
 use crate::edges::{find_blobs, Blob, BlobOptions, Polarity};
-use crate::ellipse::{fit_ellipse, Ellipse};
+use crate::ellipse::{fit_ellipse, fit_ellipse_robust, Ellipse};
 use crate::target::CodedTarget;
+
+/// The least fraction of a circle's edge points kept by the robust fits ([`fit_ellipse_robust`]).
+pub const MIN_KEPT: f64 = 0.8;
 
 /// Tuning of [`estimate`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -518,17 +523,21 @@ pub fn estimate(
             continue;
         }
         let outer_area = std::f64::consts::PI * outer_px.semi_major * outer_px.semi_minor;
-        // The inner circle: the elliptic hole nearest the outer's centre with about the expected area.
+        // The inner circle: the hole nearest the outer's centre with about the expected area, elliptic once the
+        // edge points that found a code dot's edge instead are left out (the code and the fit check it further).
         let inner = blob
             .holes
             .iter()
             .enumerate()
             .filter_map(|(k, hole)| {
-                let t = classify(&hole.edges, opts.e_max, opts.max_residual);
-                let e = t.ellipse.filter(|_| t.elliptic)?;
+                let (e, _) = fit_ellipse_robust(&hole.edges, MIN_KEPT)?;
                 let area = std::f64::consts::PI * e.semi_major * e.semi_minor / outer_area;
                 let offset = (e.centre - outer_px.centre).norm();
-                (offset < 0.25 * outer_px.semi_minor && area > 0.5 * ratio && area < 2.0 * ratio).then_some((k, offset))
+                (e.rms_residual < opts.max_residual * e.semi_minor
+                    && offset < 0.25 * outer_px.semi_minor
+                    && area > 0.5 * ratio
+                    && area < 2.0 * ratio)
+                    .then_some((k, offset))
             })
             .min_by(|a, b| a.1.total_cmp(&b.1));
         let Some((inner_k, _)) = inner else { continue };
@@ -595,8 +604,8 @@ fn solve(
     let hole = &blob.holes[inner_k];
     let (outer_pts, _) = normalised_points(camera, &blob.edges);
     let (inner_pts, _) = normalised_points(camera, &hole.edges);
-    let outer = fit_ellipse(&outer_pts).map_err(|_| Refusal::Geometry)?;
-    let inner = fit_ellipse(&inner_pts).map_err(|_| Refusal::Geometry)?;
+    let (outer, outer_pts) = fit_ellipse_robust(&outer_pts, MIN_KEPT).ok_or(Refusal::Geometry)?;
+    let (inner, inner_pts) = fit_ellipse_robust(&inner_pts, MIN_KEPT).ok_or(Refusal::Geometry)?;
     let kim = kim_centre(&outer.conic, &inner.conic);
     let kim_px = kim.and_then(|c| camera.project(&Vector3::new(c.x, c.y, 1.0)));
     let branches = circle_poses(&outer.conic, target.outer_radius).map_err(|_| Refusal::Geometry)?;

@@ -163,6 +163,29 @@ pub fn fit_ellipse(points: &[Vector2<f64>]) -> Result<Ellipse> {
     Ok(ellipse)
 }
 
+/// [`fit_ellipse`] with outliers left out: the points farther from the first fit than three robust standard
+/// deviations of the Sampson distances (1.4826 times their median) are dropped and the rest fitted again, once.
+/// Returns the fit and the points kept; `None` when fewer than `min_kept` of the points (a fraction) are kept or
+/// either fit fails. For edge points near other edges (a dot beside the circle), whose profiles found the other
+/// edge's crossing. (Iterating the rejection was tried: on seed 001's renders it dropped good points of tilted
+/// circles and did worse.)
+pub fn fit_ellipse_robust(points: &[Vector2<f64>], min_kept: f64) -> Option<(Ellipse, Vec<Vector2<f64>>)> {
+    let first = fit_ellipse(points).ok()?;
+    let d: Vec<f64> = points.iter().map(|p| sampson_distance(&first.conic, p)).collect();
+    let mut sorted = d.clone();
+    sorted.sort_by(f64::total_cmp);
+    let limit = 3.0 * 1.4826 * sorted[sorted.len() / 2];
+    let kept: Vec<Vector2<f64>> = points.iter().zip(&d).filter(|(_, &di)| di <= limit).map(|(p, _)| *p).collect();
+    if (kept.len() as f64) < min_kept * points.len() as f64 {
+        return None;
+    }
+    if kept.len() == points.len() {
+        return Some((first, kept));
+    }
+    let second = fit_ellipse(&kept).ok()?;
+    Some((second, kept))
+}
+
 /// A unit vector of the null space of a rank-2 3x3 matrix: the largest cross product of two of its rows.
 fn null_vector(a: &Matrix3<f64>) -> Option<Vector3<f64>> {
     let rows = [a.row(0).transpose(), a.row(1).transpose(), a.row(2).transpose()];
@@ -233,6 +256,30 @@ mod tests {
         assert!(fit.semi_major > 0.0 && fit.semi_minor > 0.0 && fit.semi_minor <= fit.semi_major);
         let c = fit.conic;
         assert!(c[(0, 0)] * c[(1, 1)] - c[(0, 1)] * c[(0, 1)] > 0.0);
+    }
+
+    /// One point in eight moved 2 units outwards (another edge's crossing): the robust fit leaves them out and
+    /// finds the ellipse; the plain fit does not.
+    #[test]
+    fn robust_fit_leaves_outliers_out() {
+        let e = truth(50.0, 40.0, 20.0, 12.0, 0.4);
+        let mut rng = Rng::new(3);
+        let mut points: Vec<_> = sample(&e, 120, 0.0, std::f64::consts::TAU)
+            .iter()
+            .map(|p| p + Vector2::new(rng.normal(), rng.normal()) * 0.05)
+            .collect();
+        for p in points.iter_mut().step_by(8) {
+            let out = (*p - e.centre).normalize();
+            *p += out * 2.0;
+        }
+        let plain = fit_ellipse(&points).unwrap();
+        let (robust, kept) = fit_ellipse_robust(&points, 0.8).unwrap();
+        assert_eq!(kept.len(), 105, "kept {}", kept.len());
+        assert!((robust.centre - e.centre).norm() < 0.03, "robust centre {:?}", robust.centre);
+        assert!((robust.semi_major - 20.0).abs() < 0.03 && (robust.semi_minor - 12.0).abs() < 0.03);
+        assert!((plain.semi_major - 20.0).abs() + (plain.semi_minor - 12.0).abs() > 0.2, "{plain:?}");
+        assert!(fit_ellipse_robust(&points[..100], 0.8).is_some());
+        assert!(fit_ellipse_robust(&points, 0.9).is_none());
     }
 
     #[test]

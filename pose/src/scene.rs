@@ -229,9 +229,10 @@ pub enum Tilt {
     },
 }
 
-/// Seed 001's look: the target black (30) and white (220) on a white A3 sheet (a square of 0.297 m, the sheet's
-/// short side), a grey background (120) beyond; 8x8 samples on edge pixels, then `blur`, `noise` and, when
-/// `jpeg` is given, a JPEG encoding at that quality (issue 13, item 1: blur 0.7 px, noise 3, JPEG 80).
+/// Seed 001's look: the target black (30) and white (220) on a white A3 sheet (0.297 m along the target's `x`,
+/// 0.42 m along its `y`, centred on the target), a grey background (120) beyond; 8x8 samples on edge pixels, then
+/// `blur`, `noise` and, when `jpeg` is given, a JPEG encoding at that quality (issue 13, item 1: blur 0.7 px,
+/// noise 3, JPEG 80).
 pub fn render_seed001(
     camera: &Camera,
     cam_from_target: &Isometry3<f64>,
@@ -239,8 +240,15 @@ pub fn render_seed001(
     look: &Look,
     jpeg: Option<u8>,
 ) -> crate::Result<GreyImage> {
-    let discs = Discs::coded_target(target, 30.0, 220.0, 0.1485, 120.0);
-    let img = render(camera, cam_from_target, &discs, 120.0, look);
+    let discs = Discs::coded_target(target, 30.0, 220.0, f64::INFINITY, 120.0);
+    let sheet = |x: f64, y: f64| {
+        if x.abs() <= 0.1485 && y.abs() <= 0.21 {
+            rigcal::synth::PlanarPattern::value(&discs, x, y)
+        } else {
+            120.0
+        }
+    };
+    let img = render(camera, cam_from_target, &sheet, 120.0, look);
     match jpeg {
         Some(q) => jpeg_roundtrip(&img, q),
         None => Ok(img),
