@@ -128,7 +128,7 @@ fn main() {
         let dir = rng.uniform(0.0, std::f64::consts::TAU);
         let axis = nalgebra::Unit::new_normalize(Vector3::new(dir.cos(), dir.sin(), 0.0));
         let rot = nalgebra::UnitQuaternion::from_axis_angle(&axis, 45f64.to_radians())
-            * nalgebra::UnitQuaternion::from_axis_angle(&Vector3::z_axis(), rng.uniform(0.0, 6.28));
+            * nalgebra::UnitQuaternion::from_axis_angle(&Vector3::z_axis(), rng.uniform(0.0, std::f64::consts::TAU));
         let centre = Vector3::new(rng.uniform(-0.3, 0.3), rng.uniform(-0.2, 0.2), 2.0);
         let truth = Isometry3::from_parts(nalgebra::Translation3::from(centre), rot);
         let clean = Look { subsamples: 16, blur: 0.7, noise: 0.0, seed: k as u64 };
