@@ -36,6 +36,11 @@
 //!    the code is read again on it. This replaces the seed's planar P3P (eqs. 4.3-4.13, which uses two opposite
 //!    points of the outer contour) and its centre search by the spread of P3P distances (section 4.7.2).
 //!
+//! When no blob gives a pair, each elliptic hole of any blob is tried as the inner circle, the outer circle's edge
+//! sought about its image scaled by `outer_radius / inner_radius` ([`outer_from_inner`]): at a global threshold
+//! the black disc can merge with a dark surround through a thin margin of paper, or its ring break at blurred
+//! gaps beside the dots, while the inner disc stays a hole.
+//!
 //! Several regions matching the target's code: not found (several targets). The target frame: origin at the
 //! centre, `z` along the normal away from the camera's side, `x` towards code slot 0, `y = z x x`.
 
@@ -550,6 +555,25 @@ pub fn estimate(
             Err(Refusal::Geometry) => {}
         }
     }
+    // No pair: the outer contour may be lost at every threshold (the disc merged with a dark surround through a
+    // thin margin, or its ring broken by blurred gaps beside the dots) while the inner disc is still a hole.
+    if solutions.is_empty() && wrong_codes.is_empty() {
+        for blob in &blobs {
+            for (k, hole) in blob.holes.iter().enumerate() {
+                let Some(outer) = outer_from_inner(image, target, hole, opts) else { continue };
+                let seeded =
+                    Blob { boundary: Vec::new(), edges: outer, touches_border: false, holes: blob.holes.clone() };
+                pairs += 1;
+                match solve(camera, image, target, &seeded, k, opts) {
+                    Ok(s) => solutions.push(s),
+                    Err(Refusal::WrongCode(bits)) => wrong_codes.push(bits),
+                    Err(Refusal::NoCode) => no_code += 1,
+                    Err(Refusal::Residual(rms)) => bad_fit.push(rms),
+                    Err(Refusal::Geometry) => {}
+                }
+            }
+        }
+    }
     let mut warnings = Vec::new();
     if cut > 0 {
         warnings.push(format!("{cut} elliptic contour(s) with holes cut by the image border left out"));
@@ -590,6 +614,45 @@ pub fn estimate(
         warnings,
         ms: start.elapsed().as_secs_f64() * 1e3,
     }
+}
+
+/// The outer circle's edge points found from an inner circle's hole: the hole (elliptic once its outliers are
+/// left out, a semi-minor axis of 3 px at least and not edge-on) scaled about its centre by `outer_radius /
+/// inner_radius` predicts the outer edge at 72 points (the perspective moves it by a fraction of a pixel at the
+/// target's sizes), and each point's sub-pixel edge ([`crate::edges::subpixel_edge`]) within 2 px of the
+/// prediction is kept. `None` when a prediction leaves the image (a cut target) or fewer than 80 % are found.
+fn outer_from_inner(
+    image: &GreyImage,
+    target: &CodedTarget,
+    hole: &Blob,
+    opts: &CodedTargetOptions,
+) -> Option<Vec<Vector2<f64>>> {
+    if hole.edges.len() < 12 {
+        return None;
+    }
+    let (e, _) = fit_ellipse_robust(&hole.edges, MIN_KEPT)?;
+    if !(e.semi_minor >= 3.0
+        && e.semi_minor >= opts.min_axis_ratio * e.semi_major
+        && e.rms_residual < opts.max_residual * e.semi_minor)
+    {
+        return None;
+    }
+    let scale = target.outer_radius / target.inner_radius;
+    let (w, h) = (image.width as f64, image.height as f64);
+    let n = 72;
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n {
+        let q = e.point(std::f64::consts::TAU * i as f64 / n as f64);
+        let p = e.centre + (q - e.centre) * scale;
+        if !(p.x >= 4.0 && p.y >= 4.0 && p.x <= w - 5.0 && p.y <= h - 5.0) {
+            return None;
+        }
+        let found = crate::edges::subpixel_edge(image, p.x.round() as i32, p.y.round() as i32, opts.blobs.min_contrast);
+        if let Some(edge) = found.filter(|edge| (edge - p).norm() <= 2.0) {
+            out.push(edge);
+        }
+    }
+    (out.len() * 5 >= n * 4).then_some(out)
 }
 
 /// The pose from one pair of contours (steps 3 to 6 of the module's page).
@@ -695,7 +758,8 @@ fn plane_pose(
     let helper = if normal.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
     let x0 = (helper - normal * normal.dot(&helper)).normalize();
     let reading = read_code(camera, image, target, centre, normal, &x0, opts.code_samples).ok_or(None)?;
-    if reading.contrast < opts.min_code_contrast {
+    // A ring of one colour (all dots or none: no target's code, which needs both) is no code read.
+    if reading.contrast < opts.min_code_contrast || reading.bits.iter().all(|&b| b == reading.bits[0]) {
         return Err(None);
     }
     if reading.errors > opts.max_code_errors {
