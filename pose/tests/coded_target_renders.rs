@@ -121,10 +121,10 @@ fn table_6_2_limits_one_at_a_time() {
 }
 
 /// Table 6.2's envelope as a box, harder than the seed's one-at-a-time limits: z 0.6-3.5 m, |psi| <= 60 and
-/// |theta| <= 55 degrees together (tilts to 73 degrees). Issue 13 asks >= 95 % found; measured 36 of 40 here and
-/// 94 of 100 in the figures (the misses: 47 to 61 degrees at 3 m and more, where the black ring's gaps beside
+/// |theta| <= 55 degrees together (tilts to 73 degrees). Issue 13 asks >= 95 % found; measured 37 of 40 here and
+/// 96 of 100 in the figures (the misses: 56 to 61 degrees at 3 m and more, where the black ring's gaps beside
 /// the dots and the sheet's margin blur away at the global thresholds, and 70 degrees at 2 m), so this checks
-/// >= 90 % found and every frame found within 5 % of the range; `docs/pose.md` says the 95 % is not met.
+/// >= 90 % found and every frame found within 5 % of the range; `docs/pose.md` gives both figures.
 #[test]
 fn table_6_2_envelope_as_a_box() {
     let camera = rpi_v1_480p();
