@@ -426,3 +426,102 @@ fn pose_coded_target_writes_the_report() {
     assert!(text(&o).contains("coded-target.yaml"), "{}", text(&o));
     assert_no_panic(&o);
 }
+
+/// Issue 13, item 4 for the coded target: `rigcal synth` renders 12 checkerboard views through the C920 (Table
+/// 5.2, `pinhole-k1k2`, 1280x720), `rigcal calibrate` fits it, and `rigcal pose coded-target` reads that file for
+/// three renders of the target (JPEG 80): positions within 1 cm, axes within half a degree.
+#[test]
+fn pose_coded_target_on_the_file_rigcal_calibrate_wrote() {
+    use rigcal_pose::render::Look;
+    use rigcal_pose::scene::{c920_720p, render_seed001, seed001_target, target_pose};
+    let dir = tempfile::tempdir().unwrap();
+    let camera = c920_720p();
+    let set = dir.path().join("boards");
+    let params = camera.params.iter().map(|p| format!("{p}")).collect::<Vec<_>>().join(",");
+    let s = set.to_str().unwrap();
+    let o = rigcal(&[
+        "synth",
+        "-o",
+        s,
+        "--size",
+        "1280x720",
+        "--model",
+        "pinhole-k1k2",
+        "--params",
+        &params,
+        "--views",
+        "12",
+        "--board",
+        "9x6",
+        "--square",
+        "0.04",
+        "--blur",
+        "0",
+        "--subsamples",
+        "2",
+        "--seed",
+        "5",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let calib = dir.path().join("calibrated.yaml");
+    let o = rigcal(&[
+        "calibrate",
+        s,
+        "--board",
+        "9x6",
+        "--square",
+        "0.04",
+        "--model",
+        "pinhole-k1k2",
+        "-o",
+        calib.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let fitted = CalibrationFile::load(&calib).unwrap().camera("cam0").unwrap();
+    assert_ne!(fitted.params, camera.params, "the file holds the fit, not the truth");
+
+    let images = dir.path().join("images");
+    std::fs::create_dir(&images).unwrap();
+    let target = seed001_target();
+    let poses = [
+        target_pose(0.4, -0.2, 0.5, nalgebra::Vector3::new(0.1, 0.05, 1.5)),
+        target_pose(-0.3, 0.6, 2.5, nalgebra::Vector3::new(-0.3, -0.1, 2.0)),
+        target_pose(0.7, 0.1, 4.0, nalgebra::Vector3::new(0.2, 0.2, 2.5)),
+    ];
+    for (k, pose) in poses.iter().enumerate() {
+        let look = Look { subsamples: 8, blur: 0.7, noise: 3.0, seed: 20 + k as u64 };
+        let img = render_seed001(&camera, pose, &target, &look, None).unwrap();
+        let jpeg = rigcal::synth::encode_image(&img, 8, rigcal::synth::OutputFormat::Jpeg { quality: 80 }).unwrap();
+        std::fs::write(images.join(format!("{k}.jpg")), jpeg).unwrap();
+    }
+    let report = dir.path().join("poses.json");
+    let o = rigcal(&[
+        "pose",
+        "coded-target",
+        "--calib",
+        calib.to_str().unwrap(),
+        "--target",
+        fixture("targets/coded-target.yaml").to_str().unwrap(),
+        images.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let r: PoseReport = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    for (entry, pose) in r.images.iter().zip(&poses) {
+        let got = entry.cam_from_target.as_ref().unwrap_or_else(|| panic!("{}: {:?}", entry.file, entry.warnings));
+        let t = pose.translation.vector;
+        let err = ((got.t[0] - t.x).powi(2) + (got.t[1] - t.y).powi(2) + (got.t[2] - t.z).powi(2)).sqrt();
+        let r_true = pose.rotation.to_rotation_matrix();
+        let worst = (0..3)
+            .map(|c| {
+                let a = nalgebra::Vector3::new(got.r[0][c], got.r[1][c], got.r[2][c]);
+                a.dot(&r_true.matrix().column(c)).clamp(-1.0, 1.0).acos().to_degrees()
+            })
+            .fold(0.0f64, f64::max);
+        eprintln!("{}: position error {:.2} mm, axes within {worst:.3} deg", entry.file, err * 1e3);
+        assert!(err < 0.01, "{}: position error {err} m", entry.file);
+        assert!(worst < 0.5, "{}: axes off by {worst} deg", entry.file);
+    }
+}
