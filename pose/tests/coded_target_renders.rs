@@ -281,17 +281,6 @@ fn classifier_on_table_4_1_shapes() {
                         b.boundary.len() >= opts.min_perimeter
                             && classify(&b.edges, opts.e_max, opts.max_residual).elliptic
                     });
-                    if std::env::var("DBG").is_ok() {
-                        for b in &blobs {
-                            let t = classify(&b.edges, opts.e_max, opts.max_residual);
-                            eprintln!(
-                                "DBG {ellipse} {major} {ratio} {step} len {} area {:.3} res {:.3} acc {accepted}",
-                                b.boundary.len(),
-                                t.area_error,
-                                t.residual
-                            );
-                        }
-                    }
                     match (ellipse, accepted) {
                         (true, true) => tp += 1,
                         (false, true) => {
