@@ -77,7 +77,7 @@ pub struct CodedTargetOptions {
     pub max_code_errors: usize,
     /// Least contrast along the code ring (grey levels) for it to be read.
     pub min_code_contrast: f64,
-    /// Largest RMS residual of the refined pose, pixels (about `fx` times the normalised residual).
+    /// Largest RMS residual of the refined pose, pixels (the normalised one times the image's scale at the target).
     pub max_rms_px: f64,
 }
 
@@ -445,7 +445,7 @@ pub struct CodedTargetEstimate {
     pub centre_px: Option<Vector2<f64>>,
     /// The code read on the refined pose, slot 0 first.
     pub code: Option<Vec<u8>>,
-    /// The refined pose's RMS residual, pixels (`fx` times the normalised one).
+    /// The refined pose's RMS residual, pixels (the normalised one times the image's scale at the target).
     pub rms_px: Option<f64>,
     /// The cost of the other branch of the two-fold ambiguity over the chosen one's, after both were refined
     /// (`None` when the other branch did not read the code).
@@ -655,6 +655,17 @@ fn outer_from_inner(
     (out.len() * 5 >= n * 4).then_some(out)
 }
 
+/// The image's scale at a point of the camera frame: pixels per unit of normalised coordinates (`fx` for a
+/// pinhole at the image's centre), from the projections of the point and of a point beside it; 1 when either has
+/// no projection.
+fn pixels_per_normalised(camera: &Camera, point: &Vector3<f64>) -> f64 {
+    let step = 1e-4;
+    match (camera.project(point), camera.project(&(point + Vector3::new(step * point.z, 0.0, 0.0)))) {
+        (Some(a), Some(b)) if (b - a).norm().is_finite() && (b - a).norm() > 0.0 => (b - a).norm() / step,
+        _ => 1.0,
+    }
+}
+
 /// The pose from one pair of contours (steps 3 to 6 of the module's page).
 fn solve(
     camera: &Camera,
@@ -711,7 +722,7 @@ fn solve(
     };
     let other_ratio = refined.get(1).map(|o| o.1 / cost.max(1e-300));
     let count = meas.outer.len() + meas.inner.len() + 2 * dots;
-    let rms_px = (cost / count.max(1) as f64).sqrt() * camera.params.first().copied().unwrap_or(1.0);
+    let rms_px = (cost / count.max(1) as f64).sqrt() * pixels_per_normalised(camera, &pose.translation.vector);
     if !(rms_px <= opts.max_rms_px) {
         return Err(Refusal::Residual(rms_px));
     }

@@ -319,3 +319,42 @@ fn the_frame_follows_code_slot_0() {
     let z: Vector3<f64> = got.rotation * Vector3::z();
     assert!(z.dot(&got.translation.vector) > 0.0);
 }
+
+/// Through each registered central model (its first example of the registry, image size and all): the target
+/// 20 degrees off facing the camera, on the axis, at the nearest of a few distances where it is in the image
+/// with a margin; the estimate through the same model finds the position within 1 % of the distance and the axes
+/// within half a degree.
+#[test]
+fn coded_target_through_every_model() {
+    let target = seed001_target();
+    let look = Look { subsamples: 8, blur: 0.7, noise: 2.0, seed: 8 };
+    for kind in rigcal::camera::ModelKind::all().filter(|k| k.is_central()) {
+        let Some(e) = kind.info().examples.first() else { continue };
+        let camera = Camera::new(kind, e.params.to_vec(), e.width, e.height).unwrap();
+        let inside = |pose: &Isometry3<f64>| {
+            (0..16).all(|i| {
+                let a = std::f64::consts::TAU * i as f64 / 16.0;
+                let r = 1.3 * target.outer_radius;
+                camera.project(&(pose * Point3::new(r * a.cos(), r * a.sin(), 0.0)).coords).is_some_and(|p| {
+                    p.x > 8.0 && p.y > 8.0 && p.x < e.width as f64 - 9.0 && p.y < e.height as f64 - 9.0
+                })
+            })
+        };
+        let Some((d, truth)) = [0.5, 0.75, 1.0, 1.5, 2.0, 3.0]
+            .iter()
+            .map(|&d| (d, target_pose(0.3, -0.2, 1.0, Vector3::new(0.02, -0.01, d))))
+            .find(|(_, p)| inside(p))
+        else {
+            panic!("{}: no distance shows the target", kind.name());
+        };
+        let img = render_seed001(&camera, &truth, &target, &look, None).unwrap();
+        let est = estimate(&camera, &img, &target, &CodedTargetOptions::default());
+        assert!(est.found, "{}: {:?}", kind.name(), est.warnings);
+        let got = est.cam_from_target.unwrap();
+        let dt = (got.translation.vector - truth.translation.vector).norm();
+        let dr = (got.rotation * truth.rotation.inverse()).angle().to_degrees();
+        eprintln!("{}: {d} m, position error {:.2} mm, rotation error {dr:.3} deg", kind.name(), dt * 1e3);
+        assert!(dt < 0.01 * d, "{}: position error {dt}", kind.name());
+        assert!(dr < 0.5, "{}: rotation error {dr}", kind.name());
+    }
+}

@@ -232,7 +232,12 @@ fn two_circles_through_every_model() {
 /// The scenes' constant cameras are valid cameras of their models.
 #[test]
 fn the_scene_cameras_pass_the_models_checks() {
-    for cam in [fisheye_180(), rigcal_pose::scene::equiangular_seed003()] {
+    for cam in [
+        fisheye_180(),
+        rigcal_pose::scene::equiangular_seed003(),
+        rigcal_pose::scene::c920_720p(),
+        rigcal_pose::scene::rpi_v1_480p(),
+    ] {
         rigcal::camera::Camera::new(cam.model, cam.params.clone(), cam.width, cam.height).unwrap();
     }
 }
