@@ -349,3 +349,179 @@ fn pose_cable_writes_lines_json() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("--height -5"), "{}", text(&o));
 }
+
+/// `rigcal pose coded-target` on renders of seed 001's target through the C920's file (Table 5.2, JPEG 80): the
+/// target found at its pose, an image without it not found, a target file of another code finds nothing, and a
+/// coded-target file with the two-circles estimator is refused.
+#[test]
+fn pose_coded_target_writes_the_report() {
+    use rigcal_pose::render::Look;
+    use rigcal_pose::scene::{c920_720p, render_seed001, seed001_target, target_pose};
+    let dir = tempfile::tempdir().unwrap();
+    let camera = c920_720p();
+    let calib = dir.path().join("c920.yaml");
+    CalibrationFile::new(vec![CameraEntry::new("cam0", &camera, None, None)], Provenance::now(None, 0, 0, 0.0))
+        .save(&calib)
+        .unwrap();
+    let images = dir.path().join("images");
+    std::fs::create_dir(&images).unwrap();
+    let target = seed001_target();
+    let pose = target_pose(0.5, -0.3, 1.3, nalgebra::Vector3::new(0.2, -0.1, 2.0));
+    let look = Look { subsamples: 8, blur: 0.7, noise: 3.0, seed: 4 };
+    let img = render_seed001(&camera, &pose, &target, &look, None).unwrap();
+    let jpeg = rigcal::synth::encode_image(&img, 8, rigcal::synth::OutputFormat::Jpeg { quality: 80 }).unwrap();
+    std::fs::write(images.join("a_target.jpg"), jpeg).unwrap();
+    let away = target_pose(0.0, 0.0, 0.0, nalgebra::Vector3::new(5.0, 0.0, 2.0));
+    rigcal::imageio::save_grey_png(
+        &images.join("b_empty.png"),
+        &render_seed001(&camera, &away, &target, &look, None).unwrap(),
+    )
+    .unwrap();
+    let report = dir.path().join("poses.json");
+    let args = |kind: &str, target: &str| {
+        vec![
+            "pose".to_string(),
+            kind.into(),
+            "--calib".into(),
+            calib.display().to_string(),
+            "--target".into(),
+            target.to_string(),
+            images.display().to_string(),
+            "--report".into(),
+            report.display().to_string(),
+        ]
+    };
+    let run = |a: Vec<String>| rigcal(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let fixture_file = fixture("targets/coded-target.yaml");
+    let o = run(args("coded-target", fixture_file.to_str().unwrap()));
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("1 of 2 images"), "{}", text(&o));
+    let r: PoseReport = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert!(r.images[0].found && !r.images[1].found && !r.images[1].warnings.is_empty());
+    let got = r.images[0].cam_from_target.unwrap();
+    let t = pose.translation.vector;
+    let err = ((got.t[0] - t.x).powi(2) + (got.t[1] - t.y).powi(2) + (got.t[2] - t.z).powi(2)).sqrt();
+    assert!(err < 0.01, "translation error {err} m");
+    // Slot 0 along x: the first column of R is the truth's x axis.
+    let x_true = pose.rotation * nalgebra::Vector3::x();
+    let x_got = nalgebra::Vector3::new(got.r[0][0], got.r[1][0], got.r[2][0]);
+    assert!(x_true.dot(&x_got) > 0.999, "{x_true:?} vs {x_got:?}");
+
+    // Another code: nothing found, the code named.
+    let other = dir.path().join("other.yaml");
+    std::fs::write(
+        &other,
+        "type: coded-target\nouter_radius: 0.14\ninner_radius: 0.07\ncode_radius: 0.105\ndot_radius: 0.015\ncode: [1, 1, 0, 1, 0, 0, 1, 0, 0, 0]\n",
+    )
+    .unwrap();
+    let o = run(args("coded-target", other.to_str().unwrap()));
+    assert!(o.status.success(), "{}", text(&o));
+    let r: PoseReport = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert!(r.images.iter().all(|i| !i.found));
+    assert!(r.images[0].warnings.iter().any(|w| w.contains("not the target's")), "{:?}", r.images[0].warnings);
+
+    // The wrong estimator for the file: refused, naming it.
+    let o = run(args("two-circles", fixture_file.to_str().unwrap()));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("coded-target.yaml"), "{}", text(&o));
+    assert_no_panic(&o);
+}
+
+/// Issue 13, item 4 for the coded target: `rigcal synth` renders 12 checkerboard views through the C920 (Table
+/// 5.2, `pinhole-k1k2`, 1280x720), `rigcal calibrate` fits it, and `rigcal pose coded-target` reads that file for
+/// three renders of the target (JPEG 80): positions within 1 cm, axes within half a degree.
+#[test]
+fn pose_coded_target_on_the_file_rigcal_calibrate_wrote() {
+    use rigcal_pose::render::Look;
+    use rigcal_pose::scene::{c920_720p, render_seed001, seed001_target, target_pose};
+    let dir = tempfile::tempdir().unwrap();
+    let camera = c920_720p();
+    let set = dir.path().join("boards");
+    let params = camera.params.iter().map(|p| format!("{p}")).collect::<Vec<_>>().join(",");
+    let s = set.to_str().unwrap();
+    let o = rigcal(&[
+        "synth",
+        "-o",
+        s,
+        "--size",
+        "1280x720",
+        "--model",
+        "pinhole-k1k2",
+        "--params",
+        &params,
+        "--views",
+        "12",
+        "--board",
+        "9x6",
+        "--square",
+        "0.04",
+        "--blur",
+        "0",
+        "--subsamples",
+        "2",
+        "--seed",
+        "5",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let calib = dir.path().join("calibrated.yaml");
+    let o = rigcal(&[
+        "calibrate",
+        s,
+        "--board",
+        "9x6",
+        "--square",
+        "0.04",
+        "--model",
+        "pinhole-k1k2",
+        "-o",
+        calib.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let fitted = CalibrationFile::load(&calib).unwrap().camera("cam0").unwrap();
+    assert_ne!(fitted.params, camera.params, "the file holds the fit, not the truth");
+
+    let images = dir.path().join("images");
+    std::fs::create_dir(&images).unwrap();
+    let target = seed001_target();
+    let poses = [
+        target_pose(0.4, -0.2, 0.5, nalgebra::Vector3::new(0.1, 0.05, 1.5)),
+        target_pose(-0.3, 0.6, 2.5, nalgebra::Vector3::new(-0.3, -0.1, 2.0)),
+        target_pose(0.7, 0.1, 4.0, nalgebra::Vector3::new(0.2, 0.2, 2.5)),
+    ];
+    for (k, pose) in poses.iter().enumerate() {
+        let look = Look { subsamples: 8, blur: 0.7, noise: 3.0, seed: 20 + k as u64 };
+        let img = render_seed001(&camera, pose, &target, &look, None).unwrap();
+        let jpeg = rigcal::synth::encode_image(&img, 8, rigcal::synth::OutputFormat::Jpeg { quality: 80 }).unwrap();
+        std::fs::write(images.join(format!("{k}.jpg")), jpeg).unwrap();
+    }
+    let report = dir.path().join("poses.json");
+    let o = rigcal(&[
+        "pose",
+        "coded-target",
+        "--calib",
+        calib.to_str().unwrap(),
+        "--target",
+        fixture("targets/coded-target.yaml").to_str().unwrap(),
+        images.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let r: PoseReport = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    for (entry, pose) in r.images.iter().zip(&poses) {
+        let got = entry.cam_from_target.as_ref().unwrap_or_else(|| panic!("{}: {:?}", entry.file, entry.warnings));
+        let t = pose.translation.vector;
+        let err = ((got.t[0] - t.x).powi(2) + (got.t[1] - t.y).powi(2) + (got.t[2] - t.z).powi(2)).sqrt();
+        let r_true = pose.rotation.to_rotation_matrix();
+        let worst = (0..3)
+            .map(|c| {
+                let a = nalgebra::Vector3::new(got.r[0][c], got.r[1][c], got.r[2][c]);
+                a.dot(&r_true.matrix().column(c)).clamp(-1.0, 1.0).acos().to_degrees()
+            })
+            .fold(0.0f64, f64::max);
+        eprintln!("{}: position error {:.2} mm, axes within {worst:.3} deg", entry.file, err * 1e3);
+        assert!(err < 0.01, "{}: position error {err} m", entry.file);
+        assert!(worst < 0.5, "{}: axes off by {worst} deg", entry.file);
+    }
+}

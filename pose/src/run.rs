@@ -75,17 +75,14 @@ pub fn load_camera(calib: &Path, name: Option<&str>) -> Result<(Camera, String)>
     Ok((camera, name))
 }
 
-/// Runs the job's target's estimator on every image; `kind` is the estimator asked for (`two-circles`,
-/// `led-ring`), which the target file's `type` must be. Errors: the calibration or target file (or a target of
+/// Runs the job's target's estimator on every image; `kind` is the estimator asked for (`coded-target`,
+/// `two-circles`, `led-ring`), which the target file's `type` must be. Errors: the calibration or target file (or a target of
 /// another type), an image that cannot be read, an image whose size is not the camera's (naming both files). A
 /// target not seen is no error.
 pub fn run(job: &PoseJob, kind: &str) -> Result<PoseReport> {
     let (camera, name) = load_camera(&job.calib, job.camera.as_deref())?;
     let target = load_target(&job.target)?;
-    let file_kind = match target {
-        Target::TwoCircles(_) => "two-circles",
-        Target::LedRing(_) => "led-ring",
-    };
+    let file_kind = target.kind();
     if file_kind != kind {
         return Err(PoseError::Target {
             path: job.target.clone(),
@@ -128,6 +125,21 @@ pub fn run(job: &PoseJob, kind: &str) -> Result<PoseReport> {
                     let (cyan, red) = crate::led_ring::colour_scores(&planes);
                     crate::led_ring::estimate(&camera, &cyan, Some(&red), t, &opts)
                 };
+                ImagePose {
+                    file: file.display().to_string(),
+                    found: e.found,
+                    cam_from_target: e.cam_from_target.as_ref().map(RigidFile::from),
+                    ms: e.ms,
+                    warnings: e.warnings,
+                }
+            }
+            Target::CodedTarget(t) => {
+                let e = crate::coded_target::estimate(
+                    &camera,
+                    &img,
+                    t,
+                    &crate::coded_target::CodedTargetOptions::default(),
+                );
                 ImagePose {
                     file: file.display().to_string(),
                     found: e.found,
