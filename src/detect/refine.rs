@@ -386,9 +386,20 @@ impl Prefilter {
         let n_rows = side + 2 * k as usize;
         self.rows.clear();
         self.rows.resize(n_rows * side, 0.0);
+        let inside = x0 - k >= 0 && x0 + side as isize + k <= w;
         for (j, row) in self.rows.chunks_exact_mut(side).enumerate() {
             let y = (y0 - k + j as isize).clamp(0, h - 1) as usize;
             let src = &img.data[y * img.width..(y + 1) * img.width];
+            if inside {
+                // No clamping: tap by tap along the row (the same sums in the same order), which vectorises.
+                let first = (x0 - k) as usize;
+                for (t, kv) in self.kernel.iter().enumerate() {
+                    for (o, s) in row.iter_mut().zip(&src[first + t..first + t + side]) {
+                        *o += kv * s;
+                    }
+                }
+                continue;
+            }
             for (i, o) in row.iter_mut().enumerate() {
                 let x = x0 + i as isize;
                 let mut acc = 0.0f32;
