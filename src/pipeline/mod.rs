@@ -60,7 +60,6 @@ use serde::Serialize;
 
 use crate::calibfile::CalibrationFile;
 use crate::error::{Error, Result};
-use crate::fsutil::write_atomic;
 
 /// Writes a JSON report (when `report` is given) and then the calibration file, each atomically: the file is
 /// only written once its report is, and a failed check of the file leaves neither.
@@ -99,8 +98,7 @@ pub fn file_camera(file: &CalibrationFile, path: &Path, name: Option<&str>) -> R
     Ok((name, camera))
 }
 
-/// Writes a JSON report, atomically.
+/// Writes a JSON report, atomically, streamed to the file (never held whole in memory).
 pub fn write_json<R: Serialize>(path: &Path, report: &R) -> Result<()> {
-    let text = serde_json::to_string_pretty(report).map_err(|e| Error::io(path, std::io::Error::other(e)))?;
-    write_atomic(path, text.as_bytes())
+    crate::fsutil::write_atomic_with(path, |w| serde_json::to_writer_pretty(w, report).map_err(std::io::Error::other))
 }
