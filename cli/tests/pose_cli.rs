@@ -84,50 +84,16 @@ fn pose_two_circles_writes_the_report_and_refuses_bad_input() {
 fn pose_two_circles_on_the_file_rigcal_calibrate_wrote() {
     let dir = tempfile::tempdir().unwrap();
     let camera = fisheye_180();
-    let set = dir.path().join("boards");
-    let params = camera.params.iter().map(|p| format!("{p}")).collect::<Vec<_>>().join(",");
-    let s = set.to_str().unwrap();
-    let o = rigcal(&[
-        "synth",
-        "-o",
-        s,
-        "--size",
+    let calib = synth_and_calibrate(
+        dir.path(),
+        &camera,
         "1024x1024",
-        "--model",
         "kannala-brandt",
-        "--params",
-        &params,
-        "--views",
-        "12",
-        "--board",
-        "9x6",
-        "--square",
         "0.05",
-        "--blur",
-        "0",
-        "--subsamples",
-        "2",
-        "--seed",
         "3",
-        "--quiet",
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-    let calib = dir.path().join("calibrated.yaml");
-    let o = rigcal(&[
-        "calibrate",
-        s,
-        "--board",
-        "9x6",
-        "--square",
-        "0.05",
-        "--model",
+        &["--blur", "0", "--subsamples", "2"],
         "kannala-brandt",
-        "-o",
-        calib.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-    let fitted = CalibrationFile::load(&calib).unwrap().camera("cam0").unwrap();
-    assert_ne!(fitted.params, camera.params, "the file holds the fit, not the truth");
+    );
 
     let images = dir.path().join("images");
     std::fs::create_dir(&images).unwrap();
@@ -228,46 +194,7 @@ fn pose_led_ring_on_colour_images() {
 fn pose_led_ring_on_the_file_rigcal_calibrate_wrote() {
     let dir = tempfile::tempdir().unwrap();
     let camera = equiangular_seed003();
-    let set = dir.path().join("boards");
-    let params = camera.params.iter().map(|p| format!("{p}")).collect::<Vec<_>>().join(",");
-    let s = set.to_str().unwrap();
-    let o = rigcal(&[
-        "synth",
-        "-o",
-        s,
-        "--size",
-        "640x480",
-        "--model",
-        "equiangular",
-        "--params",
-        &params,
-        "--views",
-        "12",
-        "--board",
-        "9x6",
-        "--square",
-        "0.04",
-        "--seed",
-        "4",
-        "--quiet",
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-    let calib = dir.path().join("calibrated.yaml");
-    let o = rigcal(&[
-        "calibrate",
-        s,
-        "--board",
-        "9x6",
-        "--square",
-        "0.04",
-        "--model",
-        "equiangular",
-        "-o",
-        calib.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-    let fitted = CalibrationFile::load(&calib).unwrap().camera("cam0").unwrap();
-    assert_ne!(fitted.params, camera.params, "the file holds the fit, not the truth");
+    let calib = synth_and_calibrate(dir.path(), &camera, "640x480", "equiangular", "0.04", "4", &[], "equiangular");
     let images = dir.path().join("images");
     std::fs::create_dir(&images).unwrap();
     let mut rng = rigcal::rng::Rng::new(8);
@@ -436,50 +363,16 @@ fn pose_coded_target_on_the_file_rigcal_calibrate_wrote() {
     use rigcal_pose::scene::{c920_720p, render_seed001, seed001_target, target_pose};
     let dir = tempfile::tempdir().unwrap();
     let camera = c920_720p();
-    let set = dir.path().join("boards");
-    let params = camera.params.iter().map(|p| format!("{p}")).collect::<Vec<_>>().join(",");
-    let s = set.to_str().unwrap();
-    let o = rigcal(&[
-        "synth",
-        "-o",
-        s,
-        "--size",
+    let calib = synth_and_calibrate(
+        dir.path(),
+        &camera,
         "1280x720",
-        "--model",
         "pinhole-k1k2",
-        "--params",
-        &params,
-        "--views",
-        "12",
-        "--board",
-        "9x6",
-        "--square",
         "0.04",
-        "--blur",
-        "0",
-        "--subsamples",
-        "2",
-        "--seed",
         "5",
-        "--quiet",
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-    let calib = dir.path().join("calibrated.yaml");
-    let o = rigcal(&[
-        "calibrate",
-        s,
-        "--board",
-        "9x6",
-        "--square",
-        "0.04",
-        "--model",
+        &["--blur", "0", "--subsamples", "2"],
         "pinhole-k1k2",
-        "-o",
-        calib.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-    let fitted = CalibrationFile::load(&calib).unwrap().camera("cam0").unwrap();
-    assert_ne!(fitted.params, camera.params, "the file holds the fit, not the truth");
+    );
 
     let images = dir.path().join("images");
     std::fs::create_dir(&images).unwrap();
@@ -524,4 +417,47 @@ fn pose_coded_target_on_the_file_rigcal_calibrate_wrote() {
         assert!(err < 0.01, "{}: position error {err} m", entry.file);
         assert!(worst < 0.5, "{}: axes off by {worst} deg", entry.file);
     }
+}
+
+/// Renders 12 views of a 9x6 board through `camera` (`rigcal synth --model MODEL --params ...`, with `extra`
+/// flags), calibrates them with `rigcal calibrate --model CALIB_MODEL` and returns the file written, after
+/// checking that it holds the fit, not the renderer's truth.
+#[allow(clippy::too_many_arguments)]
+fn synth_and_calibrate(
+    dir: &std::path::Path,
+    camera: &rigcal::camera::Camera,
+    size: &str,
+    model: &str,
+    square: &str,
+    seed: &str,
+    extra: &[&str],
+    calib_model: &str,
+) -> std::path::PathBuf {
+    let set = dir.join("boards");
+    let params = camera.params.iter().map(|p| format!("{p}")).collect::<Vec<_>>().join(",");
+    let s = set.to_str().unwrap();
+    let mut args = vec![
+        "synth", "-o", s, "--size", size, "--model", model, "--params", &params, "--views", "12", "--board", "9x6",
+        "--square", square, "--seed", seed, "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    let o = rigcal(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let calib = dir.join("calibrated.yaml");
+    let o = rigcal(&[
+        "calibrate",
+        s,
+        "--board",
+        "9x6",
+        "--square",
+        square,
+        "--model",
+        calib_model,
+        "-o",
+        calib.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let fitted = CalibrationFile::load(&calib).unwrap().camera("cam0").unwrap();
+    assert_ne!(fitted.params, camera.params, "the file holds the fit, not the truth");
+    calib
 }
