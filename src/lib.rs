@@ -34,6 +34,7 @@ pub mod error;
 pub mod evaluate;
 pub mod formats;
 pub mod fsutil;
+pub mod geometry;
 pub mod imageio;
 pub mod imgproc;
 pub mod pipeline;

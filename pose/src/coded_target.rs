@@ -48,6 +48,7 @@ use std::time::Instant;
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
 use rigcal::camera::Camera;
+use rigcal::geometry::{convex_hull, polygon_area};
 use rigcal::imageio::GreyImage;
 
 use crate::circle::{angle_between, circle_poses, normalised_points};
@@ -128,39 +129,6 @@ pub fn classify(points: &[Vector2<f64>], e_max: f64, max_residual: f64) -> Ellip
     let residual = ellipse.rms_residual / ellipse.semi_minor;
     let elliptic = area_error < e_max && residual < max_residual;
     EllipseTest { area_error, residual, ellipse: Some(ellipse), elliptic }
-}
-
-/// The signed area of a closed polygon (shoelace).
-pub fn polygon_area(points: &[Vector2<f64>]) -> f64 {
-    let n = points.len();
-    let o = points.first().copied().unwrap_or_else(Vector2::zeros);
-    let mut twice = 0.0;
-    for k in 0..n {
-        let (a, b) = (points[k] - o, points[(k + 1) % n] - o);
-        twice += a.x * b.y - a.y * b.x;
-    }
-    0.5 * twice
-}
-
-/// The convex hull of points (Andrew's monotone chain), counter-clockwise in `(x, y)`.
-fn convex_hull(points: &[Vector2<f64>]) -> Vec<Vector2<f64>> {
-    let mut p: Vec<Vector2<f64>> = points.iter().copied().filter(|q| q.x.is_finite() && q.y.is_finite()).collect();
-    p.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    p.dedup();
-    if p.len() < 3 {
-        return p;
-    }
-    let cross = |o: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>| (a - o).perp(&(b - o));
-    let mut hull: Vec<Vector2<f64>> = Vec::with_capacity(2 * p.len());
-    for q in p.iter().chain(p.iter().rev().skip(1)) {
-        // The lower chain, then the upper one (the reversed pass starts a new chain at the last point).
-        while hull.len() >= 2 && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], q) <= 0.0 {
-            hull.pop();
-        }
-        hull.push(*q);
-    }
-    hull.pop();
-    hull
 }
 
 /// The sides of the rotated rectangle of least area that holds a convex polygon (one side on one of its
