@@ -358,3 +358,40 @@ fn coded_target_through_every_model() {
         assert!(dr < 0.5, "{}: rotation error {dr}", kind.name());
     }
 }
+
+/// Issue 13, item 5: distractor blobs on the sheet beside the target (a black disc, a black disc with a white
+/// centre, concentric but without code, a grey blob), and exposure extremes (gain 2.5 clipped at white, gain 0.25):
+/// the target is found where it is, or not found; never a wrong pose, a NaN or a panic.
+#[test]
+fn distractors_and_exposure_extremes() {
+    let camera = c920_720p();
+    let target = seed001_target();
+    let opts = CodedTargetOptions::default();
+    let look = item1_look(11);
+    let pose = target_pose(0.3, -0.2, 0.6, Vector3::new(-0.05, 0.02, 1.4));
+    let mut discs = Discs::coded_target(&target, 30.0, 220.0, 0.6, 120.0);
+    discs.discs.extend([
+        (Vector2::new(0.36, 0.18), 0.05, 30.0),
+        (Vector2::new(-0.36, -0.18), 0.035, 220.0),
+        (Vector2::new(-0.36, -0.18), 0.07, 30.0),
+        (Vector2::new(0.32, -0.25), 0.04, 80.0),
+    ]);
+    let truth = pose.translation.vector;
+    let img = render(&camera, &pose, &discs, 120.0, &look);
+    let est = estimate(&camera, &img, &target, &opts);
+    assert!(est.found, "distractors: {:?}", est.warnings);
+    let got = est.cam_from_target.expect("found").translation.vector;
+    assert!((got - truth).norm() < 0.01, "distractors: {got:?} vs {truth:?}");
+    let clean = render(&camera, &pose, &Discs::coded_target(&target, 30.0, 220.0, 0.6, 120.0), 120.0, &look);
+    for gain in [2.5f32, 0.25] {
+        let mut img = clean.clone();
+        img.data.iter_mut().for_each(|v| *v = (*v * gain).min(255.0));
+        let est = estimate(&camera, &img, &target, &opts);
+        assert!(est.ms.is_finite());
+        eprintln!("gain {gain}: found {} {:?}", est.found, est.warnings);
+        if let Some(p) = est.cam_from_target {
+            let err = (p.translation.vector - truth).norm();
+            assert!(err < 0.02, "gain {gain}: position error {err} m");
+        }
+    }
+}

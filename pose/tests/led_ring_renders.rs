@@ -86,3 +86,92 @@ fn led_ring_without_tail_is_flagged() {
         assert!(!est.found && !est.warnings.is_empty());
     }
 }
+
+/// Issue 13, item 5: distractors (a white lamp and a second cyan light elsewhere in the image), exposure extremes
+/// (gain 3 clipped, gain 0.2) and an edge-on ring: the ring is found where it is, or not found (edge-on: not
+/// found or flagged); never a wrong pose, a NaN or a panic.
+#[test]
+fn distractors_exposure_and_edge_on() {
+    let camera = equiangular_seed003();
+    let mut rng = Rng::new(12);
+    let pose = random_ring_view(&mut rng, 3.0, 40f64.to_radians(), 50f64.to_radians());
+    let planes = render_seed003(&camera, &pose, &SEED003_TARGET, true, 5);
+    let truth = pose.translation.vector;
+    let check = |name: &str, planes: &[rigcal::imageio::GreyImage; 3], must_find: bool| {
+        let (cyan, red) = colour_scores(planes);
+        let est = estimate(&camera, &cyan, Some(&red), &SEED003_TARGET, &LedRingOptions::default());
+        eprintln!("{name}: found {} {:?}", est.found, est.warnings);
+        assert!(!must_find || est.found, "{name}: not found");
+        if let Some(p) = est.cam_from_target {
+            let err = (p.translation.vector - truth).norm() / 3.0;
+            assert!(err < 0.02, "{name}: position error {err} of the range");
+        }
+    };
+    check("clean", &planes, true);
+    // A white lamp (all three planes saturated) and a cyan light, 12 px discs far from the ring's image.
+    let centre = camera.project(&pose.translation.vector).expect("the ring is in view");
+    let mut lit = planes.clone();
+    let (w, h) = (lit[0].width, lit[0].height);
+    let far = |c: (f64, f64)| (c.0 - centre.x).hypot(c.1 - centre.y) > 150.0;
+    let spots: Vec<(f64, f64)> =
+        [(60.0, 60.0), (580.0, 60.0), (60.0, 420.0), (580.0, 420.0)].into_iter().filter(|&c| far(c)).collect();
+    assert!(spots.len() >= 2, "no room for distractors");
+    for (k, &(cx, cy)) in spots.iter().take(2).enumerate() {
+        for y in 0..h {
+            for x in 0..w {
+                if (x as f64 - cx).hypot(y as f64 - cy) <= 12.0 {
+                    let rgb = if k == 0 { [255.0, 255.0, 255.0] } else { [20.0, 200.0, 255.0] };
+                    for (plane, v) in lit.iter_mut().zip(rgb) {
+                        plane.data[y * w + x] = v;
+                    }
+                }
+            }
+        }
+    }
+    check("distractors", &lit, true);
+    for gain in [3.0f32, 0.2] {
+        let mut img = planes.clone();
+        for plane in img.iter_mut() {
+            plane.data.iter_mut().for_each(|v| *v = (*v * gain).min(255.0));
+        }
+        check(&format!("gain {gain}"), &img, false);
+    }
+    // Two helicopters in view (the frame's render and another 1.2 m to the side, brighter of the two per pixel):
+    // not found, flagged, or the pose of one of them.
+    let mut other = pose;
+    other.translation.vector += Vector3::new(1.2, 0.3, 0.5);
+    let second = render_seed003(&camera, &other, &SEED003_TARGET, true, 7);
+    let mut both = planes.clone();
+    for (p, q) in both.iter_mut().zip(&second) {
+        p.data.iter_mut().zip(&q.data).for_each(|(a, &b)| *a = a.max(b));
+    }
+    let (cyan, red) = colour_scores(&both);
+    let est = estimate(&camera, &cyan, Some(&red), &SEED003_TARGET, &LedRingOptions::default());
+    eprintln!("two rings: found {} {:?}", est.found, est.warnings);
+    if let Some(p) = est.cam_from_target {
+        let d = [pose.translation.vector, other.translation.vector]
+            .iter()
+            .map(|t| (p.translation.vector - t).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(d / 3.0 < 0.02, "two rings: a pose {d} m from the nearer");
+    }
+    assert!(!est.found || est.warnings.iter().any(|w| w.contains("several ring-like traces")), "{:?}", est.warnings);
+    // Edge-on: the ring's plane through the camera centre.
+    let mut edge = pose;
+    let to_cam = -pose.translation.vector.normalize();
+    let n: Vector3<f64> = pose.rotation * Vector3::z();
+    let axis = n.cross(&to_cam);
+    let tilt = n.dot(&to_cam).acos() - std::f64::consts::FRAC_PI_2;
+    if axis.norm() > 1e-9 {
+        let r = nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), tilt);
+        edge.rotation = r * pose.rotation;
+    }
+    let n_edge: Vector3<f64> = edge.rotation * Vector3::z();
+    assert!(n_edge.dot(&to_cam).abs() < 1e-9, "not edge-on: {}", n_edge.dot(&to_cam));
+    let planes = render_seed003(&camera, &edge, &SEED003_TARGET, true, 6);
+    let (cyan, red) = colour_scores(&planes);
+    let est = estimate(&camera, &cyan, Some(&red), &SEED003_TARGET, &LedRingOptions::default());
+    eprintln!("edge-on: found {} {:?}", est.found, est.warnings);
+    assert!(!est.found || !est.warnings.is_empty(), "edge-on: found without a warning");
+    assert!(est.cam_from_target.is_none_or(|p| p.translation.vector.iter().all(|v| v.is_finite())));
+}

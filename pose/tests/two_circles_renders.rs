@@ -241,3 +241,26 @@ fn the_scene_cameras_pass_the_models_checks() {
         rigcal::camera::Camera::new(cam.model, cam.params.clone(), cam.width, cam.height).unwrap();
     }
 }
+
+/// Issue 13, item 5: two targets in view (the pair twice, 2.5 m apart on the same floor): not found, or flagged,
+/// or the pose of one of them; never a pose between them, a NaN or a panic.
+#[test]
+fn several_targets() {
+    let camera = fisheye_180();
+    let t = &SEED000_TARGET;
+    let pose = camera_above(5.0, 0.05, 0.3, 0.2, [0.3, 0.1]);
+    let look = Look { subsamples: 8, blur: 0.8, noise: 2.0, seed: 4 };
+    let mut discs = Discs::two_circles(t, 200.0, 40.0, 10.0, 20.0);
+    let offset = Vector2::new(-1.0, 2.3);
+    discs.discs.extend([(offset, t.big_radius, 200.0), (offset + Vector2::new(t.spacing, 0.0), t.small_radius, 200.0)]);
+    let img = render(&camera, &pose, &discs, 20.0, &look);
+    let est = estimate(&camera, &img, t, &TwoCirclesOptions::default());
+    eprintln!("two targets: found {} {:?}", est.found, est.warnings);
+    if let Some(p) = est.cam_from_target {
+        assert!(p.translation.vector.iter().all(|v| v.is_finite()));
+        let first = pose.translation.vector;
+        let second = pose * nalgebra::Point3::new(offset.x, offset.y, 0.0);
+        let d = (p.translation.vector - first).norm().min((p.translation.vector - second.coords).norm());
+        assert!(d < 0.05, "the pose is of neither target: {d} m from the nearer");
+    }
+}
