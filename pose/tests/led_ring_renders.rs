@@ -175,3 +175,54 @@ fn distractors_exposure_and_edge_on() {
     assert!(!est.found || !est.warnings.is_empty(), "edge-on: found without a warning");
     assert!(est.cam_from_target.is_none_or(|p| p.translation.vector.iter().all(|v| v.is_finite())));
 }
+
+/// Issue 13, item 4, any registered central model: seed 003's ring rendered through each model's first registry
+/// example (its parameters and image size), at the nearest whole range from 1 m at which the ring and the tail LED
+/// are in the image with a margin, its normal 45 degrees off the line of sight; the estimate through the same
+/// model is within 2 % of the range and 1 degree of the plane.
+#[test]
+fn led_ring_through_every_model() {
+    let t = &SEED003_TARGET;
+    for kind in rigcal::camera::ModelKind::all().filter(|k| k.is_central()) {
+        let Some(e) = kind.info().examples.first() else { continue };
+        let camera = rigcal::camera::Camera::new(kind, e.params.to_vec(), e.width, e.height).unwrap();
+        let mut rng = Rng::new(21);
+        let base = random_ring_view(&mut rng, 1.0, 45f64.to_radians(), 45f64.to_radians());
+        let inside = |pose: &nalgebra::Isometry3<f64>| {
+            let ring = (0..16).map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 16.0;
+                nalgebra::Point3::new(t.radius * a.cos(), t.radius * a.sin(), 0.0)
+            });
+            let tail = nalgebra::Point3::new(t.tail_led[0], t.tail_led[1], t.tail_led[2]);
+            ring.chain([tail]).all(|p| {
+                camera.project(&(pose * p).coords).is_some_and(|q| {
+                    q.x > 10.0 && q.y > 10.0 && q.x < e.width as f64 - 11.0 && q.y < e.height as f64 - 11.0
+                })
+            })
+        };
+        let Some((range, pose)) = (1..40)
+            .map(|r| {
+                let mut p = base;
+                p.translation.vector = base.translation.vector * r as f64;
+                (r as f64, p)
+            })
+            .find(|(_, p)| inside(p))
+        else {
+            panic!("{}: no range shows the ring", kind.name());
+        };
+        let (cyan, red) = colour_scores(&render_seed003(&camera, &pose, t, true, 30));
+        let est = estimate(&camera, &cyan, Some(&red), t, &LedRingOptions::default());
+        assert!(est.found, "{}: {:?}", kind.name(), est.warnings);
+        let got = est.cam_from_target.unwrap();
+        let dt = (got.translation.vector - pose.translation.vector).norm() / range;
+        let n_err = angle_between(&(got.rotation * Vector3::z()), &(pose.rotation * Vector3::z()));
+        eprintln!(
+            "{}: {range} m, position error {:.3} % of range, plane {:.2} deg",
+            kind.name(),
+            100.0 * dt,
+            n_err.to_degrees()
+        );
+        assert!(dt < 0.02, "{}: position error {dt} of the range", kind.name());
+        assert!(n_err < 1f64.to_radians(), "{}: plane error {n_err}", kind.name());
+    }
+}
