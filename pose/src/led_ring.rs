@@ -308,11 +308,12 @@ pub fn estimate(
     // The ring: the elliptic blob with the largest axis.
     let mut ring: Option<(usize, Ellipse)> = None;
     let mut cut = false;
-    // The image sizes (the larger side of the boundary's box, pixels) of every elliptic blob: another one at least
-    // half the chosen one's is another ring (an LED or a lamp in view is a far smaller spot). Pixels, not
-    // normalised coordinates, which stretch towards a wide lens's border.
+    // The boxes (pixels) of every elliptic blob: another one at least half the chosen one's size whose box does not
+    // overlap the chosen one's is another ring (an LED or a lamp in view is a far smaller spot; pieces of a ring
+    // broken into arcs lie within its box). Pixels, not normalised coordinates, which stretch towards a wide
+    // lens's border.
     let mut elliptic = Vec::new();
-    let extent = |b: &Blob| {
+    let bbox = |b: &Blob| {
         let (mut lo, mut hi) = ([i32::MAX; 2], [i32::MIN; 2]);
         for p in &b.boundary {
             for k in 0..2 {
@@ -320,8 +321,9 @@ pub fn estimate(
                 hi[k] = hi[k].max(p[k]);
             }
         }
-        (hi[0] - lo[0]).max(hi[1] - lo[1])
+        (lo, hi)
     };
+    let size = |(lo, hi): ([i32; 2], [i32; 2])| (hi[0] - lo[0]).max(hi[1] - lo[1]);
     for (i, blob) in blobs.iter().enumerate() {
         let pixels: Vec<Vector2<f64>> = blob.boundary.iter().map(|p| Vector2::new(p[0] as f64, p[1] as f64)).collect();
         let (points, _) = normalised_points(camera, &pixels);
@@ -329,18 +331,21 @@ pub fn estimate(
         if e.rms_residual > opts.max_rough_residual * e.semi_minor {
             continue;
         }
-        elliptic.push(extent(blob));
+        elliptic.push(bbox(blob));
         if ring.as_ref().is_none_or(|(r, _)| blob.boundary.len() > blobs[*r].boundary.len()) {
             cut = blob.touches_border;
             ring = Some((i, e));
         }
     }
     if let Some((r, _)) = &ring {
-        let size = extent(&blobs[*r]);
-        let rings = elliptic.iter().filter(|&&a| 2 * a >= size).count();
-        if rings > 1 {
+        let (lo, hi) = bbox(&blobs[*r]);
+        let apart = |(l, h): &([i32; 2], [i32; 2])| (0..2).any(|k| h[k] < lo[k] || l[k] > hi[k]);
+        let others = elliptic.iter().filter(|b| 2 * size(**b) >= size((lo, hi)) && apart(b)).count();
+        if others > 0 {
             warnings.push(format!(
-                "several ring-like traces in view ({rings} elliptic blobs at least half the ring's size): the largest is taken"
+                "several ring-like traces in view ({} elliptic blobs at least half the ring's size apart from it): \
+                 the largest is taken",
+                others + 1
             ));
         }
     }
