@@ -104,16 +104,10 @@ pub fn run(job: &PoseJob, kind: &str) -> Result<PoseReport> {
                 calib_height: camera.height,
             });
         }
-        let entry = match &target {
+        let (found, pose, ms, warnings) = match &target {
             Target::TwoCircles(t) => {
                 let e = estimate(&camera, &img, t, &TwoCirclesOptions::default());
-                ImagePose {
-                    file: file.display().to_string(),
-                    found: e.found,
-                    cam_from_target: e.cam_from_target.as_ref().map(RigidFile::from),
-                    ms: e.ms,
-                    warnings: e.warnings,
-                }
+                (e.found, e.cam_from_target, e.ms, e.warnings)
             }
             Target::LedRing(t) => {
                 // The paper's colour scores when the file has colour, the grey image for both otherwise.
@@ -125,29 +119,20 @@ pub fn run(job: &PoseJob, kind: &str) -> Result<PoseReport> {
                     let (cyan, red) = crate::led_ring::colour_scores(&planes);
                     crate::led_ring::estimate(&camera, &cyan, Some(&red), t, &opts)
                 };
-                ImagePose {
-                    file: file.display().to_string(),
-                    found: e.found,
-                    cam_from_target: e.cam_from_target.as_ref().map(RigidFile::from),
-                    ms: e.ms,
-                    warnings: e.warnings,
-                }
+                (e.found, e.cam_from_target, e.ms, e.warnings)
             }
             Target::CodedTarget(t) => {
-                let e = crate::coded_target::estimate(
-                    &camera,
-                    &img,
-                    t,
-                    &crate::coded_target::CodedTargetOptions::default(),
-                );
-                ImagePose {
-                    file: file.display().to_string(),
-                    found: e.found,
-                    cam_from_target: e.cam_from_target.as_ref().map(RigidFile::from),
-                    ms: e.ms,
-                    warnings: e.warnings,
-                }
+                let opts = crate::coded_target::CodedTargetOptions::default();
+                let e = crate::coded_target::estimate(&camera, &img, t, &opts);
+                (e.found, e.cam_from_target, e.ms, e.warnings)
             }
+        };
+        let entry = ImagePose {
+            file: file.display().to_string(),
+            found,
+            cam_from_target: pose.as_ref().map(RigidFile::from),
+            ms,
+            warnings,
         };
         images.push(entry);
     }
