@@ -277,51 +277,60 @@ fn pose_cable_writes_lines_json() {
     assert!(text(&o).contains("--height -5"), "{}", text(&o));
 }
 
-/// Issue 14, item 5, for the cable: `rigcal pose cable` on the file `rigcal calibrate` wrote for seed 000's fisheye
-/// (12 rendered board views, `kannala-brandt`), not on the renderer's true parameters: five cables 5 m below at
-/// angles from -70 to 70 degrees and offsets up to 1.2 m, each found within 0.5 degree and 2 cm (item 1's bounds
-/// on the mean).
+/// Issue 14, item 5, for the cable: `rigcal pose cable` on the files `rigcal calibrate` wrote for item 1's two
+/// cameras (seed 000's fisheye, `kannala-brandt`, and a 1024x768 pinhole with radtan distortion; 12 rendered board
+/// views each), not on the renderer's true parameters: five cables 5 m below at angles from -70 to 70 degrees and
+/// offsets up to 1.2 m, each found within 0.5 degree and 2 cm (item 1's bounds on the mean).
 #[test]
 fn pose_cable_on_the_file_rigcal_calibrate_wrote() {
     use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector2};
     use rigcal_pose::render::{render, Look};
-    let dir = tempfile::tempdir().unwrap();
-    let camera = fisheye_180();
-    let calib = synth_and_calibrate(
-        dir.path(),
-        &camera,
-        "1024x1024",
-        "kannala-brandt",
-        "0.05",
-        "6",
-        &["--blur", "0", "--subsamples", "2"],
-        "kannala-brandt",
-    );
-    let images = dir.path().join("images");
-    std::fs::create_dir(&images).unwrap();
-    let floor = Isometry3::from_parts(Translation3::new(0.0, 0.0, 5.0), UnitQuaternion::identity());
-    let cables = [(-70.0, -1.2), (-30.0, 0.5), (0.0, 0.0), (45.0, -0.8), (70.0, 1.2)];
-    for (k, &(deg, offset)) in cables.iter().enumerate() {
-        let angle = f64::to_radians(deg);
-        let n = Vector2::new(-angle.sin(), angle.cos());
-        let cable =
-            move |x: f64, y: f64| if (n.dot(&Vector2::new(x, y)) - offset).abs() < 0.015 { 40.0 } else { 170.0 };
-        let look = Look { subsamples: 4, blur: 0.8, noise: 2.0, seed: 10 + k as u64 };
-        let img = render(&camera, &floor, &cable, 170.0, &look);
-        rigcal::imageio::save_grey_png(&images.join(format!("{k}.png")), &img).unwrap();
-    }
-    let report = dir.path().join("lines.json");
-    let (c, i, r) = (calib.to_str().unwrap(), images.to_str().unwrap(), report.to_str().unwrap());
-    let o = rigcal(&["pose", "cable", "--calib", c, "--height", "5", i, "--report", r]);
-    assert!(o.status.success(), "{}", text(&o));
-    let lines: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
-    for (k, &(deg, offset)) in cables.iter().enumerate() {
-        let got = &lines["images"][k];
-        assert_eq!(got["found"], true, "{got}");
-        let da = (got["angle_rad"].as_f64().unwrap() - f64::to_radians(deg)).abs().to_degrees();
-        let db = (got["intercept_m"].as_f64().unwrap() - offset).abs();
-        eprintln!("{deg} deg, {offset} m: angle error {da:.3} deg, intercept error {:.2} cm", db * 100.0);
-        assert!(da < 0.5 && db < 0.02, "{deg} deg, {offset} m: {da} deg, {db} m");
+    let pinhole = rigcal::camera::Camera::new(
+        rigcal::camera::ModelKind::PinholeRadtan5,
+        vec![800.0, 800.0, 511.5, 383.5, -0.12, 0.05, 0.0003, -0.0002, 0.0],
+        1024,
+        768,
+    )
+    .unwrap();
+    let cameras = [(fisheye_180(), "1024x1024", "kannala-brandt"), (pinhole, "1024x768", "pinhole-radtan5")];
+    for (camera, size, model) in cameras {
+        let dir = tempfile::tempdir().unwrap();
+        let calib = synth_and_calibrate(
+            dir.path(),
+            &camera,
+            size,
+            model,
+            "0.05",
+            "6",
+            &["--blur", "0", "--subsamples", "2"],
+            model,
+        );
+        let images = dir.path().join("images");
+        std::fs::create_dir(&images).unwrap();
+        let floor = Isometry3::from_parts(Translation3::new(0.0, 0.0, 5.0), UnitQuaternion::identity());
+        let cables = [(-70.0, -1.2), (-30.0, 0.5), (0.0, 0.0), (45.0, -0.8), (70.0, 1.2)];
+        for (k, &(deg, offset)) in cables.iter().enumerate() {
+            let angle = f64::to_radians(deg);
+            let n = Vector2::new(-angle.sin(), angle.cos());
+            let cable =
+                move |x: f64, y: f64| if (n.dot(&Vector2::new(x, y)) - offset).abs() < 0.015 { 40.0 } else { 170.0 };
+            let look = Look { subsamples: 4, blur: 0.8, noise: 2.0, seed: 10 + k as u64 };
+            let img = render(&camera, &floor, &cable, 170.0, &look);
+            rigcal::imageio::save_grey_png(&images.join(format!("{k}.png")), &img).unwrap();
+        }
+        let report = dir.path().join("lines.json");
+        let (c, i, r) = (calib.to_str().unwrap(), images.to_str().unwrap(), report.to_str().unwrap());
+        let o = rigcal(&["pose", "cable", "--calib", c, "--height", "5", i, "--report", r]);
+        assert!(o.status.success(), "{}", text(&o));
+        let lines: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+        for (k, &(deg, offset)) in cables.iter().enumerate() {
+            let got = &lines["images"][k];
+            assert_eq!(got["found"], true, "{model}: {got}");
+            let da = (got["angle_rad"].as_f64().unwrap() - f64::to_radians(deg)).abs().to_degrees();
+            let db = (got["intercept_m"].as_f64().unwrap() - offset).abs();
+            eprintln!("{model}, {deg} deg, {offset} m: angle error {da:.3} deg, intercept error {:.2} cm", db * 100.0);
+            assert!(da < 0.5 && db < 0.02, "{model}, {deg} deg, {offset} m: {da} deg, {db} m");
+        }
     }
 }
 
