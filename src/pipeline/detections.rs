@@ -6,7 +6,6 @@ use std::path::Path;
 use crate::board::BoardSize;
 use crate::detect::{DetectionReport, ImageDetection};
 use crate::error::{DetectionsFileError, Error, Result};
-use crate::fsutil::write_atomic;
 
 /// The fields of a detection JSON that calibration needs.
 #[derive(serde::Deserialize)]
@@ -75,8 +74,7 @@ pub fn read_detections(path: &Path, board: Option<BoardSize>) -> Result<Detectio
 
 /// Writes a detection report as JSON, atomically.
 pub fn write_detections(path: &Path, report: &DetectionReport) -> Result<()> {
-    let text = serde_json::to_string_pretty(report).map_err(|e| Error::io(path, std::io::Error::other(e)))?;
-    write_atomic(path, text.as_bytes())
+    super::write_json(path, report)
 }
 
 #[cfg(test)]

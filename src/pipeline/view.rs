@@ -322,8 +322,7 @@ pub fn run(plan: &ViewPlan) -> Result<ViewReport> {
 impl ViewReport {
     /// Writes the report atomically as pretty JSON.
     pub fn write(&self, path: &Path) -> Result<()> {
-        let text = serde_json::to_string_pretty(self).map_err(|e| Error::io(path, std::io::Error::other(e)))?;
-        write_atomic(path, text.as_bytes())
+        super::write_json(path, self)
     }
 }
 

@@ -161,15 +161,6 @@ fn fine_grid_beyond_the_board_planes_horizon_is_background() {
 }
 
 /// Signed area of a polygon (shoelace).
-fn shoelace(p: &[Vector2<f64>]) -> f64 {
-    let mut a = 0.0;
-    for k in 0..p.len() {
-        let (u, v) = (p[k], p[(k + 1) % p.len()]);
-        a += u.x * v.y - v.x * u.y;
-    }
-    0.5 * a
-}
-
 #[test]
 fn tilted_board_dark_area_matches_projected_squares() {
     let cam = pinhole(400.0, 159.7, 120.2, 320, 240);
@@ -194,7 +185,7 @@ fn tilted_board_dark_area_matches_projected_squares() {
                 .iter()
                 .map(|&(x, y)| cam.project(&(pose * Point3::new(x, y, 0.0)).coords).unwrap())
                 .collect();
-            projected += shoelace(&quad).abs();
+            projected += crate::geometry::polygon_area(&quad).abs();
         }
     }
     for n in [1u32, 4] {
