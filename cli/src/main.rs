@@ -67,7 +67,7 @@ enum Command {
     RefitWater(refit_cmd::Args),
     /// The projection difference of two calibrations of one camera, after the rotation between their frames.
     Diff(diff_cmd::Args),
-    /// The pose of a target (seed 000's two circles, seed 003's LED ring) in each image through a calibrated camera.
+    /// The pose of a target (seed 001's coded target, seed 000's two circles and cable, seed 003's LED ring, seed 002's pipe) in each image through a calibrated camera or rig.
     Pose(pose_cmd::Args),
     /// List the camera models and their parameters.
     Models,

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use rigcal_pose::run::{run, run_cable as cable_lines, write_report, PoseJob};
+use rigcal_pose::run::{run, run_cable as cable_lines, run_pipe as pipe_poses, write_report, PipeJob, PoseJob};
 
 /// The target's pose in each image: `rigcal pose two-circles --calib camera.yaml --target two-circles.yaml
 /// images/ --report poses.json` (or `coded-target`, `led-ring` with a target file of that type).
@@ -27,6 +27,43 @@ enum TargetCommand {
     LedRing(Common),
     /// Seed 000's cable on the floor, the camera looking straight down from a known height (no target file).
     Cable(CableArgs),
+    /// Seed 002's pipe: a yellow cylinder of known radius and length seen by a calibrated stereo rig (or one
+    /// camera), with optional tracking over a sequence.
+    Pipe(PipeArgs),
+}
+
+/// `rigcal pose pipe`.
+#[derive(Parser, Debug)]
+#[command(
+    after_help = "Writes poses.json: {\"down_in_cam\", \"down_from\", \"images\": [{\"file\", \"right_file\", \"found\", \"cam_from_pipe\": {\"R\", \"t\"}, \"base_from_pipe\", \"axis_only\", \"tracked\", \"accepted\", \"ms\", \"warnings\"}]}, one entry per left image. The pipe frame: origin at the cylinder's centre, y along its axis (towards the camera's right, or away from it), z gravity across the axis, x = y cross z. cam_from_pipe is in the left camera's frame (the file's first camera); base_from_pipe when the file has a base frame. axis_only: no end was seen, the position along the axis is the visible part's middle (or, tracking, the tracker's). With --frames-per-second the images form a sequence: edge trackers (alpha-beta) and the pose tracker (gates 1 m and 30 degrees) run, tracked says the pose is the tracker's and accepted that it took the frame's measurement. Errors (exit status 2): an unreadable calibration file or image, right images with a one-camera file, folders of different counts, an image or mask of another size, a radius or length that is not positive. docs/pose.md has the details."
+)]
+struct PipeArgs {
+    /// The calibration file: a rig file from `rigcal calibrate` (its first camera is the left one, its second
+    /// the right one) or a one-camera file.
+    #[arg(long)]
+    calib: PathBuf,
+    /// The pipe's radius, metres.
+    #[arg(long, allow_hyphen_values = true)]
+    radius: f64,
+    /// The pipe's length, metres.
+    #[arg(long, allow_hyphen_values = true)]
+    length: f64,
+    /// Left images: files or a folder.
+    left: PathBuf,
+    /// Right images: files or a folder, paired with the left ones in order (omit for one camera).
+    right: Option<PathBuf>,
+    /// The sequence's frame rate: turns the trackers on.
+    #[arg(long, allow_hyphen_values = true)]
+    frames_per_second: Option<f64>,
+    /// A folder of masks MASK_DIR/<camera name>/<image file name>: non-zero pixels are hidden (the arm).
+    #[arg(long)]
+    mask: Option<PathBuf>,
+    /// Gravity X,Y,Z in the left camera's frame (default: the file's base frame's -z, else the camera's +y).
+    #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
+    down: Option<Vec<f64>>,
+    /// Where to write the report (JSON).
+    #[arg(long)]
+    report: PathBuf,
 }
 
 /// `rigcal pose cable`.
@@ -87,6 +124,7 @@ pub fn run_pose(args: Args) -> Result<ExitCode> {
         TargetCommand::TwoCircles(c) => (c, "two-circles"),
         TargetCommand::LedRing(c) => (c, "led-ring"),
         TargetCommand::Cable(c) => return run_cable(c),
+        TargetCommand::Pipe(c) => return run_pipe(c),
     };
     let job = PoseJob { calib: c.calib, camera: c.camera, target: c.target, images: c.images };
     let report = run(&job, kind)?;
@@ -118,5 +156,39 @@ fn run_cable(c: CableArgs) -> Result<ExitCode> {
     }
     let found = report.images.iter().filter(|i| i.found).count();
     out!("{found} of {} images: cable found; report {}", report.images.len(), c.report.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `rigcal pose pipe`.
+fn run_pipe(c: PipeArgs) -> Result<ExitCode> {
+    let job = PipeJob {
+        calib: c.calib,
+        radius: c.radius,
+        length: c.length,
+        left: vec![c.left],
+        right: c.right.map(|r| vec![r]),
+        fps: c.frames_per_second,
+        mask_dir: c.mask,
+        down: c.down.map(|d| [d[0], d[1], d[2]]),
+    };
+    let report = pipe_poses(&job)?;
+    write_report(&c.report, &report).with_context(|| format!("writing {}", c.report.display()))?;
+    for img in &report.images {
+        match &img.cam_from_pipe {
+            Some(p) => out!(
+                "{}: {}{}, t = [{:.4}, {:.4}, {:.4}] m, {:.1} ms",
+                img.file,
+                if img.found { "found" } else { "predicted" },
+                if img.axis_only { " (axis only)" } else { "" },
+                p.t[0],
+                p.t[1],
+                p.t[2],
+                img.ms
+            ),
+            None => out!("{}: not found ({})", img.file, img.warnings.join("; ")),
+        }
+    }
+    let found = report.images.iter().filter(|i| i.found).count();
+    out!("{found} of {} frames: pipe found; report {}", report.images.len(), c.report.display());
     Ok(ExitCode::SUCCESS)
 }

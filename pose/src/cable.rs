@@ -69,7 +69,7 @@ pub struct CableEstimate {
 }
 
 /// The 4-connected regions of the pixels where `mask` is set, largest first (pixel indices).
-fn regions(mask: &[bool], w: usize, h: usize) -> Vec<Vec<usize>> {
+pub(crate) fn regions(mask: &[bool], w: usize, h: usize) -> Vec<Vec<usize>> {
     let mut label = vec![false; mask.len()];
     let mut out = Vec::new();
     let mut queue = VecDeque::new();

@@ -214,3 +214,200 @@ pub fn run_cable(calib: &Path, camera: Option<&str>, height: f64, images: &[Path
     }
     Ok(LineReport { images: out })
 }
+
+/// What `rigcal pose pipe` runs: a rig file (or a one-camera file), the pipe's size, the left (and right)
+/// images, the trackers' frame rate, the masks and gravity.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PipeJob {
+    /// The calibration file: its first camera is the left one (the rig frame), its second the right one.
+    pub calib: PathBuf,
+    /// The pipe's radius, metres.
+    pub radius: f64,
+    /// Its length, metres.
+    pub length: f64,
+    /// Left image files or folders of them.
+    pub left: Vec<PathBuf>,
+    /// Right image files or folders (paired with the left ones in order); `None`: one camera.
+    pub right: Option<Vec<PathBuf>>,
+    /// Frames per second of a sequence: turns the trackers on.
+    pub fps: Option<f64>,
+    /// A folder of masks, `MASK_DIR/<camera name>/<image file name>`: non-zero pixels are hidden (the arm).
+    pub mask_dir: Option<PathBuf>,
+    /// Gravity in the left camera's frame; `None`: the file's `base` frame's `-z` when it has one, else the
+    /// camera's `+y`.
+    pub down: Option<[f64; 3]>,
+}
+
+/// One stereo frame's entry of the pipe report.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PipePose {
+    /// The left image.
+    pub file: String,
+    /// The right image, when there is one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub right_file: Option<String>,
+    /// Whether the pipe was measured in this frame.
+    pub found: bool,
+    /// The pipe's pose in the left camera's frame (the tracker's when tracking).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cam_from_pipe: Option<RigidFile>,
+    /// The same in the file's `base` frame, when it has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base_from_pipe: Option<RigidFile>,
+    /// Whether the frame's measurement gave the axis only (no end seen).
+    pub axis_only: bool,
+    /// Whether the pose comes from the tracker.
+    pub tracked: bool,
+    /// Whether the tracker took the frame's measurement.
+    pub accepted: bool,
+    /// Time of the frame's estimate, milliseconds (without decoding the images).
+    pub ms: f64,
+    /// What went wrong or looks doubtful.
+    pub warnings: Vec<String>,
+}
+
+/// The pipe report, `poses.json` of `rigcal pose pipe`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PipeReport {
+    /// Gravity used, in the left camera's frame.
+    pub down_in_cam: [f64; 3],
+    /// Where it came from: `--down`, `base` (the file's base frame) or `camera +y`.
+    pub down_from: String,
+    /// One entry per frame.
+    pub images: Vec<PipePose>,
+}
+
+fn bad_value(path: &Path, message: String) -> PoseError {
+    PoseError::Target { path: path.to_path_buf(), message }
+}
+
+/// The hidden pixels of an image from its mask file, when the mask folder has one.
+fn load_mask(dir: Option<&Path>, camera: &str, image: &Path, w: usize, h: usize) -> Result<Option<Vec<bool>>> {
+    let Some(dir) = dir else { return Ok(None) };
+    let Some(name) = image.file_name() else { return Ok(None) };
+    let path = dir.join(camera).join(name);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let m = load_grey(&path)?;
+    if m.width != w || m.height != h {
+        return Err(bad_value(&path, format!("a {}x{} mask for a {w}x{h} image", m.width, m.height)));
+    }
+    Ok(Some(m.data.iter().map(|&v| v > 0.5).collect()))
+}
+
+/// Seed 002's pipe over image files (`docs/pose.md`). Errors: the calibration file (unreadable, a non-central
+/// camera, right images without a second camera), a radius or length that is not a positive length, left and
+/// right folders of different counts, an unreadable image or mask, an image or mask of another size.
+pub fn run_pipe(job: &PipeJob) -> Result<PipeReport> {
+    use crate::pipe::{PipeOptions, RigCamera};
+    use crate::pipe_track::{PipeEstimator, TrackOptions};
+    use nalgebra::{Isometry3, Vector3};
+    for (what, v) in [("--radius", job.radius), ("--length", job.length)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(bad_value(&job.calib, format!("{what} {v}: not a positive length (metres)")));
+        }
+    }
+    if let Some(f) = job.fps {
+        if !(f.is_finite() && f > 0.0) {
+            return Err(bad_value(&job.calib, format!("--frames-per-second {f}: not a positive rate")));
+        }
+    }
+    let file = CalibrationFile::load(&job.calib)?;
+    let ncam = if job.right.is_some() { 2 } else { 1 };
+    if file.cameras.len() < ncam {
+        return Err(PoseError::CameraChoice {
+            path: job.calib.clone(),
+            message: format!(
+                "one camera ({}), but right images were given: a stereo pipe needs a rig file with a second camera",
+                file.cameras[0].name
+            ),
+        });
+    }
+    let mut rig = vec![];
+    let mut names = vec![];
+    let left_from_rig = file.cameras[0].cam_from_rig.as_ref().map(|r| r.to_isometry());
+    for entry in file.cameras.iter().take(ncam) {
+        let camera = entry.camera()?;
+        if !camera.is_central() {
+            return Err(PoseError::NonCentral { path: job.calib.clone(), camera: entry.name.clone() });
+        }
+        let cam_from_rig = entry.cam_from_rig.as_ref().map(|r| r.to_isometry());
+        let cam_from_left = match (cam_from_rig, left_from_rig) {
+            (Some(c), Some(l)) => c * l.inverse(),
+            _ => Isometry3::identity(),
+        };
+        rig.push(RigCamera { camera, cam_from_rig: cam_from_left });
+        names.push(entry.name.clone());
+    }
+    let base_from_left = file.transform("base", &names[0]).ok();
+    let (down, down_from) = match (job.down, base_from_left) {
+        (Some(d), _) => {
+            let v = Vector3::from(d);
+            if !(v.iter().all(|x| x.is_finite()) && v.norm() > 0.0) {
+                return Err(bad_value(&job.calib, format!("--down {d:?}: not a direction")));
+            }
+            (v.normalize(), "--down")
+        }
+        (None, Some(b)) => (b.rotation.inverse() * -Vector3::z(), "base"),
+        (None, None) => (Vector3::y(), "camera +y"),
+    };
+    let lefts = collect_image_files(&job.left)?;
+    let rights = match &job.right {
+        Some(r) => {
+            let r = collect_image_files(r)?;
+            if r.len() != lefts.len() {
+                return Err(bad_value(
+                    &job.calib,
+                    format!("{} left images but {} right ones: they are paired in order", lefts.len(), r.len()),
+                ));
+            }
+            Some(r)
+        }
+        None => None,
+    };
+    let track = job.fps.map(TrackOptions::seed002);
+    let mut est = PipeEstimator::new(rig, job.radius, job.length, down, PipeOptions::default(), track);
+    let mut images = Vec::with_capacity(lefts.len());
+    for (k, left) in lefts.iter().enumerate() {
+        let mut files = vec![left.clone()];
+        if let Some(r) = &rights {
+            files.push(r[k].clone());
+        }
+        let mut planes = vec![];
+        let mut masks = vec![];
+        for (i, f) in files.iter().enumerate() {
+            let p = rigcal::imageio::load_rgb_planes(f)?;
+            let cam = &est.rig()[i].camera;
+            if p[0].width != cam.width as usize || p[0].height != cam.height as usize {
+                return Err(PoseError::ImageSize {
+                    image: f.clone(),
+                    width: p[0].width,
+                    height: p[0].height,
+                    calib: job.calib.clone(),
+                    camera: names[i].clone(),
+                    calib_width: cam.width,
+                    calib_height: cam.height,
+                });
+            }
+            masks.push(load_mask(job.mask_dir.as_deref(), &names[i], f, p[0].width, p[0].height)?);
+            planes.push(p);
+        }
+        let refs: Vec<&[rigcal::imageio::GreyImage; 3]> = planes.iter().collect();
+        let hidden: Vec<Option<&[bool]>> = masks.iter().map(|m| m.as_deref()).collect();
+        let f = est.frame(&refs, &hidden, None);
+        images.push(PipePose {
+            file: left.display().to_string(),
+            right_file: rights.as_ref().map(|r| r[k].display().to_string()),
+            found: f.found,
+            cam_from_pipe: f.cam_from_pipe.as_ref().map(RigidFile::from),
+            base_from_pipe: f.cam_from_pipe.as_ref().and_then(|p| base_from_left.map(|b| RigidFile::from(&(b * p)))),
+            axis_only: f.axis_only,
+            tracked: f.tracked,
+            accepted: f.accepted,
+            ms: f.ms,
+            warnings: f.warnings,
+        });
+    }
+    Ok(PipeReport { down_in_cam: [down.x, down.y, down.z], down_from: down_from.to_string(), images })
+}
