@@ -35,11 +35,11 @@ enum TargetCommand {
 /// `rigcal pose pipe`.
 #[derive(Parser, Debug)]
 #[command(
-    after_help = "Writes poses.json: {\"down_in_cam\", \"down_from\", \"images\": [{\"file\", \"right_file\", \"found\", \"cam_from_pipe\": {\"R\", \"t\"}, \"base_from_pipe\", \"axis_only\", \"tracked\", \"accepted\", \"ms\", \"warnings\"}]}, one entry per left image. The pipe frame: origin at the cylinder's centre, y along its axis (towards the camera's right, or away from it), z gravity across the axis, x = y cross z. cam_from_pipe is in the left camera's frame (the file's first camera); base_from_pipe when the file has a base frame. axis_only: no end was seen, the position along the axis is the visible part's middle (or, tracking, the tracker's). With --frames-per-second the images form a sequence: edge trackers (alpha-beta) and the pose tracker (gates 1 m and 30 degrees) run, tracked says the pose is the tracker's and accepted that it took the frame's measurement. Errors (exit status 2): an unreadable calibration file or image, right images with a one-camera file, folders of different counts, an image or mask of another size, a radius or length that is not positive. docs/pose.md has the details."
+    after_help = "Writes poses.json: {\"down_in_cam\", \"down_from\", \"images\": [{\"file\", \"right_file\", \"found\", \"cam_from_pipe\": {\"R\", \"t\"}, \"base_from_pipe\", \"axis_only\", \"tracked\", \"accepted\", \"ms\", \"warnings\"}]}, one entry per left image. The pipe frame: origin at the cylinder's centre, y along its axis (towards the camera's right, or away from it), z gravity across the axis, x = y cross z. cam_from_pipe is in the left camera's frame (the file's first camera); base_from_pipe when the file has a base frame. axis_only: no end was seen, the position along the axis is the visible part's middle (or, tracking, the tracker's). With --frames-per-second the images form a sequence: edge trackers (alpha-beta) and the pose tracker (gates 1 m and 30 degrees) run, tracked says the pose is the tracker's and accepted that it took the frame's measurement; --odometry gives the vehicle's motion for the prediction (else a constant velocity). Errors (exit status 2): an unreadable calibration file or image, right images with a one-camera file, folders of different counts, an image or mask of another size, a radius, length or frame rate that is not positive. docs/pose.md has the details."
 )]
 struct PipeArgs {
-    /// The calibration file: a rig file from `rigcal calibrate` (its first camera is the left one, its second
-    /// the right one) or a one-camera file.
+    /// The calibration file: a rig file from `rigcal stereo` or `rigcal rig` (its first camera is the left one,
+    /// its second the right one) or a one-camera file.
     #[arg(long)]
     calib: PathBuf,
     /// The pipe's radius, metres.
@@ -56,11 +56,15 @@ struct PipeArgs {
     #[arg(long, allow_hyphen_values = true)]
     frames_per_second: Option<f64>,
     /// A folder of masks MASK_DIR/<camera name>/<image file name>: non-zero pixels are hidden (the arm).
-    #[arg(long)]
+    #[arg(long, value_name = "MASK_DIR")]
     mask: Option<PathBuf>,
     /// Gravity X,Y,Z in the left camera's frame (default: the file's base frame's -z, else the camera's +y).
-    #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     down: Option<Vec<f64>>,
+    /// The vehicle's odometry for the trackers' prediction: a JSON list of one world_from_cam {"R", "t"} (the
+    /// left camera) per frame (without it the trackers predict a constant velocity).
+    #[arg(long)]
+    odometry: Option<PathBuf>,
     /// Where to write the report (JSON).
     #[arg(long)]
     report: PathBuf,
@@ -161,6 +165,11 @@ fn run_cable(c: CableArgs) -> Result<ExitCode> {
 
 /// `rigcal pose pipe`.
 fn run_pipe(c: PipeArgs) -> Result<ExitCode> {
+    let down = match c.down.as_deref() {
+        None => None,
+        Some([x, y, z]) => Some([*x, *y, *z]),
+        Some(d) => anyhow::bail!("--down takes three numbers X,Y,Z, not {}", d.len()),
+    };
     let job = PipeJob {
         calib: c.calib,
         radius: c.radius,
@@ -169,7 +178,8 @@ fn run_pipe(c: PipeArgs) -> Result<ExitCode> {
         right: c.right.map(|r| vec![r]),
         fps: c.frames_per_second,
         mask_dir: c.mask,
-        down: c.down.map(|d| [d[0], d[1], d[2]]),
+        down,
+        odometry: c.odometry,
     };
     let report = pipe_poses(&job)?;
     write_report(&c.report, &report).with_context(|| format!("writing {}", c.report.display()))?;

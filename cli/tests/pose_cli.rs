@@ -518,3 +518,250 @@ fn synth_and_calibrate(
     assert_ne!(fitted.params, camera.params, "the file holds the fit, not the truth");
     calib
 }
+
+/// `rigcal pose pipe` (issue 14, items 2, 5 and 6) on the rig file `rigcal stereo` wrote for seed 002's
+/// rendering cameras (1292x964, fx = fy = 1564, 0.15 m apart): single frames within item 2's bounds, the
+/// tracked sequence says so, masks hide the ends (the axis only), and bad files and arguments are refused.
+#[test]
+fn pose_pipe_on_the_rig_file_rigcal_stereo_wrote() {
+    use nalgebra::{Isometry3, Vector3};
+    use rigcal_pose::pipe::axis_angle;
+    use rigcal_pose::pipe_scene::{
+        arm_over_ends, down_in_pitched_cam, level_pipe, render_with_mask, seed002_rig, Lighting, PipeScene, RayTable,
+        SEED002_PITCH,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let (left, right, right_from_left) = seed002_rig().unwrap();
+    let params = left.params.iter().map(|p| format!("{p}")).collect::<Vec<_>>().join(",");
+    let boards = dir.path().join("boards");
+    let b = boards.to_str().unwrap();
+    let o = rigcal(&[
+        "synth",
+        "-o",
+        b,
+        "--size",
+        "1292x964",
+        "--model",
+        "pinhole-radtan5",
+        "--params",
+        &params,
+        "--views",
+        "12",
+        "--board",
+        "9x6",
+        "--square",
+        "0.04",
+        "--cameras",
+        "2",
+        "--baseline",
+        "0.15",
+        "--toe-in",
+        "0",
+        "--seed",
+        "3",
+        "--quiet",
+        "--blur",
+        "0",
+        "--subsamples",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let calib = dir.path().join("rig.yaml");
+    let (c0, c1) = (boards.join("cam0"), boards.join("cam1"));
+    let o = rigcal(&[
+        "stereo",
+        c0.to_str().unwrap(),
+        c1.to_str().unwrap(),
+        "--board",
+        "9x6",
+        "--square",
+        "0.04",
+        "-o",
+        calib.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let fitted = CalibrationFile::load(&calib).unwrap();
+    assert_ne!(fitted.camera("left").unwrap().params, left.params, "the file holds the fit, not the truth");
+    // Renders: three poses at 2 m, by day and by night; the third frame's ends under the arm, with its mask.
+    let tables = [RayTable::new(&left), RayTable::new(&right)];
+    let down = down_in_pitched_cam(SEED002_PITCH);
+    let (ld, rd, md) = (dir.path().join("l"), dir.path().join("r"), dir.path().join("masks"));
+    for d in [&ld, &rd, &md.join("left"), &md.join("right")] {
+        std::fs::create_dir_all(d).unwrap();
+    }
+    let poses = [
+        (level_pipe(2.0, 0.03, 0.0, 0.3, SEED002_PITCH), Lighting::Day, false),
+        (level_pipe(2.0, -0.05, 0.02, -0.6, SEED002_PITCH), Lighting::Night, false),
+        (level_pipe(2.0, 0.0, 0.0, 0.1, SEED002_PITCH), Lighting::Day, true),
+    ];
+    for (k, (pose, lighting, arm)) in poses.iter().enumerate() {
+        let mut scene = PipeScene::seed002(*pose, down, *lighting, 40 + k as u64);
+        if *arm {
+            scene.occluders = arm_over_ends(&scene);
+        }
+        let name = format!("{k:02}.png");
+        for (table, from_left, folder, mask_folder) in [
+            (&tables[0], Isometry3::identity(), &ld, md.join("left")),
+            (&tables[1], right_from_left, &rd, md.join("right")),
+        ] {
+            let (img, mask) = render_with_mask(table, &from_left, &scene);
+            rigcal::imageio::save_rgb_png(&folder.join(&name), &img).unwrap();
+            if *arm {
+                let m = rigcal::imageio::GreyImage {
+                    width: 1292,
+                    height: 964,
+                    data: mask.iter().map(|&h| if h { 255.0 } else { 0.0 }).collect(),
+                };
+                rigcal::imageio::save_grey_png(&mask_folder.join(&name), &m).unwrap();
+            }
+        }
+    }
+    let report = dir.path().join("poses.json");
+    let (c, l, r, m, rep) = (
+        calib.to_str().unwrap(),
+        ld.to_str().unwrap(),
+        rd.to_str().unwrap(),
+        md.to_str().unwrap(),
+        report.to_str().unwrap(),
+    );
+    let down_arg = format!("{},{},{}", down.x, down.y, down.z);
+    let o = rigcal(&[
+        "pose", "pipe", "--calib", c, "--radius", "0.05", "--length", "1.0", l, r, "--mask", m, "--down", &down_arg,
+        "--report", rep,
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let got: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    assert_eq!(got["down_from"], "--down");
+    for (k, (pose, _, arm)) in poses.iter().enumerate() {
+        let e = &got["images"][k];
+        assert_eq!(e["found"], true, "{e}");
+        assert_eq!(e["axis_only"], *arm, "{e}");
+        assert_eq!(e["tracked"], false);
+        assert!(e["right_file"].as_str().unwrap().ends_with(&format!("{k:02}.png")));
+        let rt =
+            serde_json::from_value::<rigcal::transform::RigidFile>(e["cam_from_pipe"].clone()).unwrap().to_isometry();
+        let a = axis_angle(&(rt.rotation * Vector3::y()), &(pose.rotation * Vector3::y())).to_degrees();
+        let c = (rt.translation.vector - pose.translation.vector).norm();
+        eprintln!("frame {k}: axis {a:.3} deg, centre {:.2} cm", c * 100.0);
+        assert!(a < 0.5, "frame {k}: {a} deg");
+        if !*arm {
+            assert!(c < 0.02, "frame {k}: {c} m");
+        }
+    }
+    // As a sequence: the tracker's poses.
+    let o = rigcal(&[
+        "pose",
+        "pipe",
+        "--calib",
+        c,
+        "--radius",
+        "0.05",
+        "--length",
+        "1.0",
+        l,
+        r,
+        "--frames-per-second",
+        "10",
+        "--report",
+        rep,
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let got: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    assert_eq!(got["images"][0]["tracked"], true);
+    assert_eq!(got["down_from"], "camera +y");
+    // With the vehicle's odometry (the pipe fixed at the world's origin, world_from_cam = the pose's inverse):
+    // the masked frame's centre, unobserved along the axis, comes from the tracker within 2 cm.
+    let odometry = dir.path().join("odometry.json");
+    let world_from_cam: Vec<rigcal::transform::RigidFile> =
+        poses.iter().map(|(p, _, _)| rigcal::transform::RigidFile::from(&p.inverse())).collect();
+    std::fs::write(&odometry, serde_json::to_string(&world_from_cam).unwrap()).unwrap();
+    let o = rigcal(&[
+        "pose",
+        "pipe",
+        "--calib",
+        c,
+        "--radius",
+        "0.05",
+        "--length",
+        "1.0",
+        l,
+        r,
+        "--mask",
+        m,
+        "--down",
+        &down_arg,
+        "--frames-per-second",
+        "10",
+        "--odometry",
+        odometry.to_str().unwrap(),
+        "--report",
+        rep,
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let got: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    for (k, (pose, _, arm)) in poses.iter().enumerate() {
+        let e = &got["images"][k];
+        assert_eq!(e["tracked"], true, "{e}");
+        assert_eq!(e["axis_only"], *arm, "{e}");
+        let rt =
+            serde_json::from_value::<rigcal::transform::RigidFile>(e["cam_from_pipe"].clone()).unwrap().to_isometry();
+        let c = (rt.translation.vector - pose.translation.vector).norm();
+        assert!(c < 0.02, "tracked frame {k}: {c} m");
+    }
+    std::fs::write(&odometry, serde_json::to_string(&world_from_cam[..2]).unwrap()).unwrap();
+    let o = rigcal(&[
+        "pose",
+        "pipe",
+        "--calib",
+        c,
+        "--radius",
+        "0.05",
+        "--length",
+        "1.0",
+        l,
+        r,
+        "--frames-per-second",
+        "10",
+        "--odometry",
+        odometry.to_str().unwrap(),
+        "--report",
+        rep,
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("2 poses for 3 frames"), "{}", text(&o));
+    // Bad inputs: a one-camera file with right images, folders of different counts, a negative radius.
+    let mono = dir.path().join("mono.yaml");
+    let mut one = fitted.clone();
+    one.cameras.truncate(1);
+    one.rectification.clear();
+    one.save(&mono).unwrap();
+    let one_l = ld.join("00.png");
+    for (args, needle) in [
+        (vec!["--calib", mono.to_str().unwrap(), "--radius", "0.05", "--length", "1", l, r], "second camera"),
+        (vec!["--calib", c, "--radius", "0.05", "--length", "1", one_l.to_str().unwrap(), r], "paired"),
+        (vec!["--calib", c, "--radius", "-0.05", "--length", "1", l, r], "--radius"),
+    ] {
+        let mut all = vec!["pose", "pipe"];
+        all.extend(args);
+        all.extend(["--report", rep]);
+        let o = rigcal(&all);
+        assert_no_panic(&o);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(text(&o).contains(needle), "{needle}: {}", text(&o));
+    }
+    // One camera: the mono estimate with the radius.
+    let o = rigcal(&[
+        "pose",
+        "pipe",
+        "--calib",
+        mono.to_str().unwrap(),
+        "--radius",
+        "0.05",
+        "--length",
+        "1",
+        l,
+        "--report",
+        rep,
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+}

@@ -2,7 +2,7 @@
 //! across the pipe and along its axis, the ends hidden by the arm in 20 % and in 80 % of the frames, 5 % of
 //! the contour lines corrupted; by day and by night.
 //!
-//! `cargo run --release -p rigcal-pose --example pipe_sequence_figures [frames] [day|night]`
+//! `cargo run --release -p rigcal-pose --example pipe_sequence_figures [frames] [day|night|both] [cv]`
 
 use rigcal_pose::pipe_scene::{approach, run_sequence, Lighting};
 
@@ -13,10 +13,14 @@ fn main() {
         Some("night") => vec![Lighting::Night],
         _ => vec![Lighting::Day, Lighting::Night],
     };
+    // The vehicle's motion (the paper's prediction) always; `cv` adds the constant-velocity prediction of the
+    // command line (no motion input).
+    let motions: Vec<bool> =
+        if std::env::args().nth(3).as_deref() == Some("cv") { vec![true, false] } else { vec![true] };
     for lighting in lightings {
         for along in [false, true] {
             for hidden in [0.2, 0.8] {
-                for use_motion in [true, false] {
+                for use_motion in motions.iter().copied() {
                     let seq = approach(frames, along, hidden, 7);
                     let s = run_sequence(&seq, lighting, 0.05, use_motion, 3).expect("rig");
                     let mut axis: Vec<f64> = s.errors.iter().map(|e| e.0).collect();

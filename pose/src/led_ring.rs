@@ -116,6 +116,21 @@ fn frame(pose: &CirclePose, yaw: f64) -> Isometry3<f64> {
     Isometry3::from_parts(Translation3::from(pose.centre), UnitQuaternion::from_rotation_matrix(&rot))
 }
 
+/// Whether a spot at pixel `c` of radius `r` pixels touches the ring's trace (the circle of `radius` at `pose`,
+/// the trace [`TRACE_HALF_WIDTH`] to each side).
+fn tail_on_trace(camera: &Camera, pose: &CirclePose, radius: f64, c: &Vector2<f64>, r: f64) -> bool {
+    let f = frame(pose, 0.0);
+    let half = TRACE_HALF_WIDTH * camera.params.first().copied().unwrap_or(0.0) / pose.centre.norm().max(1e-9);
+    (0..180).any(|k| {
+        let a = std::f64::consts::TAU * k as f64 / 180.0;
+        let p = f * nalgebra::Point3::new(radius * a.cos(), radius * a.sin(), 0.0);
+        camera.project(&p.coords).is_some_and(|q| (q - c).norm() <= r + half)
+    })
+}
+
+/// Half the width of the rotor tips' trace, metres (seed 003's LEDs draw a band about 2 cm wide).
+pub const TRACE_HALF_WIDTH: f64 = 0.01;
+
 /// The tail LED's predicted pixel for a plane pose and a yaw.
 fn tail_pixel(camera: &Camera, pose: &CirclePose, yaw: f64, tail: &Vector3<f64>) -> Option<Vector2<f64>> {
     camera.project(&(frame(pose, yaw) * nalgebra::Point3::from(*tail)).coords)
@@ -413,9 +428,15 @@ pub fn estimate(
     }
     // Both planes can put the tail LED where it is seen (its predicted paths over the yaw cross there): then the
     // two residuals differ by less than [`AMBIGUOUS_TAIL_PX`].
+    // A tail spot on the ring's trace has its centroid pulled by up to its radius: the two planes are then told
+    // apart only by more than that radius.
+    let margin = match tail_blob {
+        Some((c, r)) if tail_on_trace(camera, &poses[0], target.radius, &c, r) => AMBIGUOUS_TAIL_PX.max(r),
+        _ => AMBIGUOUS_TAIL_PX,
+    };
     let (lo, hi) = (residuals[0].min(residuals[1]), residuals[0].max(residuals[1]));
     if hi <= tolerance
-        && hi - lo < AMBIGUOUS_TAIL_PX
+        && hi - lo < margin
         && crate::circle::angle_between(&poses[0].normal, &poses[1].normal) > 2f64.to_radians()
     {
         warnings.push(

@@ -43,7 +43,7 @@ use crate::pipe_scene::pipe_rotation;
 /// Options of [`detect`] and [`measure`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PipeOptions {
-    /// The pipe's hue range after restoration, degrees (yellow: 30 to 75).
+    /// The pipe's hue range after restoration, degrees (yellow: 15 to 75; grey world turns a shaded yellow orange).
     pub hue_deg: (f64, f64),
     /// Least restored saturation, 0..1.
     pub min_saturation: f64,
@@ -65,7 +65,7 @@ pub struct PipeOptions {
 impl Default for PipeOptions {
     fn default() -> Self {
         PipeOptions {
-            hue_deg: (30.0, 75.0),
+            hue_deg: (15.0, 75.0),
             min_saturation: 0.35,
             min_value: 25.0,
             min_blocks: 30,
@@ -158,9 +158,9 @@ fn normalised(camera: &Camera, px: Vector2<f64>) -> Option<Vector2<f64>> {
     (d.z > 1e-9).then(|| Vector2::new(d.x / d.z, d.y / d.z))
 }
 
-/// The unit ray of a pixel.
+/// The unit ray of a pixel (`None` outside the model or not finite).
 fn ray(camera: &Camera, px: Vector2<f64>) -> Option<Vector3<f64>> {
-    camera.unproject(&px).map(|r| r.direction)
+    camera.unproject(&px).map(|r| r.direction).filter(|d| d.iter().all(|x| x.is_finite()))
 }
 
 /// The total least-squares line of `pts` (`n . (x, y, 1) = 0`, unit normal) and its RMS distance.
@@ -573,6 +573,8 @@ pub fn detect(camera: &Camera, planes: &[GreyImage; 3], hidden: Option<&[bool]>,
             .iter()
             .filter_map(|&b| across.get(b).copied().filter(|(l, h)| l <= h))
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), (bl, bh)| (l.min(bl), h.max(bh)));
+        // A short region: the end's own bin (it holds the extreme block, so it is never empty).
+        let (lo, hi) = if lo <= hi { (lo, hi) } else { across[if sign < 0.0 { 0 } else { nbins - 1 }] };
         let mid = 0.5 * (lo + hi);
         let rough_px = c + a * text + nrm * mid;
         let rough = ray(camera, rough_px).unwrap_or_else(Vector3::z);

@@ -280,9 +280,6 @@ fn sand(p: &Vector3<f64>) -> f64 {
 /// The radiance (0..255 before water) of the hit and the colour seen.
 fn shade(scene: &PipeScene, l: &Local, d: &Vector3<f64>) -> ([f64; 3], Surface) {
     let (s, surf, n) = trace(scene, l, d);
-    if surf == Surface::Water {
-        return (scene.water.backscatter, surf);
-    }
     let p = d * s;
     let albedo = match surf {
         Surface::Side | Surface::Cap => scene.pipe_colour,
@@ -291,7 +288,7 @@ fn shade(scene: &PipeScene, l: &Local, d: &Vector3<f64>) -> ([f64; 3], Surface) 
             [0.55 * k, 0.52 * k, 0.42 * k]
         }
         Surface::Occluder => [0.25, 0.25, 0.27],
-        Surface::Water => unreachable!(),
+        Surface::Water => return (scene.water.backscatter, surf),
     };
     let irradiance = match scene.lighting {
         Lighting::Day => 70.0 + 230.0 * (-l.down).dot(&n).max(0.0),

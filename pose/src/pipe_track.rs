@@ -6,13 +6,15 @@
 //!   one outside the gate (`edge_gate`) is rejected and the prediction used; a tracker coasts on its prediction
 //!   for at most `max_coast` frames without a measurement, then is dropped. The pose is computed from the
 //!   measured lines the trackers took and the predictions of the others (the filters' smoothed states would
-//!   lag a line that moves faster as the vehicle closes in: they gate, they do not smooth).
+//!   lag a line that moves faster as the vehicle closes in: they gate, they do not smooth). When every measured
+//!   line of a frame is outside its gate the view has jumped: the filters start again from the measurements.
 //! - The pose tracker ([`PoseTracker`], eq. 8 as the issue corrects it): the prediction `s_bar` is the previous
 //!   pose moved by the vehicle's motion (`cam_now_from_cam_before`, when given; else the tracker's own last
 //!   displacement: constant velocity); a measurement farther than `gate_m` (1 m) or `gate_rad` (30 degrees)
 //!   from it is rejected and `s = s_bar`; else `s_r = (1 - alpha) s_bar_r + alpha z_r` and
 //!   `s_q = Slerp(s_bar_q, z_q, alpha)`. An axis-only measurement's position is the prediction's projection on
-//!   the measured axis. The pipe's end-to-end symmetry is resolved by taking the measured frame (or the frame
+//!   the measured axis (without the vehicle's motion, the constant velocity's part along the axis then decays by
+//!   0.7 a frame: unobserved, it would drift without bound). The pipe's end-to-end symmetry is resolved by taking the measured frame (or the frame
 //!   turned half a turn about `z`) nearest the prediction. The tracker locks on the first measurement with an end;
 //!   after `max_rejections` rejections in a row it locks again on the next such measurement.
 
@@ -129,6 +131,10 @@ pub struct PoseTracker {
     state: Option<Isometry3<f64>>,
     before: Option<Isometry3<f64>>,
     rejections: u32,
+    /// Without the vehicle's motion, the factor on the last displacement along the axis: 1 after a measurement
+    /// with an end, times 0.7 per axis-only frame (the position along the axis is then unobserved; a constant
+    /// velocity along it would drift without bound).
+    along: f64,
 }
 
 /// What a pose measurement is: the frame (rig frame) and whether its position along the axis is known.
@@ -149,7 +155,7 @@ impl Default for PoseTracker {
 impl PoseTracker {
     /// A tracker not locked yet.
     pub fn new() -> Self {
-        PoseTracker { state: None, before: None, rejections: 0 }
+        PoseTracker { state: None, before: None, rejections: 0, along: 1.0 }
     }
 
     /// Whether it is locked.
@@ -165,10 +171,10 @@ impl PoseTracker {
             (Some(m), _) => m * s,
             (None, Some(b)) => {
                 let dr = s.rotation * b.rotation.inverse();
-                Isometry3::from_parts(
-                    Translation3::from(s.translation.vector * 2.0 - b.translation.vector),
-                    dr * s.rotation,
-                )
+                let v = s.translation.vector - b.translation.vector;
+                let y = s.rotation * Vector3::y();
+                let v = v - y * (y.dot(&v) * (1.0 - self.along));
+                Isometry3::from_parts(Translation3::from(s.translation.vector + v), dr * s.rotation)
             }
             (None, None) => s,
         })
@@ -219,6 +225,7 @@ impl PoseTracker {
             return (self.state, false);
         }
         self.rejections = 0;
+        self.along = if z.axis_only { self.along * 0.7 } else { 1.0 };
         let a = opts.pose_alpha;
         let r = pred.translation.vector * (1.0 - a) + zr * a;
         let q = pred.rotation.slerp(&zq, a);
@@ -300,6 +307,8 @@ impl PipeEstimator {
         }
         if let Some((topts, edges, _)) = self.tracking.as_mut() {
             let dt = 1.0 / topts.fps;
+            let measured_all: Vec<Option<[ImageLine; 2]>> = views.iter().map(|v| v.borders).collect();
+            let (mut offered, mut rejected) = (0usize, 0usize);
             for (i, v) in views.iter_mut().enumerate() {
                 let slot = &mut edges[i];
                 let measured = v.borders;
@@ -328,6 +337,10 @@ impl PipeEstimator {
                             });
                             tr[k].step(zk, dt, topts)
                         });
+                        if z.is_some() {
+                            offered += 2;
+                            rejected += taken.iter().filter(|t| !**t).count();
+                        }
                         if z.is_some() && !(taken[0] && taken[1]) {
                             warnings.push(format!("camera {i}: a contour line outside its tracker's gate, predicted"));
                         }
@@ -344,6 +357,20 @@ impl PipeEstimator {
                     }
                 };
                 v.borders = used;
+            }
+            // Every line outside its gate: not a wrong line but a jump of the view (a big motion, a new pipe):
+            // the edge filters start again from the measurements and the pose tracker's gates judge the frame.
+            if offered >= 2 && rejected == offered {
+                warnings.push("every contour line outside its tracker's gate: the edge trackers start again".into());
+                for ((v, slot), m) in views.iter_mut().zip(edges.iter_mut()).zip(&measured_all) {
+                    *slot = m.map(|b| {
+                        b.map(|l| {
+                            let (t, r) = l.hessian();
+                            AlphaBeta::new([t, r])
+                        })
+                    });
+                    v.borders = *m;
+                }
             }
         }
         let refs: Vec<Option<&ViewLines>> = views.iter().map(Some).collect();

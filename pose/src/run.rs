@@ -236,6 +236,9 @@ pub struct PipeJob {
     /// Gravity in the left camera's frame; `None`: the file's `base` frame's `-z` when it has one, else the
     /// camera's `+y`.
     pub down: Option<[f64; 3]>,
+    /// The vehicle's odometry: a JSON file of one `world_from_cam` (the left camera, `{"R", "t"}`) per frame,
+    /// the trackers' prediction (else a constant velocity).
+    pub odometry: Option<PathBuf>,
 }
 
 /// One stereo frame's entry of the pipe report.
@@ -366,6 +369,22 @@ pub fn run_pipe(job: &PipeJob) -> Result<PipeReport> {
         }
         None => None,
     };
+    let odometry: Option<Vec<Isometry3<f64>>> = match &job.odometry {
+        None => None,
+        Some(path) => {
+            let text =
+                std::fs::read_to_string(path).map_err(|e| bad_value(path, format!("cannot read the odometry: {e}")))?;
+            let poses: Vec<RigidFile> = serde_json::from_str(&text)
+                .map_err(|e| bad_value(path, format!("not a JSON list of {{\"R\", \"t\"}} poses: {e}")))?;
+            if poses.len() != lefts.len() {
+                return Err(bad_value(path, format!("{} poses for {} frames", poses.len(), lefts.len())));
+            }
+            Some(poses.iter().map(|p| p.to_isometry()).collect())
+        }
+    };
+    if odometry.is_some() && job.fps.is_none() {
+        return Err(bad_value(&job.calib, "--odometry needs --frames-per-second (it feeds the trackers)".into()));
+    }
     let track = job.fps.map(TrackOptions::seed002);
     let mut est = PipeEstimator::new(rig, job.radius, job.length, down, PipeOptions::default(), track);
     let mut images = Vec::with_capacity(lefts.len());
@@ -395,7 +414,11 @@ pub fn run_pipe(job: &PipeJob) -> Result<PipeReport> {
         }
         let refs: Vec<&[rigcal::imageio::GreyImage; 3]> = planes.iter().collect();
         let hidden: Vec<Option<&[bool]>> = masks.iter().map(|m| m.as_deref()).collect();
-        let f = est.frame(&refs, &hidden, None);
+        let motion = match (&odometry, k) {
+            (Some(o), k) if k > 0 => Some(o[k].inverse() * o[k - 1]),
+            _ => None,
+        };
+        let f = est.frame(&refs, &hidden, motion.as_ref());
         images.push(PipePose {
             file: left.display().to_string(),
             right_file: rights.as_ref().map(|r| r[k].display().to_string()),

@@ -226,3 +226,28 @@ fn led_ring_through_every_model() {
         assert!(n_err < 1f64.to_radians(), "{}: plane error {n_err}", kind.name());
     }
 }
+
+/// Regression (issue 13, item 3): frame 59 of the figures' 1.5 m row, whose tail spot lies partly on the trace;
+/// its wrong plane fitted the tail LED 0.4 px better than the right one and came out unflagged (plane tilt 2.87 %
+/// of `2 pi` over the row). A tail spot on the trace now needs the planes' residuals apart by its radius.
+#[test]
+fn a_tail_spot_on_the_trace_does_not_choose_the_plane() {
+    let camera = equiangular_seed003();
+    let mut rng = Rng::new(3015);
+    let mut pose = None;
+    for _ in 0..=59 {
+        pose = Some(random_ring_view(&mut rng, 1.5, 30f64.to_radians(), 65f64.to_radians()));
+    }
+    let pose = pose.unwrap();
+    let planes = render_seed003(&camera, &pose, &SEED003_TARGET, true, 59 + 11);
+    let (cyan, red) = colour_scores(&planes);
+    let est = estimate(&camera, &cyan, Some(&red), &SEED003_TARGET, &LedRingOptions::default());
+    let got = est.cam_from_target.expect("found");
+    let tilt = angle_between(&(pose.rotation * Vector3::z()), &(got.rotation * Vector3::z()));
+    assert!(
+        tilt < 5f64.to_radians() || est.warnings.iter().any(|w| w.contains("both of the ring's planes")),
+        "a wrong plane ({:.1} deg) unflagged: {:?}",
+        tilt.to_degrees(),
+        est.warnings
+    );
+}

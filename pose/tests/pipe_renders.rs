@@ -254,13 +254,14 @@ fn bad_inputs_never_give_nan() {
     let p = f.cam_from_pipe.expect("mono");
     assert!(axis_angle(&(p.rotation * Vector3::y()), &(base.rotation * Vector3::y())).to_degrees() < 1.0);
     assert!((p.translation.vector - base.translation.vector).norm() < 0.05, "mono centre");
-    // The axis through the left camera's centre: the pipe end-on, a disc; the right camera sees it end-on too.
+    // The axis through the left camera's centre: the pipe end-on, a disc and a sliver of side: no measurement
+    // (the right camera's lines alone do not fit one cylinder with the left's).
     let end_on = Isometry3::from_parts(
         Translation3::new(0.0, 0.0, 2.0),
         UnitQuaternion::rotation_between(&Vector3::y(), &Vector3::z()).unwrap(),
     );
     let f = run(&PipeScene::seed002(end_on, down, Lighting::Day, 6), 2, false);
-    assert!(finite(&f.cam_from_pipe), "{:?}", f.warnings);
+    assert!(finite(&f.cam_from_pipe) && !f.found, "end-on: {:?}", f.warnings);
     // A vertical axis (along gravity): found, z taken across the line of sight, a warning.
     let vertical = Isometry3::from_parts(
         Translation3::new(0.0, 0.0, 2.0),
@@ -269,8 +270,7 @@ fn bad_inputs_never_give_nan() {
     let mut v = PipeScene::seed002(vertical, down, Lighting::Day, 7);
     v.floor_below = 3.0;
     let f = run(&v, 2, false);
-    assert!(finite(&f.cam_from_pipe), "{:?}", f.warnings);
-    if f.found {
-        assert!(f.warnings.iter().any(|w| w.contains("along gravity")), "{:?}", f.warnings);
-    }
+    let p = f.cam_from_pipe.unwrap_or_else(|| panic!("vertical: {:?}", f.warnings));
+    assert!(finite(&f.cam_from_pipe) && f.warnings.iter().any(|w| w.contains("along gravity")), "{:?}", f.warnings);
+    assert!(axis_angle(&(p.rotation * Vector3::y()), &down).to_degrees() < 0.5);
 }
