@@ -1,7 +1,9 @@
 //! Seed 002's pipe on renders (issue 14, item 2): single stereo frames at 2 m with an end visible, by day and by
 //! night; axis and centre errors against the renders' ground truth, and the time per stereo pair.
 //!
-//! `cargo run --release -p rigcal-pose --example pipe_figures [frames] [seed]`
+//! `cargo run --release -p rigcal-pose --example pipe_figures [frames] [seed]` (`PIPE_RANGE=3` for another range than
+//! 2 m, `PIPE_VERBOSE=1` for every frame, `PIPE_DUMP=Night7` to write frame 7 by night to `/tmp/pipe_l.png` and
+//! `/tmp/pipe_r.png`)
 
 use nalgebra::Vector3;
 use rigcal::rng::Rng;
@@ -28,7 +30,8 @@ fn main() {
             let yaw = rng.uniform(-60f64, 60.0).to_radians();
             let az = rng.uniform(-8f64, 8.0).to_radians();
             let el = rng.uniform(-5f64, 5.0).to_radians();
-            let pose = level_pipe(2.0, az, el, yaw, SEED002_PITCH);
+            let range: f64 = std::env::var("PIPE_RANGE").ok().and_then(|v| v.parse().ok()).unwrap_or(2.0);
+            let pose = level_pipe(range, az, el, yaw, SEED002_PITCH);
             let scene = PipeScene::seed002(pose, down, lighting, k as u64);
             let l = render(&tables[0], &nalgebra::Isometry3::identity(), &scene);
             let r = render(&tables[1], &right_from_left, &scene);

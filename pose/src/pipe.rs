@@ -604,9 +604,12 @@ pub fn detect(camera: &Camera, planes: &[GreyImage; 3], hidden: Option<&[bool]>,
                 let prof = channel.profile(origin, dir, 33);
                 // The outermost fall through the half level.
                 let half = 0.5 + channel_base(&prof);
-                let Some(cross) = (1..prof.len())
+                // The outermost fall with three samples above the half level inwards (a noise spike beyond the
+                // end is not the end).
+                let above = |i: usize| prof[i].is_some_and(|v| v >= half);
+                let Some(cross) = (3..prof.len())
                     .rev()
-                    .find(|&i| matches!((prof[i - 1], prof[i]), (Some(p), Some(q)) if p >= half && q < half))
+                    .find(|&i| prof[i].is_some_and(|q| q < half) && above(i - 1) && above(i - 2) && above(i - 3))
                 else {
                     continue;
                 };
