@@ -625,12 +625,21 @@ fn pose_pipe_on_the_rig_file_rigcal_stereo_wrote() {
         report.to_str().unwrap(),
     );
     let down_arg = format!("{},{},{}", down.x, down.y, down.z);
-    let o = rigcal(&[
-        "pose", "pipe", "--calib", c, "--radius", "0.05", "--length", "1.0", l, r, "--mask", m, "--down", &down_arg,
-        "--report", rep,
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-    let got: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    // `rigcal pose pipe` on the rig file and both folders, with `extra` flags; the report read back.
+    let pipe = |extra: &[&str]| {
+        let mut args = vec!["pose", "pipe", "--calib", c, "--radius", "0.05", "--length", "1.0", l, r];
+        args.extend_from_slice(extra);
+        args.extend(["--report", rep]);
+        let o = rigcal(&args);
+        let got: Option<serde_json::Value> =
+            o.status.success().then(|| serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap());
+        (o, got)
+    };
+    let cam_from_pipe = |e: &serde_json::Value| {
+        serde_json::from_value::<rigcal::transform::RigidFile>(e["cam_from_pipe"].clone()).unwrap().to_isometry()
+    };
+    let (o, got) = pipe(&["--mask", m, "--down", &down_arg]);
+    let got = got.unwrap_or_else(|| panic!("{}", text(&o)));
     assert_eq!(got["down_from"], "--down");
     for (k, (pose, _, arm)) in poses.iter().enumerate() {
         let e = &got["images"][k];
@@ -638,8 +647,7 @@ fn pose_pipe_on_the_rig_file_rigcal_stereo_wrote() {
         assert_eq!(e["axis_only"], *arm, "{e}");
         assert_eq!(e["tracked"], false);
         assert!(e["right_file"].as_str().unwrap().ends_with(&format!("{k:02}.png")));
-        let rt =
-            serde_json::from_value::<rigcal::transform::RigidFile>(e["cam_from_pipe"].clone()).unwrap().to_isometry();
+        let rt = cam_from_pipe(e);
         let a = axis_angle(&(rt.rotation * Vector3::y()), &(pose.rotation * Vector3::y())).to_degrees();
         let c = (rt.translation.vector - pose.translation.vector).norm();
         eprintln!("frame {k}: axis {a:.3} deg, centre {:.2} cm", c * 100.0);
@@ -649,84 +657,28 @@ fn pose_pipe_on_the_rig_file_rigcal_stereo_wrote() {
         }
     }
     // As a sequence: the tracker's poses.
-    let o = rigcal(&[
-        "pose",
-        "pipe",
-        "--calib",
-        c,
-        "--radius",
-        "0.05",
-        "--length",
-        "1.0",
-        l,
-        r,
-        "--frames-per-second",
-        "10",
-        "--report",
-        rep,
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-    let got: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let (o, got) = pipe(&["--frames-per-second", "10"]);
+    let got = got.unwrap_or_else(|| panic!("{}", text(&o)));
     assert_eq!(got["images"][0]["tracked"], true);
     assert_eq!(got["down_from"], "camera +y");
     // With the vehicle's odometry (the pipe fixed at the world's origin, world_from_cam = the pose's inverse):
     // the masked frame's centre, unobserved along the axis, comes from the tracker within 2 cm.
     let odometry = dir.path().join("odometry.json");
+    let odo = odometry.to_str().unwrap();
     let world_from_cam: Vec<rigcal::transform::RigidFile> =
         poses.iter().map(|(p, _, _)| rigcal::transform::RigidFile::from(&p.inverse())).collect();
     std::fs::write(&odometry, serde_json::to_string(&world_from_cam).unwrap()).unwrap();
-    let o = rigcal(&[
-        "pose",
-        "pipe",
-        "--calib",
-        c,
-        "--radius",
-        "0.05",
-        "--length",
-        "1.0",
-        l,
-        r,
-        "--mask",
-        m,
-        "--down",
-        &down_arg,
-        "--frames-per-second",
-        "10",
-        "--odometry",
-        odometry.to_str().unwrap(),
-        "--report",
-        rep,
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-    let got: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let (o, got) = pipe(&["--mask", m, "--down", &down_arg, "--frames-per-second", "10", "--odometry", odo]);
+    let got = got.unwrap_or_else(|| panic!("{}", text(&o)));
     for (k, (pose, _, arm)) in poses.iter().enumerate() {
         let e = &got["images"][k];
         assert_eq!(e["tracked"], true, "{e}");
         assert_eq!(e["axis_only"], *arm, "{e}");
-        let rt =
-            serde_json::from_value::<rigcal::transform::RigidFile>(e["cam_from_pipe"].clone()).unwrap().to_isometry();
-        let c = (rt.translation.vector - pose.translation.vector).norm();
+        let c = (cam_from_pipe(e).translation.vector - pose.translation.vector).norm();
         assert!(c < 0.02, "tracked frame {k}: {c} m");
     }
     std::fs::write(&odometry, serde_json::to_string(&world_from_cam[..2]).unwrap()).unwrap();
-    let o = rigcal(&[
-        "pose",
-        "pipe",
-        "--calib",
-        c,
-        "--radius",
-        "0.05",
-        "--length",
-        "1.0",
-        l,
-        r,
-        "--frames-per-second",
-        "10",
-        "--odometry",
-        odometry.to_str().unwrap(),
-        "--report",
-        rep,
-    ]);
+    let (o, _) = pipe(&["--frames-per-second", "10", "--odometry", odo]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("2 poses for 3 frames"), "{}", text(&o));
     // Bad inputs: a one-camera file with right images, folders of different counts, a negative radius.
