@@ -516,6 +516,7 @@ pub fn detect(camera: &Camera, planes: &[GreyImage; 3], hidden: Option<&[bool]>,
         Some(out)
     };
     let mut pts: [Vec<Vector2<f64>>; 2] = [vec![], vec![]];
+    let mut refined: [Vec<Vector2<f64>>; 2] = [vec![], vec![]];
     for side in 0..2 {
         let out_dir = if side == 0 { -nrm } else { nrm };
         let (mut diff, mut count) = (Vector3::zeros(), 0usize);
@@ -541,10 +542,23 @@ pub fn detect(camera: &Camera, planes: &[GreyImage; 3], hidden: Option<&[bool]>,
             }
             if let Some(q) = normalised(camera, px) {
                 pts[side].push(q);
+                refined[side].push(px);
             }
         }
     }
     let [left_pts, right_pts] = pts;
+    let shifts = [0, 1].map(|side| {
+        let out_dir = if side == 0 { -nrm } else { nrm };
+        limb_shift(&side_channels[side], &refined[side], out_dir)
+    });
+    let shifted = |side: usize, pts: Vec<Vector2<f64>>| -> Vec<Vector2<f64>> {
+        if shifts[side] == 0.0 {
+            return pts;
+        }
+        let out_dir = if side == 0 { -nrm } else { nrm };
+        refined[side].iter().filter_map(|p| normalised(camera, p + out_dir * shifts[side])).collect()
+    };
+    let (left_pts, right_pts) = (shifted(0, left_pts), shifted(1, right_pts));
     let f = camera.params.first().copied().filter(|f| *f > 0.0).unwrap_or(1000.0);
     let floor = 0.7 / f;
     let lines =
@@ -630,6 +644,64 @@ pub fn detect(camera: &Camera, planes: &[GreyImage; 3], hidden: Option<&[bool]>,
     };
     let ends = [end(-1.0), end(1.0)];
     ViewLines { borders, ends: Some(ends), centre_ray, warnings }
+}
+
+/// A border's last correction, from the stations' mean profile of its channel (samples every 0.25 px from 4 px
+/// inside to 6 px outside the edge points `pts`, outwards `out_dir`): a limb lit at a grazing angle is not a
+/// step but a ramp, its brightness growing as the square root of the distance from the silhouette (a
+/// Lambertian cylinder near its contour), and one too faint for the step rule (by night at 3 m) leaves the
+/// edge points where the ramp is steep enough, inside. Both models, `B + A step(e - x)` and
+/// `B + A sqrt(e - x)` (each box-filtered over a pixel), are fitted by least squares over a grid of `e` every
+/// 0.05 px; when the ramp fits at least twice better, with `A > 0` and `e` at least 0.5 px outside, the points
+/// move out by `e`. Returns the move, pixels (0: none).
+fn limb_shift(ch: &Channel, pts: &[Vector2<f64>], out_dir: Vector2<f64>) -> f64 {
+    const N: usize = 41;
+    let x = |j: usize| -4.0 + 0.25 * j as f64;
+    let (mut sum, mut cnt) = ([0f64; N], [0usize; N]);
+    for p in pts {
+        let origin = p - out_dir * 4.0;
+        for (j, v) in ch.profile(origin, out_dir * 0.25, N).into_iter().enumerate() {
+            if let Some(v) = v {
+                sum[j] += v;
+                cnt[j] += 1;
+            }
+        }
+    }
+    if pts.len() < 8 || cnt.iter().any(|&c| c * 2 < pts.len()) {
+        return 0.0;
+    }
+    let y: Vec<f64> = sum.iter().zip(&cnt).map(|(s, &c)| s / c as f64).collect();
+    let boxed = |g: &dyn Fn(f64) -> f64, s: f64| (0..11).map(|k| g(s - 0.5 + 0.1 * k as f64)).sum::<f64>() / 11.0;
+    let step = |s: f64| if s > 0.0 { 1.0 } else { 0.0 };
+    let ramp = |s: f64| s.max(0.0).sqrt();
+    // The best e for a model: (sum of squared residuals, e, A).
+    let fit = |g: &dyn Fn(f64) -> f64| -> Option<(f64, f64, f64)> {
+        let mut best: Option<(f64, f64, f64)> = None;
+        for k in 0..=100 {
+            let e = -1.0 + 0.05 * k as f64;
+            let gs: Vec<f64> = (0..N).map(|j| boxed(g, e - x(j))).collect();
+            // Least squares of y = B + A g.
+            let n = N as f64;
+            let (sg, sy) = (gs.iter().sum::<f64>(), y.iter().sum::<f64>());
+            let sgg = gs.iter().map(|g| g * g).sum::<f64>();
+            let sgy = gs.iter().zip(&y).map(|(g, y)| g * y).sum::<f64>();
+            let den = n * sgg - sg * sg;
+            if den.abs() < 1e-12 {
+                continue;
+            }
+            let a = (n * sgy - sg * sy) / den;
+            let b = (sy - a * sg) / n;
+            let ssr = gs.iter().zip(&y).map(|(g, y)| (b + a * g - y).powi(2)).sum::<f64>();
+            if best.is_none_or(|(s, _, _)| ssr < s) {
+                best = Some((ssr, e, a));
+            }
+        }
+        best
+    };
+    match (fit(&step), fit(&ramp)) {
+        (Some((s_step, _, _)), Some((s_ramp, e, a))) if s_ramp * 2.0 <= s_step && a > 0.0 && e >= 0.5 => e,
+        _ => 0.0,
+    }
 }
 
 /// The background level of an end profile: its last samples' mean (beyond the end), 0 when hidden.
