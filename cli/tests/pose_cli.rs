@@ -657,12 +657,18 @@ fn pose_pipe_on_the_rig_file_rigcal_stereo_wrote() {
         }
     }
     // As a sequence: the tracker's poses.
+    // As a sequence without odometry: the three views are far apart (headings 17, -34 and 6 degrees), so no two
+    // agree within the tracker's 30 degrees and it never locks.
     let (o, got) = pipe(&["--frames-per-second", "10"]);
     let got = got.unwrap_or_else(|| panic!("{}", text(&o)));
-    assert_eq!(got["images"][0]["tracked"], true);
+    for k in 0..3 {
+        assert_eq!(got["images"][k]["tracked"], false, "{}", got["images"][k]);
+        assert_eq!(got["images"][k]["found"], true);
+    }
     assert_eq!(got["down_from"], "camera +y");
     // With the vehicle's odometry (the pipe fixed at the world's origin, world_from_cam = the pose's inverse):
-    // the masked frame's centre, unobserved along the axis, comes from the tracker within 2 cm.
+    // frame 1 confirms frame 0 and locks; the masked frame's centre, unobserved along the axis, comes from the
+    // tracker within 2 cm.
     let odometry = dir.path().join("odometry.json");
     let odo = odometry.to_str().unwrap();
     let world_from_cam: Vec<rigcal::transform::RigidFile> =
@@ -670,7 +676,8 @@ fn pose_pipe_on_the_rig_file_rigcal_stereo_wrote() {
     std::fs::write(&odometry, serde_json::to_string(&world_from_cam).unwrap()).unwrap();
     let (o, got) = pipe(&["--mask", m, "--down", &down_arg, "--frames-per-second", "10", "--odometry", odo]);
     let got = got.unwrap_or_else(|| panic!("{}", text(&o)));
-    for (k, (pose, _, arm)) in poses.iter().enumerate() {
+    assert_eq!(got["images"][0]["tracked"], false, "one measurement does not start a track");
+    for (k, (pose, _, arm)) in poses.iter().enumerate().skip(1) {
         let e = &got["images"][k];
         assert_eq!(e["tracked"], true, "{e}");
         assert_eq!(e["axis_only"], *arm, "{e}");

@@ -33,7 +33,7 @@ fn main() {
                     println!(
                         "{lighting:?}, {}, ends hidden {:.0} %, {}: lock at frame {:?}, {} frames without a pose after it; \
                          within 2.25 deg and 7.5 cm: {:.1} %; axis median {:.2} p95 {:.2} deg, centre median {:.1} p95 {:.1} cm; \
-                         largest jump {:.3} m, {:.2} deg; axis-only frames {}, hidden ends not said {}; {} lines corrupted; {:.1} ms per pair",
+                         largest jump {:.3} m (frame {}), {:.2} deg; axis-only frames {}, hidden ends not said {}; {} lines corrupted; {:.1} ms per pair",
                         if along { "along the axis" } else { "across" },
                         hidden * 100.0,
                         if use_motion { "vehicle motion" } else { "constant velocity" },
@@ -45,6 +45,7 @@ fn main() {
                         100.0 * p(&centre, 0.5),
                         100.0 * p(&centre, 0.95),
                         s.max_jump.0,
+                        s.max_jump_at,
                         s.max_jump.1,
                         s.axis_only,
                         s.hidden_not_axis_only,

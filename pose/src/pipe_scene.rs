@@ -459,8 +459,11 @@ pub struct SequenceStats {
     pub missing_after_lock: usize,
     /// Per frame after the lock: axis error (degrees) and centre error (metres).
     pub errors: Vec<(f64, f64)>,
-    /// The largest change of the reported pose between consecutive frames: metres and degrees.
+    /// The largest change of the reported pose between consecutive frames (the previous one carried by the
+    /// vehicle's motion): metres and degrees.
     pub max_jump: (f64, f64),
+    /// The frame of the largest positional jump.
+    pub max_jump_at: usize,
     /// Frames whose measurement gave the axis only.
     pub axis_only: usize,
     /// Frames with the ends hidden that did not say "axis only" (a false end).
@@ -509,6 +512,7 @@ pub fn run_sequence(
         missing_after_lock: 0,
         errors: vec![],
         max_jump: (0.0, 0.0),
+        max_jump_at: 0,
         axis_only: 0,
         hidden_not_axis_only: 0,
         corrupted: 0,
@@ -572,6 +576,9 @@ pub fn run_sequence(
                     let moved = fr.motion * prev;
                     let dj = (p.translation.vector - moved.translation.vector).norm();
                     let da = axis_angle(&(p.rotation * Vector3::y()), &(moved.rotation * Vector3::y())).to_degrees();
+                    if dj > stats.max_jump.0 {
+                        stats.max_jump_at = k;
+                    }
                     stats.max_jump = (stats.max_jump.0.max(dj), stats.max_jump.1.max(da));
                 }
                 last = Some(p);

@@ -15,8 +15,9 @@
 //!   `s_q = Slerp(s_bar_q, z_q, alpha)`. An axis-only measurement's position is the prediction's projection on
 //!   the measured axis (without the vehicle's motion, the constant velocity's part along the axis then decays by
 //!   0.7 a frame: unobserved, it would drift without bound). The pipe's end-to-end symmetry is resolved by taking the measured frame (or the frame
-//!   turned half a turn about `z`) nearest the prediction. The tracker locks on the first measurement with an end;
-//!   after `max_rejections` rejections in a row it locks again on the next such measurement.
+//!   turned half a turn about `z`) nearest the prediction. The tracker locks on a measurement with an end that
+//!   agrees (within the gates, after the vehicle's motion) with the previous such measurement, so one wrong
+//!   measurement cannot start a track; after `max_rejections` rejections in a row it locks again the same way.
 
 use std::time::Instant;
 
@@ -135,6 +136,9 @@ pub struct PoseTracker {
     /// with an end, times 0.7 per axis-only frame (the position along the axis is then unobserved; a constant
     /// velocity along it would drift without bound).
     along: f64,
+    /// The last measurement with an end that the state did not take (carried by the vehicle's motion): a lock
+    /// needs two that agree.
+    candidate: Option<Isometry3<f64>>,
 }
 
 /// What a pose measurement is: the frame (rig frame) and whether its position along the axis is known.
@@ -155,7 +159,7 @@ impl Default for PoseTracker {
 impl PoseTracker {
     /// A tracker not locked yet.
     pub fn new() -> Self {
-        PoseTracker { state: None, before: None, rejections: 0, along: 1.0 }
+        PoseTracker { state: None, before: None, rejections: 0, along: 1.0, candidate: None }
     }
 
     /// Whether it is locked.
@@ -180,6 +184,23 @@ impl PoseTracker {
         })
     }
 
+    /// Whether the candidate and `pose` are within the gates of each other (either end first).
+    fn confirms(&self, pose: &Isometry3<f64>, opts: &TrackOptions) -> bool {
+        self.candidate.is_some_and(|c| {
+            let q = nearest_sign(pose.rotation, &c.rotation);
+            (pose.translation.vector - c.translation.vector).norm() <= opts.gate_m
+                && q.angle_to(&c.rotation) <= opts.gate_rad
+        })
+    }
+
+    fn lock(&mut self, pose: Isometry3<f64>) {
+        self.state = Some(pose);
+        self.before = None;
+        self.rejections = 0;
+        self.candidate = None;
+        self.along = 1.0;
+    }
+
     /// One step; returns the pose (when locked) and whether the measurement was taken.
     pub fn step(
         &mut self,
@@ -188,12 +209,17 @@ impl PoseTracker {
         opts: &TrackOptions,
     ) -> (Option<Isometry3<f64>>, bool) {
         let pred = self.predict(motion);
+        if let (Some(m), Some(c)) = (motion, self.candidate.as_mut()) {
+            *c = m * *c;
+        }
         let Some(pred) = pred else {
-            // Not locked: lock on a measurement with an end.
+            // Not locked: lock on a measurement with an end that the previous one confirms.
             if let Some(z) = z.filter(|z| !z.axis_only) {
-                self.state = Some(z.pose);
-                self.before = None;
-                return (self.state, true);
+                if self.confirms(&z.pose, opts) {
+                    self.lock(z.pose);
+                    return (self.state, true);
+                }
+                self.candidate = Some(z.pose);
             }
             return (None, false);
         };
@@ -214,12 +240,13 @@ impl PoseTracker {
         let dang = zq.angle_to(&pred.rotation);
         if dpos > opts.gate_m || dang > opts.gate_rad {
             self.rejections += 1;
-            if self.rejections > opts.max_rejections && !z.axis_only {
-                // Lost: lock again.
-                self.state = Some(z.pose);
-                self.before = None;
-                self.rejections = 0;
-                return (self.state, true);
+            if !z.axis_only {
+                if self.rejections > opts.max_rejections && self.confirms(&z.pose, opts) {
+                    // Lost: lock again, on two measurements that agree.
+                    self.lock(z.pose);
+                    return (self.state, true);
+                }
+                self.candidate = Some(z.pose);
             }
             self.state = Some(pred);
             return (self.state, false);

@@ -77,7 +77,7 @@ fn one_wrong_contour_line_is_left_out() {
     assert!(axis_angle(&m.direction, &(pose.rotation * Vector3::y())) < 1e-6);
 }
 
-/// The pose tracker: locks on a measurement with an end, not on an axis-only one; rejects a measurement over
+/// The pose tracker: locks on two agreeing measurements with an end, not on one nor on an axis-only one; rejects a measurement over
 /// 1 m or 30 degrees from the prediction (keeping the prediction); blends one inside the gates by alpha; takes
 /// an axis-only measurement's position from the prediction; locks again after `max_rejections` rejections.
 #[test]
@@ -92,8 +92,12 @@ fn the_pose_tracker_gates_and_locks_again() {
     let mut t = PoseTracker::new();
     let (p, taken) = t.step(Some(PoseMeasurement { pose: at(0.0, 0.0), axis_only: true }), None, &opts);
     assert!(p.is_none() && !taken && !t.locked(), "no lock on the axis only");
+    let (p, taken) = t.step(Some(PoseMeasurement { pose: at(3.0, 0.0), axis_only: false }), None, &opts);
+    assert!(p.is_none() && !taken, "no lock on one measurement");
     let (p, taken) = t.step(Some(PoseMeasurement { pose: at(0.0, 0.0), axis_only: false }), None, &opts);
-    assert!(taken && p.unwrap().translation.vector.x == 0.0);
+    assert!(p.is_none() && !taken, "no lock on two that disagree (3 m apart)");
+    let (p, taken) = t.step(Some(PoseMeasurement { pose: at(0.0, 0.0), axis_only: false }), None, &opts);
+    assert!(taken && p.unwrap().translation.vector.x == 0.0, "a lock on two that agree");
     for (x, deg) in [(1.2, 0.0), (0.0, 35.0)] {
         let (p, taken) = t.step(Some(PoseMeasurement { pose: at(x, deg), axis_only: false }), None, &opts);
         let p = p.unwrap();
