@@ -12,18 +12,22 @@
 //! 3. The borders: across `a`, every `station_step` pixels, the profile of an edge channel (the restored
 //!    colour projected on the difference between the pipe's mean colour and its surround's, scaled so that the
 //!    step is 1) is sampled at full resolution; the steepest rise and fall near the region's extent are the
-//!    edge points (sub-pixel by a parabola). Each point is unprojected through the camera model and the two
-//!    lines are fitted on normalised coordinates (robustly: the least median of squares, then total least
-//!    squares on the inliers), never on raw pixels of a distorting lens.
+//!    edge points (sub-pixel by a parabola). A limb in shadow is then found outside them: a step to the dim
+//!    limb's own edge where it is 8 grey levels or more, and a step-or-ramp model fitted to each border's mean
+//!    profile (`limb_shift`). Each point is unprojected through the camera model and the two lines are fitted
+//!    on normalised coordinates (robustly: the least median of squares, then total least squares on the
+//!    inliers), never on raw pixels of a distorting lens.
 //! 4. The terminal edges: an end is visible when the region does not reach the image border or the mask there;
 //!    its outline is sampled along `a` (the outermost fall of the edge channel) and unprojected to rays.
 //!
 //! The geometry ([`measure`], in the rig frame, the left camera's): each contour line `l` (normalised
 //! coordinates, the pipe on its positive side) back-projects to the plane `l . p = 0` of its camera, which is
 //! tangent to the cylinder; the axis lies at distance `radius` from each of them, on the pipe's side:
-//! `n_i . p = radius - n_i . t_i` for unit `n_i` in the rig frame (the correction of eqs. 2 and 6, which
-//! as printed intersect the tangent planes). The axis direction is the right singular vector of the stacked
-//! normals with the smallest singular value (eq. 5), its point the least-squares solution with `d . p = 0`. An
+//! `n_i . p - rho = -n_i . t_i` for unit `n_i` in the rig frame (the correction of eqs. 2 and 6, which
+//! as printed intersect the tangent planes), `rho` the apparent radius tied to the known one with a weight. The
+//! axis direction is the right singular vector of the stacked normals with the smallest singular value (eq. 5),
+//! its point the least-squares solution with `d . p = 0`; a single line that disagrees with the others is left
+//! out. An
 //! end's outline ray grazes the end's rim: it meets the infinite cylinder at the rim and once more beyond the
 //! end, so the rim's axial position is the root of the ray-cylinder quadratic on the pipe's side; the roots of
 //! all of an end's rays (both cameras) give the end (median, then the mean of the inliers) and the centre is
