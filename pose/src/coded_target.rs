@@ -37,7 +37,7 @@
 //!    points of the outer contour) and its centre search by the spread of P3P distances (section 4.7.2).
 //!
 //! When no blob gives a pair, each elliptic hole of any blob is tried as the inner circle, the outer circle's edge
-//! sought about its image scaled by `outer_radius / inner_radius` ([`outer_from_inner`]): at a global threshold
+//! sought about its image scaled by `outer_radius / inner_radius` (`outer_from_inner`): at a global threshold
 //! the black disc can merge with a dark surround through a thin margin of paper, or its ring break at blurred
 //! gaps beside the dots, while the inner disc stays a hole.
 //!
