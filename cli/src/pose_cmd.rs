@@ -61,6 +61,10 @@ struct PipeArgs {
     /// Gravity X,Y,Z in the left camera's frame (default: the file's base frame's -z, else the camera's +y).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     down: Option<Vec<f64>>,
+    /// The pipe's hue range MIN,MAX after grey-world restoration, degrees (default 15,75: yellow; MIN > MAX
+    /// wraps through 0, e.g. 340,20 for red).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    hue: Option<Vec<f64>>,
     /// The vehicle's odometry for the trackers' prediction: a JSON list of one world_from_cam {"R", "t"} (the
     /// left camera) per frame (without it the trackers predict a constant velocity).
     #[arg(long)]
@@ -170,6 +174,11 @@ fn run_pipe(c: PipeArgs) -> Result<ExitCode> {
         Some([x, y, z]) => Some([*x, *y, *z]),
         Some(d) => anyhow::bail!("--down takes three numbers X,Y,Z, not {}", d.len()),
     };
+    let hue = match c.hue.as_deref() {
+        None => None,
+        Some([lo, hi]) => Some([*lo, *hi]),
+        Some(h) => anyhow::bail!("--hue takes two numbers MIN,MAX, not {}", h.len()),
+    };
     let job = PipeJob {
         calib: c.calib,
         radius: c.radius,
@@ -180,6 +189,7 @@ fn run_pipe(c: PipeArgs) -> Result<ExitCode> {
         mask_dir: c.mask,
         down,
         odometry: c.odometry,
+        hue,
     };
     let report = pipe_poses(&job)?;
     write_report(&c.report, &report).with_context(|| format!("writing {}", c.report.display()))?;

@@ -699,6 +699,7 @@ fn pose_pipe_on_the_rig_file_rigcal_stereo_wrote() {
         (vec!["--calib", mono.to_str().unwrap(), "--radius", "0.05", "--length", "1", l, r], "second camera"),
         (vec!["--calib", c, "--radius", "0.05", "--length", "1", one_l.to_str().unwrap(), r], "paired"),
         (vec!["--calib", c, "--radius", "-0.05", "--length", "1", l, r], "--radius"),
+        (vec!["--calib", c, "--radius", "0.05", "--length", "1", l, r, "--hue", "400,20"], "--hue"),
     ] {
         let mut all = vec!["pose", "pipe"];
         all.extend(args);

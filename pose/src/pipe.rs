@@ -47,7 +47,8 @@ use crate::pipe_scene::pipe_rotation;
 /// Options of [`detect`] and [`measure`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PipeOptions {
-    /// The pipe's hue range after restoration, degrees (yellow: 15 to 75; grey world turns a shaded yellow orange).
+    /// The pipe's hue range after restoration, degrees (yellow: 15 to 75; grey world turns a shaded yellow orange);
+    /// a range whose first bound is the larger wraps through 0 (red: `(340, 20)`).
     pub hue_deg: (f64, f64),
     /// Least restored saturation, 0..1.
     pub min_saturation: f64,
@@ -362,7 +363,10 @@ pub fn detect(camera: &Camera, planes: &[GreyImage; 3], hidden: Option<&[bool]>,
         .zip(&low_hidden)
         .map(|(c, &hid)| {
             let (hh, s, v) = hsv(restored(c));
-            !hid && hh >= opts.hue_deg.0 && hh <= opts.hue_deg.1 && s >= opts.min_saturation && v >= opts.min_value
+            let (lo, hi) = opts.hue_deg;
+            // A range with lo > hi wraps through 0 (red).
+            let hue_ok = if lo <= hi { hh >= lo && hh <= hi } else { hh >= lo || hh <= hi };
+            !hid && hue_ok && s >= opts.min_saturation && v >= opts.min_value
         })
         .collect();
     let found = regions(&mask, lw, lh);

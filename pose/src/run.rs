@@ -239,6 +239,8 @@ pub struct PipeJob {
     /// The vehicle's odometry: a JSON file of one `world_from_cam` (the left camera, `{"R", "t"}`) per frame,
     /// the trackers' prediction (else a constant velocity).
     pub odometry: Option<PathBuf>,
+    /// The pipe's hue range after grey-world restoration, degrees (`None`: yellow, 15 to 75).
+    pub hue: Option<[f64; 2]>,
 }
 
 /// One stereo frame's entry of the pipe report.
@@ -385,8 +387,15 @@ pub fn run_pipe(job: &PipeJob) -> Result<PipeReport> {
     if odometry.is_some() && job.fps.is_none() {
         return Err(bad_value(&job.calib, "--odometry needs --frames-per-second (it feeds the trackers)".into()));
     }
+    let mut opts = PipeOptions::default();
+    if let Some([lo, hi]) = job.hue {
+        if !((0.0..=360.0).contains(&lo) && (0.0..=360.0).contains(&hi) && lo != hi) {
+            return Err(bad_value(&job.calib, format!("--hue {lo},{hi}: two different hues in 0..360 degrees")));
+        }
+        opts.hue_deg = (lo, hi);
+    }
     let track = job.fps.map(TrackOptions::seed002);
-    let mut est = PipeEstimator::new(rig, job.radius, job.length, down, PipeOptions::default(), track);
+    let mut est = PipeEstimator::new(rig, job.radius, job.length, down, opts, track);
     let mut images = Vec::with_capacity(lefts.len());
     for (k, left) in lefts.iter().enumerate() {
         let mut files = vec![left.clone()];

@@ -242,6 +242,16 @@ fn bad_inputs_never_give_nan() {
     blue.pipe_colour = [0.1, 0.2, 0.9];
     let f = run(&blue, 2, false);
     assert!(!f.found, "a blue pipe is not the yellow one: {:?}", f.warnings);
+    // ... and a red one is found with a red hue range (wrapping through 0).
+    let mut red = PipeScene::seed002(base, down, Lighting::Day, 2);
+    red.pipe_colour = [0.9, 0.08, 0.1];
+    let (l, _) = render_with_mask(&tables[0], &Isometry3::identity(), &red);
+    let (r, _) = render_with_mask(&tables[1], &right_from_left, &red);
+    let opts = PipeOptions { hue_deg: (330.0, 30.0), ..PipeOptions::default() };
+    let mut est = PipeEstimator::new(rig.clone(), SEED002_RADIUS, SEED002_LENGTH, down, opts, None);
+    let f = est.frame(&[&l, &r], &[None, None], None);
+    let p = f.cam_from_pipe.unwrap_or_else(|| panic!("a red pipe with a red hue range: {:?}", f.warnings));
+    assert!((p.translation.vector - base.translation.vector).norm() < 0.05, "{:?}", f.warnings);
     // Partly outside the view: both ends out (at 0.7 m, across): the axis only.
     let close = level_pipe(0.7, 0.0, 0.0, 0.0, SEED002_PITCH);
     let f = run(&PipeScene::seed002(close, down, Lighting::Day, 3), 2, false);
