@@ -7,21 +7,18 @@
 
 use nalgebra::Vector3;
 use rigcal::rng::Rng;
-use rigcal_pose::pipe::{axis_angle, PipeOptions, RigCamera};
+use rigcal_pose::pipe::{axis_angle, PipeOptions};
 use rigcal_pose::pipe_scene::{
-    down_in_pitched_cam, level_pipe, render, seed002_rig, Lighting, PipeScene, RayTable, SEED002_LENGTH, SEED002_PITCH,
-    SEED002_RADIUS,
+    down_in_pitched_cam, level_pipe, render, seed002_rig_cameras, Lighting, PipeScene, RayTable, SEED002_LENGTH,
+    SEED002_PITCH, SEED002_RADIUS,
 };
 use rigcal_pose::pipe_track::PipeEstimator;
 
 fn main() {
     let frames: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(40);
-    let (left, right, right_from_left) = seed002_rig().expect("rig");
-    let tables = [RayTable::new(&left), RayTable::new(&right)];
-    let rig = vec![
-        RigCamera { camera: left.clone(), cam_from_rig: nalgebra::Isometry3::identity() },
-        RigCamera { camera: right.clone(), cam_from_rig: right_from_left },
-    ];
+    let rig = seed002_rig_cameras().expect("rig");
+    let right_from_left = rig[1].cam_from_rig;
+    let tables = [RayTable::new(&rig[0].camera), RayTable::new(&rig[1].camera)];
     let down = down_in_pitched_cam(SEED002_PITCH);
     for lighting in [Lighting::Day, Lighting::Night] {
         let mut rng = Rng::new(std::env::args().nth(2).and_then(|a| a.parse().ok()).unwrap_or(5));

@@ -7,20 +7,17 @@
 
 use nalgebra::Isometry3;
 use rigcal::rng::Rng;
-use rigcal_pose::pipe::{PipeOptions, RigCamera};
+use rigcal_pose::pipe::PipeOptions;
 use rigcal_pose::pipe_scene::{
-    down_in_pitched_cam, level_pipe, render, seed002_rig, Lighting, PipeScene, RayTable, SEED002_LENGTH, SEED002_PITCH,
-    SEED002_RADIUS,
+    down_in_pitched_cam, level_pipe, render, seed002_rig_cameras, Lighting, PipeScene, RayTable, SEED002_LENGTH,
+    SEED002_PITCH, SEED002_RADIUS,
 };
 use rigcal_pose::pipe_track::PipeEstimator;
 
 fn main() {
-    let (left, right, right_from_left) = seed002_rig().expect("rig");
-    let tables = [RayTable::new(&left), RayTable::new(&right)];
-    let rig = vec![
-        RigCamera { camera: left, cam_from_rig: Isometry3::identity() },
-        RigCamera { camera: right, cam_from_rig: right_from_left },
-    ];
+    let rig = seed002_rig_cameras().expect("rig");
+    let right_from_left = rig[1].cam_from_rig;
+    let tables = [RayTable::new(&rig[0].camera), RayTable::new(&rig[1].camera)];
     let down = down_in_pitched_cam(SEED002_PITCH);
     let mut rng = Rng::new(8);
     let pairs: Vec<_> = (0..20)

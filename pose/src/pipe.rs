@@ -250,29 +250,30 @@ struct Channel<'a> {
 }
 
 impl Channel<'_> {
-    fn at(&self, u: f64, v: f64) -> Option<f64> {
+    /// The three planes at a pixel (bilinear), `None` outside the image or next to a hidden pixel.
+    fn colour(&self, u: f64, v: f64) -> Option<[f32; 3]> {
         let p = &self.planes[0];
         let (wd, ht) = (p.width, p.height);
         if !(u >= 0.0 && v >= 0.0 && u <= (wd - 1) as f64 && v <= (ht - 1) as f64) {
             return None;
         }
         let (u0, v0) = ((u as usize).min(wd - 2), (v as usize).min(ht - 2));
-        if let Some(h) = self.hidden {
-            let k = v0 * wd + u0;
-            if h[k] || h[k + 1] || h[k + wd] || h[k + wd + 1] {
-                return None;
-            }
+        let k = v0 * wd + u0;
+        if self.hidden.is_some_and(|h| h[k] || h[k + 1] || h[k + wd] || h[k + wd + 1]) {
+            return None;
         }
         let (fu, fv) = ((u - u0 as f64) as f32, (v - v0 as f64) as f32);
-        let k = v0 * wd + u0;
-        let mut s = 0f32;
-        for (plane, w) in self.planes.iter().zip(self.w) {
+        Some(self.planes.each_ref().map(|plane| {
             let d = &plane.data;
             let top = d[k] + fu * (d[k + 1] - d[k]);
             let bot = d[k + wd] + fu * (d[k + wd + 1] - d[k + wd]);
-            s += w * (top + fv * (bot - top));
-        }
-        Some(s as f64)
+            top + fv * (bot - top)
+        }))
+    }
+
+    fn at(&self, u: f64, v: f64) -> Option<f64> {
+        let c = self.colour(u, v)?;
+        Some(c.iter().zip(self.w).map(|(c, w)| c * w).sum::<f32>() as f64)
     }
 
     /// Samples at `origin + i dir`, `i = 0..n`.
@@ -514,14 +515,10 @@ pub fn detect(camera: &Camera, planes: &[GreyImage; 3], hidden: Option<&[bool]>,
     // between the surround and the dim limb: each side's channel is remade from the colour just outside the
     // steepest slope (1 px) against the surround's (4 px), and where that step is real (8 grey levels) the
     // edge is moved to its own steepest slope within 4 px outwards.
+    // The restored colour at a pixel.
     let colour_at = |p: Vector2<f64>| -> Option<Vector3<f64>> {
-        let mut out = Vector3::zeros();
-        for k in 0..3 {
-            let mut wk = [0f32; 3];
-            wk[k] = gain[k] as f32;
-            out[k] = Channel { planes, w: wk, hidden }.at(p.x, p.y)?;
-        }
-        Some(out)
+        let c = channel.colour(p.x, p.y)?;
+        Some(Vector3::new(c[0] as f64 * gain[0], c[1] as f64 * gain[1], c[2] as f64 * gain[2]))
     };
     let mut pts: [Vec<Vector2<f64>>; 2] = [vec![], vec![]];
     let mut refined: [Vec<Vector2<f64>>; 2] = [vec![], vec![]];

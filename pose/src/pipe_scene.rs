@@ -38,6 +38,15 @@ pub fn seed002_rig() -> Result<(Camera, Camera, Isometry3<f64>)> {
     Ok((left, right, Isometry3::translation(-0.15, 0.0, 0.0)))
 }
 
+/// Seed 002's rig as the estimator takes it: the left camera (the rig frame) and the right one.
+pub fn seed002_rig_cameras() -> Result<Vec<crate::pipe::RigCamera>> {
+    let (left, right, right_from_left) = seed002_rig()?;
+    Ok(vec![
+        crate::pipe::RigCamera { camera: left, cam_from_rig: Isometry3::identity() },
+        crate::pipe::RigCamera { camera: right, cam_from_rig: right_from_left },
+    ])
+}
+
 /// Gravity ("down") in the frame of a camera pitched `pitch` radians below the horizon, not rolled.
 pub fn down_in_pitched_cam(pitch: f64) -> Vector3<f64> {
     Vector3::new(0.0, pitch.cos(), pitch.sin())
@@ -493,14 +502,11 @@ pub fn run_sequence(
     use_motion: bool,
     seed: u64,
 ) -> Result<SequenceStats> {
-    use crate::pipe::{axis_angle, detect, PipeOptions, RigCamera};
+    use crate::pipe::{axis_angle, detect, PipeOptions};
     use crate::pipe_track::{PipeEstimator, TrackOptions};
-    let (left, right, right_from_left) = seed002_rig()?;
-    let tables = [RayTable::new(&left), RayTable::new(&right)];
-    let rig = vec![
-        RigCamera { camera: left.clone(), cam_from_rig: Isometry3::identity() },
-        RigCamera { camera: right.clone(), cam_from_rig: right_from_left },
-    ];
+    let rig = seed002_rig_cameras()?;
+    let right_from_left = rig[1].cam_from_rig;
+    let tables = [RayTable::new(&rig[0].camera), RayTable::new(&rig[1].camera)];
     let down = down_in_pitched_cam(SEED002_PITCH);
     let opts = PipeOptions::default();
     let mut est =

@@ -5,20 +5,15 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rigcal_pose::pipe::ImageLine;
 use rigcal_pose::pipe::{axis_angle, measure, PipeOptions, RigCamera, ViewLines};
 use rigcal_pose::pipe_scene::{
-    approach, contour_lines, down_in_pitched_cam, level_pipe, render, render_with_mask, run_sequence, seed002_rig,
-    Lighting, PipeScene, RayTable, SEED002_LENGTH, SEED002_PITCH, SEED002_RADIUS,
+    approach, contour_lines, down_in_pitched_cam, level_pipe, render, render_with_mask, run_sequence,
+    seed002_rig_cameras, Lighting, PipeScene, RayTable, SEED002_LENGTH, SEED002_PITCH, SEED002_RADIUS,
 };
 use rigcal_pose::pipe_track::{AlphaBeta, PipeEstimator, PoseMeasurement, PoseTracker, TrackOptions};
 
 fn rig() -> (Vec<RigCamera>, Isometry3<f64>) {
-    let (left, right, right_from_left) = seed002_rig().unwrap();
-    (
-        vec![
-            RigCamera { camera: left, cam_from_rig: Isometry3::identity() },
-            RigCamera { camera: right, cam_from_rig: right_from_left },
-        ],
-        right_from_left,
-    )
+    let rig = seed002_rig_cameras().unwrap();
+    let right_from_left = rig[1].cam_from_rig;
+    (rig, right_from_left)
 }
 
 fn views_of(lines: &[Option<[Vector3<f64>; 2]>]) -> Vec<ViewLines> {
