@@ -16,6 +16,7 @@ use nalgebra::{Matrix3, Vector2};
 use super::observation::{CameraBlock, Link, Observation, Problem, State};
 use super::params::{FixedParam, ParamLayout};
 use super::{homography, zhang, CalibView, Loss, DEFAULT_MAX_ITERATIONS};
+use crate::camera::housing::HousedCamera;
 use crate::camera::Camera;
 use crate::error::Result;
 use crate::transform::Transform;
@@ -43,14 +44,20 @@ pub struct FixedFit {
     pub converged: bool,
 }
 
-/// A layout with every parameter of a camera's model held.
-fn all_held(camera: &Camera) -> Result<ParamLayout> {
-    let fixed: Vec<FixedParam> = camera.model.param_names().iter().map(|n| FixedParam::new(n)).collect();
-    ParamLayout::new(camera.model, &fixed, None)
+/// A layout with every parameter of a vector named `names` held.
+fn all_held(model: &'static str, names: &[&str]) -> Result<ParamLayout> {
+    let fixed: Vec<FixedParam> = names.iter().map(|n| FixedParam::new(n)).collect();
+    ParamLayout::named(model, names, &fixed, None)
 }
 
 /// The starting `cam_from_board` of one view through its camera (see the module documentation).
 pub fn start_pose(camera: &Camera, view: &CalibView) -> Option<Transform> {
+    start_pose_housed(&HousedCamera { camera: camera.clone(), port: None }, view)
+}
+
+/// [`start_pose`] through a housing: the rays' directions (their origins on the port, centimetres from the
+/// camera's centre, are left for the solve to account for).
+pub fn start_pose_housed(camera: &HousedCamera, view: &CalibView) -> Option<Transform> {
     let mut board = Vec::with_capacity(view.image.len());
     let mut plane = Vec::with_capacity(view.image.len());
     for (x, px) in view.object.iter().zip(&view.image) {
@@ -77,6 +84,19 @@ pub fn fit_board_poses(
     frames: usize,
     loss: Loss,
 ) -> Result<FixedFit> {
+    let housed: Vec<HousedCamera> = cameras.iter().map(|c| HousedCamera { camera: c.clone(), port: None }).collect();
+    fit_board_poses_housed(&housed, cam_from_rig, views, frames, loss)
+}
+
+/// [`fit_board_poses`] for cameras that may sit behind a housing (`camera::housing`): the held model of a housed
+/// camera is [`HousedCamera::solver_model`]'s.
+pub fn fit_board_poses_housed(
+    cameras: &[HousedCamera],
+    cam_from_rig: &[Transform],
+    views: &[FixedView],
+    frames: usize,
+    loss: Loss,
+) -> Result<FixedFit> {
     if cam_from_rig.len() != cameras.len() || views.iter().any(|v| v.camera >= cameras.len() || v.frame >= frames) {
         return Err(crate::Error::InvalidArgument(
             "fixed-camera fit: a camera or frame index out of range, or a camera without its cam_from_rig".into(),
@@ -86,7 +106,7 @@ pub fn fit_board_poses(
     for v in views {
         if start[v.frame].is_none() {
             start[v.frame] =
-                start_pose(&cameras[v.camera], v.view).map(|c| cam_from_rig[v.camera].inverse().compose(&c));
+                start_pose_housed(&cameras[v.camera], v.view).map(|c| cam_from_rig[v.camera].inverse().compose(&c));
         }
     }
     // Frames with a start, renumbered.
@@ -98,9 +118,11 @@ pub fn fit_board_poses(
             poses.push(*p);
         }
     }
+    let models = cameras.iter().map(HousedCamera::solver_model).collect::<Result<Vec<_>>>()?;
     let blocks = cameras
         .iter()
-        .map(|c| Ok(CameraBlock { model: c.model.model(), layout: all_held(c)? }))
+        .zip(&models)
+        .map(|(c, (model, _, names))| Ok(CameraBlock { model: *model, layout: all_held(c.camera.model.name(), names)? }))
         .collect::<Result<_>>()?;
     let posed: Vec<(usize, usize)> = views.iter().enumerate().filter_map(|(i, v)| Some((i, slot[v.frame]?))).collect();
     let observations = posed
@@ -115,7 +137,7 @@ pub fn fit_board_poses(
         .collect();
     let problem = Problem::new(blocks, observations, 0, poses.len(), loss)?;
     let state =
-        State { params: cameras.iter().map(|c| c.params.clone()).collect(), globals: Vec::new(), frames: poses };
+        State { params: models.into_iter().map(|(_, p, _)| p).collect(), globals: Vec::new(), frames: poses };
     let mut rig_from_board = vec![None; frames];
     let mut residuals = vec![Vec::new(); views.len()];
     if posed.is_empty() {

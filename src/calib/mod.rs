@@ -33,6 +33,7 @@ mod distortion;
 pub mod figures;
 pub mod fixed;
 pub mod handeye;
+pub mod housed;
 mod homography;
 pub mod loss;
 pub mod observation;

@@ -58,10 +58,23 @@ pub fn param_index(model: ModelKind, name: &str) -> Result<usize> {
 impl ParamLayout {
     /// The layout for `model` with these parameters fixed and, when `aspect` is given, `fy / fx` fixed to it.
     pub fn new(model: ModelKind, fixed: &[FixedParam], aspect: Option<f64>) -> Result<Self> {
-        let n = model.num_params();
+        Self::named(model.name(), model.param_names(), fixed, aspect)
+    }
+
+    /// The layout of a parameter vector named `names` (a registry model's, or one behind a housing:
+    /// `camera::flat_port`), `model` naming it in errors.
+    pub fn named(model: &'static str, names: &[&str], fixed: &[FixedParam], aspect: Option<f64>) -> Result<Self> {
+        let n = names.len();
+        let index = |name: &str| {
+            names.iter().position(|n| *n == name).ok_or_else(|| Error::UnknownParam {
+                name: name.to_string(),
+                model,
+                known: names.join(" "),
+            })
+        };
         let mut fixed_mask = vec![false; n];
         for f in fixed {
-            fixed_mask[param_index(model, &f.name)?] = true;
+            fixed_mask[index(&f.name)?] = true;
         }
         let mut held = fixed_mask.clone();
         let mut tie = None;
@@ -69,7 +82,7 @@ impl ParamLayout {
             if !(a.is_finite() && a > 0.0) {
                 return Err(Error::InvalidArgument(format!("aspect ratio fy/fx = {a} must be a positive number")));
             }
-            let (ix, iy) = (param_index(model, "fx")?, param_index(model, "fy")?);
+            let (ix, iy) = (index("fx")?, index("fy")?);
             if fixed_mask[iy] && !fixed_mask[ix] {
                 return Err(Error::InvalidArgument(
                     "with a fixed aspect ratio, fix fx rather than fy (fy follows fx)".into(),

@@ -24,7 +24,7 @@
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-use super::{Camera, Ray};
+use super::{Camera, CameraModel, FlatPortModel, Ray};
 use crate::error::{Error, Result};
 
 /// Relative tolerance of the projection's 1-D solve: `|f(u) - r| <= PROJECTION_TOLERANCE (1 + r)`.
@@ -189,6 +189,31 @@ impl HousedCamera {
             None => self.camera.project(point),
             Some(port) => self.camera.project(&port.inside_direction(point)?),
         }
+    }
+
+    /// The solvers' model of this camera, its parameter vector and their names: the registry model for a camera in
+    /// air, [`FlatPortModel`] behind a flat port (an error for a non-central model or a port that does not face
+    /// forward).
+    pub fn solver_model(&self) -> Result<(&'static dyn CameraModel, Vec<f64>, Vec<&'static str>)> {
+        match &self.port {
+            None => Ok((self.camera.model.model(), self.camera.params.clone(), self.camera.model.param_names().to_vec())),
+            Some(port) => {
+                let m = FlatPortModel::of(self.camera.model)?;
+                Ok((m, FlatPortModel::params(&self.camera.params, port)?, m.param_names()))
+            }
+        }
+    }
+
+    /// The camera of a solver parameter vector ([`HousedCamera::solver_model`]'s order) with this one's model,
+    /// image size and, when it has a port, the port's parameters.
+    pub fn with_solver_params(&self, params: &[f64]) -> Result<HousedCamera> {
+        let nb = self.camera.model.num_params();
+        let camera = Camera::new(self.camera.model, params[..nb.min(params.len())].to_vec(), self.camera.width, self.camera.height)?;
+        let port = match &self.port {
+            None => None,
+            Some(_) => Some(FlatPortModel::of(self.camera.model)?.port(params)?),
+        };
+        Ok(HousedCamera { camera, port })
     }
 
     /// The ray of a pixel: in water from the port's outer surface when there is a port, else the camera's own.
