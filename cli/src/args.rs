@@ -82,3 +82,45 @@ pub fn image_bar(total: usize, hidden: bool) -> indicatif::ProgressBar {
     );
     b
 }
+
+/// A flat port's flags (`rigcal synth --housing flat`: the port rendered; `rigcal refit-water --housing flat`,
+/// `rigcal calibrate --housing flat`: the start of its normal and distance, and its thickness and indices, held).
+#[derive(clap::Args, Debug, Clone)]
+pub struct PortArgs {
+    /// Flat port: distance from the camera's centre to the port's inner surface, metres (a calibration's start;
+    /// it also tries 2, 5, 10 and 20 cm).
+    #[arg(long, default_value_t = 0.08)]
+    pub port_distance: f64,
+    /// Flat port: glass thickness, metres (held by a calibration).
+    #[arg(long, default_value_t = 0.01)]
+    pub port_thickness: f64,
+    /// Flat port: its normal X,Y,Z in the camera frame, out of the housing (a calibration's start).
+    #[arg(long, default_value = "0,0,1", allow_hyphen_values = true)]
+    pub port_normal: String,
+    /// Flat port: refractive index of the glass (held by a calibration).
+    #[arg(long, default_value_t = 1.49)]
+    pub n_glass: f64,
+    /// Flat port: refractive index of the water, for its salinity and temperature (held by a calibration).
+    #[arg(long, default_value_t = rigcal::camera::housing::N_WATER)]
+    pub n_water: f64,
+}
+
+impl PortArgs {
+    /// The port (air inside), checked.
+    pub fn port(&self) -> Result<rigcal::camera::housing::FlatPort> {
+        let n: Vec<f64> = self
+            .port_normal
+            .split(',')
+            .map(|v| v.trim().parse::<f64>().with_context(|| format!("--port-normal: '{v}' is not a number")))
+            .collect::<Result<_>>()?;
+        let [x, y, z] = n.as_slice() else { anyhow::bail!("--port-normal: expected X,Y,Z, got {} numbers", n.len()) };
+        Ok(rigcal::camera::housing::FlatPort::new(
+            nalgebra::Vector3::new(*x, *y, *z),
+            self.port_distance,
+            self.port_thickness,
+            1.0,
+            self.n_glass,
+            self.n_water,
+        )?)
+    }
+}

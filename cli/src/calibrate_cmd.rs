@@ -19,6 +19,14 @@ use rigcal::pipeline::mono::{self, parse_fixed, MonoPlan, MonoSource};
 /// camera.yaml` (text files of u v pairs, see docs/calibrate.md). Exit status 0 on success, 2 on an error.
 #[derive(Parser, Debug)]
 pub struct Args {
+    /// The housing: `none` (a camera in air, or a central model that absorbs the water) or `flat` (a flat port
+    /// modelled explicitly: intrinsics, port normal and port distance estimated jointly from in-water views; the
+    /// report is refit-water's, docs/underwater.md).
+    #[arg(long, value_enum, default_value = "none")]
+    housing: crate::synth_cmd::SynthHousing,
+    /// The flat port (with --housing flat): the start of its normal and distance, its thickness and indices.
+    #[command(flatten)]
+    port: crate::args::PortArgs,
     /// Image files or folders of images (not recursive), or patterns with `*` in the file name (quoted: `'images/left*.jpg'`).
     inputs: Vec<PathBuf>,
     /// Board size in inner corners, COLSxROWS (OpenCV's 9x6 board has 10x7 squares).
@@ -143,6 +151,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
             }
         }
     };
+    if args.housing == crate::synth_cmd::SynthHousing::Flat {
+        return run_flat(&args, source, model);
+    }
     let mut plan = MonoPlan::new(source, model);
     plan.size = size;
     plan.fixed = fixed;
@@ -177,6 +188,44 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if let Some(t) = &args.truth {
         print_truth(&outcome.calibration, t)?;
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `--housing flat`: the intrinsics and the port jointly (`rigcal::pipeline::refit` without an air file).
+fn run_flat(args: &Args, source: MonoSource, model: ModelKind) -> Result<ExitCode> {
+    let unsupported = [
+        ("a --model list", args.model.contains(',')),
+        ("--culprits", args.culprits),
+        ("--html", args.html.is_some()),
+        ("--fix", !args.fix.is_empty()),
+        ("--fix-aspect", args.fix_aspect.is_some()),
+        ("--fix-principal-point", args.fix_principal_point),
+        ("--loss", args.loss.is_some()),
+        ("--keep-outlier-views", args.keep_outlier_views),
+        ("--drop-outlier-corners", args.drop_outlier_corners),
+        ("--truth", args.truth.is_some()),
+    ];
+    if let Some((flag, _)) = unsupported.iter().find(|(_, given)| *given) {
+        bail!("--housing flat: {flag} is not built for a flat port yet");
+    }
+    if matches!(source, MonoSource::Corners { .. }) {
+        bail!("--housing flat needs images or --detections (corner files have no board to check)");
+    }
+    let plan = rigcal::pipeline::refit::RefitPlan {
+        air: None,
+        model,
+        camera: Some(args.name.clone()),
+        source,
+        housing: rigcal::pipeline::refit::RefitHousing::Flat(args.port.port()?),
+        free: None,
+        html: false,
+    };
+    let bar = crate::args::image_bar(crate::args::count_images(&args.inputs), args.quiet);
+    let outcome = rigcal::pipeline::refit::run_with(&plan, &|_| bar.inc(1));
+    bar.finish_and_clear();
+    let outcome = outcome?;
+    outcome.write(&args.out, args.report.as_deref())?;
+    crate::refit_cmd::print_report(&outcome.report, &args.out, args.report.as_deref());
     Ok(ExitCode::SUCCESS)
 }
 

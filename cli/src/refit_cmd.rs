@@ -16,7 +16,8 @@ use rigcal::pipeline::refit::{self, RefitHousing, RefitPlan};
 pub enum HousingArg {
     /// A central model absorbs the water: the focal lengths and radial distortion are refitted.
     None,
-    /// A flat port modelled explicitly (not built yet: refused).
+    /// A flat port modelled explicitly: its normal and distance estimated, the intrinsics held at the air
+    /// calibration's (the --port-* and --n-* flags give the start, the thickness and the indices).
     Flat,
     /// A dome port modelled explicitly (not built yet: refused).
     Dome,
@@ -28,7 +29,9 @@ pub enum HousingArg {
 /// `--housing none` (the default, seed 002's way) keeps the camera central: fx fy k1 (where the model has
 /// them; `--free` names others) are re-estimated from the in-water views starting at their air values, every
 /// other parameter is held at its air value. The report says which parameters moved, by how much and by how
-/// many standard deviations. Judge the refit with `rigcal validate water.yaml OTHER_WATER_IMAGES`. See
+/// many standard deviations. `--housing flat` keeps every in-air intrinsic and estimates the port's normal and
+/// distance (`--free` may add intrinsics); the file's camera then carries `housing: {type: flat, ...}` and its
+/// rays start on the port. Judge the refit with `rigcal validate water.yaml OTHER_WATER_IMAGES`. See
 /// docs/underwater.md. Exit status 2 on an error (nothing is written then).
 #[derive(Parser, Debug)]
 pub struct Args {
@@ -53,7 +56,11 @@ pub struct Args {
     /// The housing model.
     #[arg(long, value_enum, default_value = "none")]
     housing: HousingArg,
-    /// The parameters to re-estimate, comma-separated (default: fx,fy,k1 where the model has them).
+    /// The flat port (with --housing flat).
+    #[command(flatten)]
+    port: crate::args::PortArgs,
+    /// The parameters to re-estimate, comma-separated (default: fx,fy,k1 where the model has them; with
+    /// --housing flat: port_nx,port_ny,port_distance).
     #[arg(long, value_delimiter = ',')]
     free: Option<Vec<String>>,
     /// Output calibration file (YAML, written atomically).
@@ -82,10 +89,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
     )?;
     let housing = match args.housing {
         HousingArg::None => RefitHousing::None,
-        HousingArg::Flat | HousingArg::Dome => bail!(
-            "--housing {:?}: refitting an explicit port is not built yet; use --housing none (a central refit)",
-            args.housing
-        ),
+        HousingArg::Flat => RefitHousing::Flat(args.port.port()?),
+        HousingArg::Dome => {
+            bail!("--housing dome: a dome port is not built yet; use --housing flat or none (a central refit)")
+        }
     };
     let board = Board::new(args.board, args.square)?;
     let source = match &args.detections {
@@ -97,7 +104,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
     };
     let plan = RefitPlan {
-        air: args.air.clone(),
+        air: Some(args.air.clone()),
+        model: rigcal::camera::ModelKind::PinholeRadtan5,
         camera: args.camera.clone(),
         source,
         housing,
@@ -112,10 +120,21 @@ pub fn run(args: Args) -> Result<ExitCode> {
         outcome.write_html(h)?;
     }
     outcome.write(&args.out, args.report.as_deref())?;
-    let r = &outcome.report;
+    print_report(&outcome.report, &args.out, args.report.as_deref());
+    if let Some(h) = &args.html {
+        out!("wrote {}", h.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Prints a refit's (or a flat-port calibration's) summary: the RMS, the parameters that moved, the port, the
+/// warnings and the files written.
+pub fn print_report(r: &refit::RefitReport, out: &std::path::Path, report_path: Option<&std::path::Path>) {
     let air = r.air_rms_px.map(|a| format!(" (the air calibration as it is: {a:.4} px)")).unwrap_or_default();
+    let what = if r.air.is_some() { "refitted" } else { "calibrated" };
+    let how = if r.housing == "flat" { "behind a flat port" } else { "for water" };
     out!(
-        "refitted {} ({}) for water from {}/{} views: RMS {:.4} px{air}",
+        "{what} {} ({}) {how} from {}/{} views: RMS {:.4} px{air}",
         r.camera,
         r.model,
         r.views_used,
@@ -130,12 +149,18 @@ pub fn run(args: Args) -> Result<ExitCode> {
     for w in &r.warnings {
         out!("warning: {w}");
     }
-    match &args.report {
-        Some(p) => out!("wrote {} and {}", args.out.display(), p.display()),
-        None => out!("wrote {}", args.out.display()),
+    if let Some(rigcal::camera::housing::HousingEntry::Flat { normal, distance, thickness, .. }) = &r.port {
+        out!(
+            "  port: normal ({:.5}, {:.5}, {:.5}), distance {:.2} mm, glass {:.2} mm",
+            normal[0],
+            normal[1],
+            normal[2],
+            distance * 1e3,
+            thickness * 1e3
+        );
     }
-    if let Some(h) = &args.html {
-        out!("wrote {}", h.display());
+    match &report_path {
+        Some(p) => out!("wrote {} and {}", out.display(), p.display()),
+        None => out!("wrote {}", out.display()),
     }
-    Ok(ExitCode::SUCCESS)
 }

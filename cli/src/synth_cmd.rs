@@ -90,21 +90,9 @@ pub struct Args {
     /// `none` (in air).
     #[arg(long, value_enum, default_value = "none")]
     housing: SynthHousing,
-    /// Flat port: distance from the camera's centre to the port's inner surface, metres.
-    #[arg(long, default_value_t = 0.08)]
-    port_distance: f64,
-    /// Flat port: glass thickness, metres.
-    #[arg(long, default_value_t = 0.01)]
-    port_thickness: f64,
-    /// Flat port: its normal X,Y,Z in the camera frame (out of the housing).
-    #[arg(long, default_value = "0,0,1", allow_hyphen_values = true)]
-    port_normal: String,
-    /// Flat port: refractive index of the glass.
-    #[arg(long, default_value_t = 1.49)]
-    n_glass: f64,
-    /// Flat port: refractive index of the water.
-    #[arg(long, default_value_t = rigcal::camera::housing::N_WATER)]
-    n_water: f64,
+    /// The flat port (with --housing flat).
+    #[command(flatten)]
+    port: crate::args::PortArgs,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -148,21 +136,7 @@ fn plan(args: &Args) -> Result<SynthPlan> {
         None => ViewSpec::Generated { count: args.views, options },
     };
     if args.housing == SynthHousing::Flat {
-        let n: Vec<f64> = args
-            .port_normal
-            .split(',')
-            .map(|v| v.trim().parse::<f64>().with_context(|| format!("--port-normal: '{v}' is not a number")))
-            .collect::<Result<_>>()?;
-        let [x, y, z] = n.as_slice() else { anyhow::bail!("--port-normal: expected X,Y,Z, got {} numbers", n.len()) };
-        let normal = nalgebra::Vector3::new(*x, *y, *z);
-        plan.port = Some(rigcal::camera::housing::FlatPort::new(
-            normal,
-            args.port_distance,
-            args.port_thickness,
-            1.0,
-            args.n_glass,
-            args.n_water,
-        )?);
+        plan.port = Some(args.port.port()?);
     }
     plan.blur = args.blur;
     plan.noise = args.noise;

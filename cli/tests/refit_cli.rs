@@ -1,5 +1,6 @@
 //! `rigcal refit-water --housing none` (issue 11): an air calibration refitted from 5 in-water views of the real
-//! dome-port set, judged by `rigcal validate` on the other 32; bad input.
+//! dome-port set, judged by `rigcal validate` on the other 32; `--housing flat` and `rigcal calibrate --housing
+//! flat` on renders through a flat port; bad input.
 
 mod common;
 use std::path::Path;
@@ -21,9 +22,13 @@ fn images(dir: &Path) -> Vec<String> {
 }
 
 fn validate(file: &Path, views: &[String], report: &Path) -> f64 {
+    validate_on(file, views, report, "8x6")
+}
+
+fn validate_on(file: &Path, views: &[String], report: &Path, board: &str) -> f64 {
     let mut args = vec!["validate", file.to_str().unwrap()];
     args.extend(views.iter().map(String::as_str));
-    args.extend(["--board", "8x6", "--square", "0.03", "--report", report.to_str().unwrap()]);
+    args.extend(["--board", board, "--square", "0.03", "--report", report.to_str().unwrap()]);
     let o = rigcal(&args);
     assert!(o.status.success(), "{}", text(&o));
     json(report)["rms_px"].as_f64().unwrap()
@@ -107,7 +112,9 @@ fn bad_refits_are_refused() {
         ["refit-water", "--air", cam.to_str().unwrap(), set.to_str().unwrap(), "--board", "9x6", "--square", "0.03"];
     for (extra, needle) in [
         (vec!["--free", "fx,zoom"], "--free zoom: model pinhole-radtan5 has no such parameter"),
-        (vec!["--housing", "flat"], "not built yet"),
+        (vec!["--housing", "dome"], "not built yet"),
+        (vec!["--housing", "flat", "--n-glass", "0.9"], "n_glass = 0.9 is not a refractive index"),
+        (vec!["--housing", "flat", "--port-distance=-0.01"], "distance = -0.01"),
         (vec!["--camera", "nobody"], "nobody"),
     ] {
         let o = rigcal(&[&base[..], &extra[..], &["-o", out.to_str().unwrap()]].concat());
@@ -115,4 +122,97 @@ fn bad_refits_are_refused() {
         assert!(text(&o).contains(needle), "wanted '{needle}' in: {}", text(&o));
         assert!(!out.exists());
     }
+}
+
+/// Renders `views` views of the default camera into `dir` (through the flat port of issue 11, tilted 1.15 degrees,
+/// when `flat`), 640x480, seed `seed`.
+fn render(dir: &Path, views: &str, flat: bool, seed: &str) {
+    let mut args = vec!["synth", "-o", dir.to_str().unwrap(), "--views", views, "--seed", seed, "--quiet"];
+    if flat {
+        args.extend(["--housing", "flat", "--port-normal", "0.02,0,1", "--port-distance", "0.08"]);
+    }
+    let o = rigcal(&args);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+#[test]
+fn a_flat_port_is_refitted_from_air_and_calibrated_jointly_on_renders() {
+    let dir = tempfile::tempdir().unwrap();
+    let (air_dir, water, held) = (dir.path().join("air"), dir.path().join("water"), dir.path().join("held"));
+    render(&air_dir, "10", false, "3");
+    render(&water, "8", true, "4");
+    render(&held, "4", true, "5");
+    let air = dir.path().join("air.yaml");
+    let board = ["--board", "9x6", "--square", "0.03"];
+    let o = rigcal(
+        &[&["calibrate", air_dir.to_str().unwrap(), "--quiet", "-o", air.to_str().unwrap()], &board[..]].concat(),
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let truth_normal = nalgebra::Vector3::new(0.02, 0.0, 1.0).normalize();
+    let check = |file: &Path, report: &Path, what: &str| {
+        let r = json(report);
+        assert_eq!(r["housing"], "flat", "{what}");
+        let port = &r["port"];
+        let n = nalgebra::Vector3::new(
+            port["normal"][0].as_f64().unwrap(),
+            port["normal"][1].as_f64().unwrap(),
+            port["normal"][2].as_f64().unwrap(),
+        );
+        let distance = port["distance"].as_f64().unwrap();
+        let angle = n.angle(&truth_normal).to_degrees();
+        let d = r["params"].as_array().unwrap().iter().find(|p| p["name"] == "port_distance").unwrap();
+        assert!(d["free"].as_bool().unwrap() && d["water_std"].as_f64().unwrap() > 0.0, "{what}: {d}");
+        let yaml = std::fs::read_to_string(file).unwrap();
+        assert!(yaml.contains("housing:") && yaml.contains("type: flat"), "{what}: {yaml}");
+        let held_views: Vec<String> = images(&held).into_iter().filter(|f| f.ends_with(".png")).collect();
+        let held_rms = validate_on(file, &held_views, &dir.path().join(format!("{what}.validate.json")), "9x6");
+        eprintln!(
+            "{what}: distance {:.3} mm off, normal {angle:.4} deg off, rms {:.4} px, held-out {held_rms:.4} px",
+            (distance - 0.08) * 1e3,
+            r["rms_px"].as_f64().unwrap()
+        );
+        (distance, angle, held_rms)
+    };
+    // Intrinsics from the air calibration, the port estimated from a start 3 cm off and facing straight ahead.
+    let (out, report) = (dir.path().join("refit.yaml"), dir.path().join("refit.json"));
+    let mut args = vec!["refit-water", "--air", air.to_str().unwrap(), water.to_str().unwrap()];
+    args.extend(board);
+    args.extend(["--housing", "flat", "--port-distance", "0.05", "-o", out.to_str().unwrap()]);
+    args.extend(["--report", report.to_str().unwrap()]);
+    let o = rigcal(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("port: normal"), "{}", text(&o));
+    let (distance, angle, held_rms) = check(&out, &report, "refit");
+    assert!((distance - 0.08).abs() < 2e-3 && angle < 0.2 && held_rms < 0.05, "{distance} {angle} {held_rms}");
+    // Jointly, without an air file.
+    let (out, report) = (dir.path().join("joint.yaml"), dir.path().join("joint.json"));
+    let mut args = vec!["calibrate", "--housing", "flat", water.to_str().unwrap(), "--quiet"];
+    args.extend(board);
+    args.extend(["-o", out.to_str().unwrap(), "--report", report.to_str().unwrap()]);
+    let o = rigcal(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(json(&report)["air"].is_null());
+    let (_, _, held_rms) = check(&out, &report, "joint");
+    assert!(held_rms < 0.08, "{held_rms}");
+    // Flags that the flat-port calibration does not take are refused, and nothing is written.
+    let bad = dir.path().join("bad.yaml");
+    let o = rigcal(
+        &[
+            &[
+                "calibrate",
+                "--housing",
+                "flat",
+                water.to_str().unwrap(),
+                "--html",
+                "x.html",
+                "-o",
+                bad.to_str().unwrap(),
+            ],
+            &board[..],
+        ]
+        .concat(),
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--html is not built for a flat port"), "{}", text(&o));
+    assert!(!bad.exists());
 }

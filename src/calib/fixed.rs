@@ -122,7 +122,9 @@ pub fn fit_board_poses_housed(
     let blocks = cameras
         .iter()
         .zip(&models)
-        .map(|(c, (model, _, names))| Ok(CameraBlock { model: *model, layout: all_held(c.camera.model.name(), names)? }))
+        .map(|(c, (model, _, names))| {
+            Ok(CameraBlock { model: *model, layout: all_held(c.camera.model.name(), names)? })
+        })
         .collect::<Result<_>>()?;
     let posed: Vec<(usize, usize)> = views.iter().enumerate().filter_map(|(i, v)| Some((i, slot[v.frame]?))).collect();
     let observations = posed
@@ -136,8 +138,7 @@ pub fn fit_board_poses_housed(
         })
         .collect();
     let problem = Problem::new(blocks, observations, 0, poses.len(), loss)?;
-    let state =
-        State { params: models.into_iter().map(|(_, p, _)| p).collect(), globals: Vec::new(), frames: poses };
+    let state = State { params: models.into_iter().map(|(_, p, _)| p).collect(), globals: Vec::new(), frames: poses };
     let mut rig_from_board = vec![None; frames];
     let mut residuals = vec![Vec::new(); views.len()];
     if posed.is_empty() {

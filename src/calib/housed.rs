@@ -108,9 +108,8 @@ pub fn joint_start(central: &crate::camera::Camera, n_water_over_inside: f64) ->
     let info = central.model.info();
     let p = (info.pinhole)(&central.params);
     let s = PinholeStart { fx: p.fx / n_water_over_inside, fy: p.fy / n_water_over_inside, ..p };
-    let params = (info.start)(&s).ok_or_else(|| {
-        Error::InvalidArgument(format!("model {} cannot start from a pinhole", central.model.name()))
-    })?;
+    let params = (info.start)(&s)
+        .ok_or_else(|| Error::InvalidArgument(format!("model {} cannot start from a pinhole", central.model.name())))?;
     crate::camera::Camera::new(central.model, params, central.width, central.height)
 }
 
@@ -120,9 +119,8 @@ pub fn calibrate_flat_port(
     views: &[CalibView],
     opts: &PortCalibOptions,
 ) -> Result<PortCalibration> {
-    let port = start
-        .port
-        .ok_or_else(|| Error::InvalidArgument("calibrating a flat port needs a starting port".into()))?;
+    let port =
+        start.port.ok_or_else(|| Error::InvalidArgument("calibrating a flat port needs a starting port".into()))?;
     let (model, params0, names) = start.solver_model()?;
     let model_name = start.camera.model.name();
     for f in &opts.free {
@@ -153,7 +151,13 @@ pub fn calibrate_flat_port(
         }
         let fixed_views: Vec<FixedView> =
             views.iter().enumerate().map(|(frame, view)| FixedView { camera: 0, frame, view }).collect();
-        let poses = fit_board_poses_housed(std::slice::from_ref(&cam), &[Transform::identity()], &fixed_views, views.len(), opts.loss)?;
+        let poses = fit_board_poses_housed(
+            std::slice::from_ref(&cam),
+            &[Transform::identity()],
+            &fixed_views,
+            views.len(),
+            opts.loss,
+        )?;
         let Some(frames) = poses.rig_from_board.iter().copied().collect::<Option<Vec<Transform>>>() else {
             continue;
         };
@@ -291,7 +295,8 @@ mod tests {
             .map(|k| {
                 let a = k as f64 * 0.9;
                 let z = 0.5 + 0.12 * k as f64;
-                let rot = crate::transform::rotation_from_axis_angle(&Vector3::new(0.35 * a.cos(), 0.35 * a.sin(), 0.1));
+                let rot =
+                    crate::transform::rotation_from_axis_angle(&Vector3::new(0.35 * a.cos(), 0.35 * a.sin(), 0.1));
                 let t = Vector3::new(-0.135 + 0.1 * a.sin(), -0.135 + 0.08 * a.cos(), z);
                 let pose = Transform::new(rot.to_rotation_matrix().into_inner(), t);
                 let image = object
@@ -314,7 +319,11 @@ mod tests {
         let cal = calibrate_flat_port(&start, &vs, &PortCalibOptions::port_only()).unwrap();
         let p = cal.camera.port.unwrap();
         let angle = p.normal.angle(&tp.normal).to_degrees();
-        eprintln!("port only: distance {:.3} mm off, normal {angle:.4} deg, rms {:.4}", (p.distance - tp.distance) * 1e3, cal.rms_px);
+        eprintln!(
+            "port only: distance {:.3} mm off, normal {angle:.4} deg, rms {:.4}",
+            (p.distance - tp.distance) * 1e3,
+            cal.rms_px
+        );
         assert!((p.distance - tp.distance).abs() < 1e-3 && angle < 0.05, "{p:?}");
         // Noise 0.02 px per coordinate: sigma_px estimates it, and the RMS of the residuals' lengths is sqrt(2) times it.
         assert!((cal.sigma_px / 0.02 - 1.0).abs() < 0.1, "sigma {}", cal.sigma_px);

@@ -100,7 +100,11 @@ impl FlatPortModel {
     /// The port of a parameter vector (its checks: [`FlatPort::new`]).
     pub fn port(&self, params: &[f64]) -> Result<FlatPort> {
         let q = params.get(self.num_base()..self.num_base() + 7).ok_or_else(|| {
-            Error::InvalidArgument(format!("flat port model: {} parameters, expected {}", params.len(), self.num_base() + 7))
+            Error::InvalidArgument(format!(
+                "flat port model: {} parameters, expected {}",
+                params.len(),
+                self.num_base() + 7
+            ))
         })?;
         FlatPort::new(Vector3::new(q[0], q[1], 1.0), q[2], q[3], q[4], q[5], q[6])
     }
@@ -123,7 +127,8 @@ impl CameraModel for FlatPortModel {
         };
         let mut bj = ProjectJacobians { d_point: Matrix2x3::zeros(), d_params: Matrix2xX::zeros(nb) };
         let px = self.base.project(&params[..nb], &v, Some(&mut bj))?;
-        let (dv_dx, dv_dport) = inside_direction_jacobians(&port, &Vector3::new(params[nb], params[nb + 1], 1.0), x, &v);
+        let (dv_dx, dv_dport) =
+            inside_direction_jacobians(&port, &Vector3::new(params[nb], params[nb + 1], 1.0), x, &v);
         jac.d_point = bj.d_point * dv_dx;
         jac.d_params = Matrix2xX::zeros(nb + 7);
         jac.d_params.columns_mut(0, nb).copy_from(&bj.d_params);

@@ -196,7 +196,9 @@ impl HousedCamera {
     /// forward).
     pub fn solver_model(&self) -> Result<(&'static dyn CameraModel, Vec<f64>, Vec<&'static str>)> {
         match &self.port {
-            None => Ok((self.camera.model.model(), self.camera.params.clone(), self.camera.model.param_names().to_vec())),
+            None => {
+                Ok((self.camera.model.model(), self.camera.params.clone(), self.camera.model.param_names().to_vec()))
+            }
             Some(port) => {
                 let m = FlatPortModel::of(self.camera.model)?;
                 Ok((m, FlatPortModel::params(&self.camera.params, port)?, m.param_names()))
@@ -208,7 +210,12 @@ impl HousedCamera {
     /// image size and, when it has a port, the port's parameters.
     pub fn with_solver_params(&self, params: &[f64]) -> Result<HousedCamera> {
         let nb = self.camera.model.num_params();
-        let camera = Camera::new(self.camera.model, params[..nb.min(params.len())].to_vec(), self.camera.width, self.camera.height)?;
+        let camera = Camera::new(
+            self.camera.model,
+            params[..nb.min(params.len())].to_vec(),
+            self.camera.width,
+            self.camera.height,
+        )?;
         let port = match &self.port {
             None => None,
             Some(_) => Some(FlatPortModel::of(self.camera.model)?.port(params)?),

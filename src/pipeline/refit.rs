@@ -16,8 +16,11 @@ use serde::{Deserialize, Serialize};
 
 use super::mono::{self, MonoPlan, MonoSource, OnImage};
 use crate::calib::fixed::{fit_board_poses, FixedView};
-use crate::calib::{FixedParam, Loss};
+use crate::calib::housed::{self, PortCalibOptions};
+use crate::calib::{CalibOptions, FixedParam, Loss};
 use crate::calibfile::CalibrationFile;
+use crate::camera::housing::{FlatPort, HousedCamera, HousingEntry};
+use crate::camera::ModelKind;
 use crate::error::{Error, Result};
 use crate::transform::Transform;
 
@@ -25,17 +28,24 @@ use crate::transform::Transform;
 pub const DEFAULT_FREE: [&str; 3] = ["fx", "fy", "k1"];
 
 /// What the housing is taken to be.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum RefitHousing {
     /// A central model absorbs the water (focal length and distortion refitted).
     None,
+    /// A flat port modelled explicitly: the port's normal and distance are estimated from this start (its
+    /// thickness and indices are held), with the intrinsics held at the air calibration's, or, without an air
+    /// file, estimated with them from a central calibration of the same views (`calib::housed`).
+    Flat(FlatPort),
 }
 
 /// A refit to run.
 #[derive(Clone, Debug)]
 pub struct RefitPlan {
-    /// The in-air calibration file.
-    pub air: PathBuf,
+    /// The in-air calibration file (required with [`RefitHousing::None`]; without one a flat port is calibrated
+    /// jointly with the intrinsics: `rigcal calibrate --housing flat`).
+    pub air: Option<PathBuf>,
+    /// The model calibrated without an air file (`pinhole-radtan5` by default).
+    pub model: ModelKind,
     /// The camera in it (default: its first).
     pub camera: Option<String>,
     /// The in-water views (images or a detection JSON).
@@ -74,14 +84,17 @@ pub struct RefitParam {
 pub struct RefitReport {
     /// Version of rigcal that wrote it.
     pub rigcal_version: String,
-    /// The air file.
-    pub air: String,
+    /// The air file (null for a joint calibration behind a flat port).
+    pub air: Option<String>,
     /// The camera.
     pub camera: String,
     /// Its model.
     pub model: String,
-    /// `none`.
+    /// `none` or `flat`.
     pub housing: String,
+    /// The port reached (`housing: flat`): as in the calibration file's `cameras[].housing`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub port: Option<HousingEntry>,
     /// In-water views used, and given.
     pub views_used: usize,
     /// Images given.
@@ -123,7 +136,20 @@ impl RefitOutcome {
 
 /// The refit ([`RefitPlan`]), calling `on_image` after each image detected.
 pub fn run_with(plan: &RefitPlan, on_image: OnImage) -> Result<RefitOutcome> {
-    let air_file = CalibrationFile::load(&plan.air)?;
+    match plan.housing {
+        RefitHousing::None => {
+            let air = plan.air.as_ref().ok_or_else(|| {
+                Error::InvalidArgument("a central refit (--housing none) needs the air calibration (--air)".into())
+            })?;
+            run_central(plan, air, on_image)
+        }
+        RefitHousing::Flat(port) => run_flat(plan, &port, on_image),
+    }
+}
+
+/// `--housing none`.
+fn run_central(plan: &RefitPlan, air_path: &std::path::Path, on_image: OnImage) -> Result<RefitOutcome> {
+    let air_file = CalibrationFile::load(air_path)?;
     let name = plan.camera.clone().or_else(|| air_file.cameras.first().map(|c| c.name.clone())).unwrap_or_default();
     let entry = air_file.entry(&name)?;
     let air = entry.camera()?;
@@ -166,7 +192,7 @@ pub fn run_with(plan: &RefitPlan, on_image: OnImage) -> Result<RefitOutcome> {
             "the in-water images are {}x{} but {} calibrates camera {name} at {}x{}",
             cal.camera.width,
             cal.camera.height,
-            plan.air.display(),
+            air_path.display(),
             air.width,
             air.height
         )));
@@ -213,12 +239,11 @@ pub fn run_with(plan: &RefitPlan, on_image: OnImage) -> Result<RefitOutcome> {
     }
     let report = RefitReport {
         rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
-        air: plan.air.display().to_string(),
+        air: Some(air_path.display().to_string()),
         camera: name,
         model: air.model.name().to_string(),
-        housing: match plan.housing {
-            RefitHousing::None => "none".to_string(),
-        },
+        housing: "none".to_string(),
+        port: None,
         views_used: cal.views_used(),
         views_total: out.report.views_total,
         rms_px: cal.rms_px,
@@ -252,8 +277,147 @@ pub fn run_with(plan: &RefitPlan, on_image: OnImage) -> Result<RefitOutcome> {
             (p.name.clone(), what)
         }))
         .collect();
-        let title = format!("rigcal refit-water: {} ({}) from {}", report.camera, report.model, report.air);
+        let title = format!(
+            "rigcal refit-water: {} ({}) from {}",
+            report.camera,
+            report.model,
+            report.air.as_deref().unwrap_or("-")
+        );
         crate::plot::calibration_page_with(&out.report, &out.views, Some((&title, "Refit from air", &rows)))
     });
     Ok(RefitOutcome { report, file: out.file, html })
+}
+
+/// `--housing flat` (module documentation of `calib::housed`).
+fn run_flat(plan: &RefitPlan, port: &FlatPort, on_image: OnImage) -> Result<RefitOutcome> {
+    if plan.html {
+        return Err(Error::InvalidArgument(
+            "the HTML report is not built for a flat port yet: leave out --html".into(),
+        ));
+    }
+    let air = match &plan.air {
+        Some(path) => {
+            let file = CalibrationFile::load(path)?;
+            let name = plan.camera.clone().or_else(|| file.cameras.first().map(|c| c.name.clone())).unwrap_or_default();
+            let entry = file.entry(&name)?.clone();
+            let camera = entry.camera()?;
+            Some((path.clone(), name, entry, camera))
+        }
+        None => None,
+    };
+    let model = air.as_ref().map_or(plan.model, |a| a.3.model);
+    let name = air.as_ref().map_or_else(|| plan.camera.clone().unwrap_or_else(|| "cam0".into()), |a| a.1.clone());
+    let mut mono_plan = MonoPlan::new(plan.source.clone(), model);
+    mono_plan.name = name.clone();
+    let (views, missing, size, board) = mono::load_views_with(&mono_plan, on_image)?;
+    let views_total = views.len() + missing.len();
+    let (start_camera, mut opts, air_rms) = match &air {
+        Some((path, _, _, camera)) => {
+            if size != (camera.width, camera.height) {
+                return Err(Error::InvalidArgument(format!(
+                    "the in-water images are {}x{} but {} calibrates camera {name} at {}x{}",
+                    size.0,
+                    size.1,
+                    path.display(),
+                    camera.width,
+                    camera.height
+                )));
+            }
+            let fixed: Vec<FixedView> =
+                views.iter().enumerate().map(|(frame, view)| FixedView { camera: 0, frame, view }).collect();
+            let held = fit_board_poses(
+                std::slice::from_ref(camera),
+                &[Transform::identity()],
+                &fixed,
+                fixed.len(),
+                Loss::Squared,
+            )
+            .ok()
+            .and_then(|fit| rms(fit.residuals.iter().flatten().flatten()));
+            (camera.clone(), PortCalibOptions::port_only(), held)
+        }
+        None => {
+            // The intrinsics start from a central calibration of the same views.
+            let mut o = CalibOptions::new(model, size.0, size.1);
+            o.drop_outlier_views = false;
+            let central = crate::calib::calibrate(&views, &o)?;
+            let camera = housed::joint_start(&central.camera, port.n_water / port.n_inside)?;
+            let start = HousedCamera { camera: camera.clone(), port: Some(*port) };
+            (camera, PortCalibOptions::joint(&start), None)
+        }
+    };
+    if let Some(f) = &plan.free {
+        opts.free = f.clone();
+    }
+    let start = HousedCamera { camera: start_camera, port: Some(*port) };
+    let cal = housed::calibrate_flat_port(&start, &views, &opts)?;
+    let air_std = air.as_ref().and_then(|a| a.2.std.clone());
+    let params: Vec<RefitParam> = cal
+        .names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| {
+            let a_std = air_std.as_ref().and_then(|m| m.get(n)).filter(|v| v.is_finite());
+            let w_std = cal.std[i].filter(|v| v.is_finite());
+            let change = cal.params[i] - cal.start[i];
+            let combined = match (a_std, w_std) {
+                (Some(a), Some(w)) => Some((a * a + w * w).sqrt()),
+                (None, Some(w)) => Some(w),
+                _ => None,
+            };
+            RefitParam {
+                name: n.to_string(),
+                free: cal.free[i],
+                air: cal.start[i],
+                air_std: a_std,
+                water: cal.params[i],
+                water_std: w_std,
+                change,
+                change_sigmas: combined.filter(|c| *c > 0.0).map(|c| change / c),
+            }
+        })
+        .collect();
+    let nb = cal.camera.camera.params.len();
+    // Held intrinsics keep the air file's standard deviations.
+    let base_std: Vec<f64> = (0..nb)
+        .map(|i| match cal.std[i] {
+            Some(v) => v,
+            None => air_std.as_ref().and_then(|m| m.get(cal.names[i])).unwrap_or(f64::NAN),
+        })
+        .collect();
+    let port_out = cal.camera.port.ok_or_else(|| Error::InvalidArgument("the flat-port solve lost its port".into()))?;
+    let mut entry = crate::calibfile::CameraEntry::new(&name, &cal.camera.camera, Some(&base_std), None);
+    entry.housing = Some(HousingEntry::flat(&port_out));
+    let file = CalibrationFile::new(
+        vec![entry],
+        crate::calibfile::Provenance::now(board.as_ref(), views.len(), views_total, cal.rms_px),
+    );
+    let mut warnings = cal.warnings.clone();
+    if views.len() < 3 {
+        warnings.push(format!("only {} in-water view(s): the port is unsteady", views.len()));
+    }
+    for (file, why) in &missing {
+        warnings.push(format!("{file}: no board ({why})"));
+    }
+    let report = RefitReport {
+        rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
+        air: air.as_ref().map(|a| a.0.display().to_string()),
+        camera: name,
+        model: model.name().to_string(),
+        housing: "flat".to_string(),
+        port: Some(HousingEntry::flat(&port_out)),
+        views_used: views.len(),
+        views_total,
+        rms_px: cal.rms_px,
+        air_rms_px: air_rms,
+        params,
+        warnings,
+    };
+    Ok(RefitOutcome { report, file, html: None })
+}
+
+/// RMS of residual vectors' lengths; `None` for none.
+fn rms<'a>(r: impl Iterator<Item = &'a nalgebra::Vector2<f64>>) -> Option<f64> {
+    let e: Vec<f64> = r.map(|v| v.norm_squared()).collect();
+    (!e.is_empty()).then(|| (e.iter().sum::<f64>() / e.len() as f64).sqrt())
 }

@@ -11,10 +11,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::board::Board;
 use crate::calib::figures::{camera_figures, FigureView, ReportFigures};
-use crate::calib::fixed::{fit_board_poses, FixedView};
+use crate::calib::fixed::{fit_board_poses_housed, FixedView};
 use crate::calib::rig::FrameMatch;
 use crate::calib::{CalibView, Loss};
 use crate::calibfile::CalibrationFile;
+use crate::camera::housing::HousedCamera;
 use crate::camera::Camera;
 use crate::detect::DetectOptions;
 use crate::error::{Error, Result};
@@ -178,6 +179,8 @@ fn summary(errors: &[f64]) -> (Option<f64>, Option<f64>, Option<f64>) {
 struct CameraViews {
     name: String,
     camera: Camera,
+    /// The camera with its housing, if the file gives one (the poses are fitted through it).
+    housed: HousedCamera,
     cam_from_rig: Transform,
     /// (frame id, view).
     views: Vec<(String, CalibView)>,
@@ -240,15 +243,16 @@ fn load_camera(
             camera.height
         )));
     }
-    Ok(CameraViews { name, camera, cam_from_rig, views, missing })
+    let housed = file.housed_camera(&name).map_err(in_file)?;
+    Ok(CameraViews { name, camera, housed, cam_from_rig, views, missing })
 }
 
 /// A rig camera's held-out RMS with every view posed on its own (its intrinsics alone), pixels.
 fn alone_rms(cv: &CameraViews) -> Result<Option<f64>> {
     let views: Vec<FixedView> =
         cv.views.iter().enumerate().map(|(f, (_, v))| FixedView { camera: 0, frame: f, view: v }).collect();
-    let fit = fit_board_poses(
-        std::slice::from_ref(&cv.camera),
+    let fit = fit_board_poses_housed(
+        std::slice::from_ref(&cv.housed),
         &[Transform::identity()],
         &views,
         views.len(),
@@ -290,9 +294,9 @@ pub fn run_with(plan: &ValidatePlan, on_image: super::mono::OnImage) -> Result<V
             fixed.push(FixedView { camera: c, frame, view: v });
         }
     }
-    let cameras: Vec<Camera> = cams.iter().map(|c| c.camera.clone()).collect();
+    let cameras: Vec<HousedCamera> = cams.iter().map(|c| c.housed.clone()).collect();
     let cam_from_rig: Vec<Transform> = cams.iter().map(|c| c.cam_from_rig).collect();
-    let fit = fit_board_poses(&cameras, &cam_from_rig, &fixed, frame_ids.len(), Loss::Squared)?;
+    let fit = fit_board_poses_housed(&cameras, &cam_from_rig, &fixed, frame_ids.len(), Loss::Squared)?;
 
     let cal_rms = Some(file.provenance.rms_px).filter(|r| r.is_finite() && *r > 0.0 && file.provenance.views_used > 0);
     let mut warnings = Vec::new();
