@@ -45,7 +45,7 @@ fn main() {
     )
     .expect("valid camera");
     let port = FlatPort::new(Vector3::new(0.005, -0.003, 1.0), 0.08, 0.01, 1.0, 1.49, 1.333).expect("valid port");
-    let cam = HousedCamera { camera: camera.clone(), port: Some(port) };
+    let cam = HousedCamera::flat(camera.clone(), port);
     // Points in water: every pixel's ray of a 64x48 grid at depths 0.3 to 5 m.
     let mut points = Vec::new();
     for j in 0..48 {

@@ -1,5 +1,6 @@
 //! The calibration file: golden files, round trips, bad files.
 
+use rigcal::camera::housing::Port;
 use std::path::Path;
 
 use rigcal::calibfile::{load, save, CalibrationFile, CameraEntry, Provenance, ProvenanceBoard, SCHEMA_VERSION};
@@ -160,7 +161,7 @@ fn a_flat_port_housing_goes_through_the_file_and_gives_rays_in_water() {
     file.save(&path).unwrap();
     let back = CalibrationFile::load(&path).unwrap();
     let cam = back.housed_camera("left").unwrap();
-    assert_eq!(cam.port, Some(port));
+    assert_eq!(cam.port, Some(Port::Flat(port)));
     let px = nalgebra::Vector2::new(600.0, 40.0);
     let ray = cam.unproject(&px).unwrap();
     assert!((port.normal.dot(&ray.origin) - 0.025).abs() < 1e-15, "the ray starts on the outer surface");
@@ -176,12 +177,38 @@ fn a_flat_port_housing_goes_through_the_file_and_gives_rays_in_water() {
         .collect();
     assert_ne!(defaulted, text);
     let f = CalibrationFile::from_yaml(&defaulted, &path).unwrap();
-    let p = f.housed_camera("left").unwrap().port.unwrap();
+    let Some(Port::Flat(p)) = f.housed_camera("left").unwrap().port else { panic!("a flat port") };
     assert_eq!((p.n_inside, p.n_water), (1.0, 1.333));
     let bad = text.replace("distance: 0.015", "distance: -0.015");
     let e = CalibrationFile::from_yaml(&bad, &path).unwrap_err().to_string();
     assert!(e.contains("left") && e.contains("distance = -0.015"), "{e}");
+    // A dome entry with a flat port's fields is refused.
     let dome = text.replace("type: flat", "type: dome");
     let e = CalibrationFile::from_yaml(&dome, &path).unwrap_err().to_string();
-    assert!(e.contains("dome"), "{e}");
+    assert!(e.contains("normal"), "{e}");
+}
+
+/// A dome port goes through the file; a camera centre outside its dome is refused naming the camera.
+#[test]
+fn a_dome_port_housing_goes_through_the_file_and_gives_rays_in_water() {
+    use rigcal::calibfile::HousingEntry;
+    use rigcal::camera::DomePort;
+    let mut file = golden();
+    let dome = DomePort::new(nalgebra::Vector3::new(0.001, 0.0, 0.004), 0.05, 0.006, 1.0, 1.49, 1.333).unwrap();
+    file.cameras[0].housing = Some(HousingEntry::of(&Port::Dome(dome)));
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("dome.yaml");
+    file.save(&path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("type: dome") && text.contains("radius: 0.05"), "{text}");
+    let back = CalibrationFile::load(&path).unwrap();
+    let cam = back.housed_camera("left").unwrap();
+    assert_eq!(cam.port, Some(Port::Dome(dome)));
+    let px = nalgebra::Vector2::new(600.0, 40.0);
+    let ray = cam.unproject(&px).unwrap();
+    assert!(((ray.origin - dome.centre).norm() - 0.056).abs() < 1e-12, "the ray starts on the outer surface");
+    assert!((cam.project(&ray.at(2.0)).unwrap() - px).norm() < 1e-7);
+    let outside = text.replace("radius: 0.05", "radius: 0.003");
+    let e = CalibrationFile::from_yaml(&outside, &path).unwrap_err().to_string();
+    assert!(e.contains("left") && e.contains("outside its dome"), "{e}");
 }

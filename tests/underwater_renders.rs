@@ -19,7 +19,7 @@ fn a_board_rendered_through_a_flat_port_is_detected_where_the_housed_camera_proj
     .unwrap();
     // Issue 11's port: 8 cm from the optical centre, 10 mm of glass, slightly tilted.
     let port = FlatPort::new(Vector3::new(0.01, -0.005, 1.0), 0.08, 0.01, 1.0, 1.49, N_WATER).unwrap();
-    let housed = HousedCamera { camera: camera.clone(), port: Some(port) };
+    let housed = HousedCamera::flat(camera.clone(), port);
     let board = Board::new("9x6".parse().unwrap(), 0.03).unwrap();
     let detect = DetectOptions::precise();
     let mut errors = Vec::new();

@@ -83,8 +83,9 @@ pub fn image_bar(total: usize, hidden: bool) -> indicatif::ProgressBar {
     b
 }
 
-/// A flat port's flags (`rigcal synth --housing flat`: the port rendered; `rigcal refit-water --housing flat`,
-/// `rigcal calibrate --housing flat`: the start of its normal and distance, and its thickness and indices, held).
+/// A port's flags (`rigcal synth --housing flat`: the port rendered; `rigcal refit-water --housing flat|dome`,
+/// `rigcal calibrate --housing flat|dome`: the start of a flat port's normal and distance or a dome's centre, and
+/// the thickness, radius and indices, held).
 #[derive(clap::Args, Debug, Clone)]
 pub struct PortArgs {
     /// Flat port: distance from the camera's centre to the port's inner surface, metres (a calibration's start;
@@ -97,25 +98,62 @@ pub struct PortArgs {
     /// Flat port: its normal X,Y,Z in the camera frame, out of the housing (a calibration's start).
     #[arg(long, default_value = "0,0,1", allow_hyphen_values = true)]
     pub port_normal: String,
-    /// Flat port: refractive index of the glass (held by a calibration).
+    /// Dome port: the dome's centre of curvature X,Y,Z in the camera frame, metres (a calibration's start).
+    #[arg(long, default_value = "0,0,0", allow_hyphen_values = true)]
+    pub dome_centre: String,
+    /// Dome port: inner radius, metres (held by a calibration).
+    #[arg(long, default_value_t = 0.05)]
+    pub dome_radius: f64,
+    /// Dome port: glass thickness, metres (held by a calibration).
+    #[arg(long, default_value_t = 0.005)]
+    pub dome_thickness: f64,
+    /// Flat or dome port: refractive index of the glass (held by a calibration).
     #[arg(long, default_value_t = 1.49)]
     pub n_glass: f64,
-    /// Flat port: refractive index of the water, for its salinity and temperature (held by a calibration).
+    /// Flat or dome port: refractive index of the water, for its salinity and temperature (held by a
+    /// calibration).
     #[arg(long, default_value_t = rigcal::camera::housing::N_WATER)]
     pub n_water: f64,
 }
 
+/// `X,Y,Z` of a flag.
+fn parse_xyz(flag: &str, s: &str) -> Result<nalgebra::Vector3<f64>> {
+    let n: Vec<f64> = s
+        .split(',')
+        .map(|v| v.trim().parse::<f64>().with_context(|| format!("{flag}: '{v}' is not a number")))
+        .collect::<Result<_>>()?;
+    let [x, y, z] = n.as_slice() else { bail!("{flag}: expected X,Y,Z, got {} numbers", n.len()) };
+    Ok(nalgebra::Vector3::new(*x, *y, *z))
+}
+
+/// The housing a calibration models (`--housing`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum HousingKind {
+    /// None: a camera in air, or a central model that absorbs the water.
+    None,
+    /// A flat port modelled explicitly (the --port-* and --n-* flags).
+    Flat,
+    /// A dome port modelled explicitly (the --dome-* and --n-* flags).
+    Dome,
+}
+
 impl PortArgs {
-    /// The port (air inside), checked.
+    /// The dome (air inside), checked.
+    pub fn dome(&self) -> Result<rigcal::camera::DomePort> {
+        Ok(rigcal::camera::DomePort::new(
+            parse_xyz("--dome-centre", &self.dome_centre)?,
+            self.dome_radius,
+            self.dome_thickness,
+            1.0,
+            self.n_glass,
+            self.n_water,
+        )?)
+    }
+
+    /// The flat port (air inside), checked.
     pub fn port(&self) -> Result<rigcal::camera::housing::FlatPort> {
-        let n: Vec<f64> = self
-            .port_normal
-            .split(',')
-            .map(|v| v.trim().parse::<f64>().with_context(|| format!("--port-normal: '{v}' is not a number")))
-            .collect::<Result<_>>()?;
-        let [x, y, z] = n.as_slice() else { anyhow::bail!("--port-normal: expected X,Y,Z, got {} numbers", n.len()) };
         Ok(rigcal::camera::housing::FlatPort::new(
-            nalgebra::Vector3::new(*x, *y, *z),
+            parse_xyz("--port-normal", &self.port_normal)?,
             self.port_distance,
             self.port_thickness,
             1.0,

@@ -19,12 +19,13 @@ use rigcal::pipeline::mono::{self, parse_fixed, MonoPlan, MonoSource};
 /// camera.yaml` (text files of u v pairs, see docs/calibrate.md). Exit status 0 on success, 2 on an error.
 #[derive(Parser, Debug)]
 pub struct Args {
-    /// The housing: `none` (a camera in air, or a central model that absorbs the water) or `flat` (a flat port
-    /// modelled explicitly: intrinsics, port normal and port distance estimated jointly from in-water views; the
-    /// report is refit-water's, docs/underwater.md).
+    /// The housing: `none` (a camera in air, or a central model that absorbs the water), `flat` or `dome` (a port
+    /// modelled explicitly: the intrinsics and a flat port's normal and distance, or a dome's centre, estimated
+    /// jointly from in-water views; the report is refit-water's, docs/underwater.md).
     #[arg(long, value_enum, default_value = "none")]
-    housing: crate::synth_cmd::SynthHousing,
-    /// The flat port (with --housing flat): the start of its normal and distance, its thickness and indices.
+    housing: crate::args::HousingKind,
+    /// The port (with --housing flat or dome): the start of a flat port's normal and distance or of a dome's
+    /// centre; its thickness, radius and indices.
     #[command(flatten)]
     port: crate::args::PortArgs,
     /// Image files or folders of images (not recursive), or patterns with `*` in the file name (quoted: `'images/left*.jpg'`).
@@ -151,8 +152,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
             }
         }
     };
-    if args.housing == crate::synth_cmd::SynthHousing::Flat {
-        return run_flat(&args, source, model);
+    if args.housing != crate::args::HousingKind::None {
+        return run_port(&args, source, model);
     }
     let mut plan = MonoPlan::new(source, model);
     plan.size = size;
@@ -191,8 +192,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// `--housing flat`: the intrinsics and the port jointly (`rigcal::pipeline::refit` without an air file).
-fn run_flat(args: &Args, source: MonoSource, model: ModelKind) -> Result<ExitCode> {
+/// `--housing flat|dome`: the intrinsics and the port jointly (`rigcal::pipeline::refit` without an air file).
+fn run_port(args: &Args, source: MonoSource, model: ModelKind) -> Result<ExitCode> {
     let unsupported = [
         ("a --model list", args.model.contains(',')),
         ("--culprits", args.culprits),
@@ -206,18 +207,22 @@ fn run_flat(args: &Args, source: MonoSource, model: ModelKind) -> Result<ExitCod
         ("--truth", args.truth.is_some()),
     ];
     if let Some((flag, _)) = unsupported.iter().find(|(_, given)| *given) {
-        bail!("--housing flat: {flag} is not built for a flat port yet");
+        bail!("--housing {:?}: {flag} is not built for a port yet", args.housing);
     }
     if matches!(source, MonoSource::Corners { .. }) {
-        bail!("--housing flat needs images or --detections (corner files have no board to check)");
+        bail!("--housing needs images or --detections (corner files have no board to check)");
     }
     let plan = rigcal::pipeline::refit::RefitPlan {
         air: None,
         model,
         camera: Some(args.name.clone()),
         source,
-        housing: rigcal::pipeline::refit::RefitHousing::Flat(args.port.port()?),
+        housing: match args.housing {
+            crate::args::HousingKind::Dome => rigcal::pipeline::refit::RefitHousing::Dome(args.port.dome()?),
+            _ => rigcal::pipeline::refit::RefitHousing::Flat(args.port.port()?),
+        },
         free: None,
+        prior_air: None,
         html: false,
     };
     let bar = crate::args::image_bar(crate::args::count_images(&args.inputs), args.quiet);

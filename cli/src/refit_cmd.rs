@@ -3,25 +3,14 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{bail, Result};
-use clap::{Parser, ValueEnum};
+use crate::args::HousingKind;
+use anyhow::Result;
+use clap::Parser;
 use rigcal::board::{Board, BoardSize};
 use rigcal::detect::DetectOptions;
 use rigcal::pipeline::inputs::check_output_folders;
 use rigcal::pipeline::mono::MonoSource;
 use rigcal::pipeline::refit::{self, RefitHousing, RefitPlan};
-
-/// What the housing is taken to be.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum HousingArg {
-    /// A central model absorbs the water: the focal lengths and radial distortion are refitted.
-    None,
-    /// A flat port modelled explicitly: its normal and distance estimated, the intrinsics held at the air
-    /// calibration's (the --port-* and --n-* flags give the start, the thickness and the indices).
-    Flat,
-    /// A dome port modelled explicitly (not built yet: refused).
-    Dome,
-}
 
 /// Refit an in-air calibration for water from a few in-water views:
 /// `rigcal refit-water --air air.yaml WATER_IMAGES... --board 8x6 --square 0.03 -o water.yaml --report refit.json`.
@@ -30,7 +19,7 @@ pub enum HousingArg {
 /// them; `--free` names others) are re-estimated from the in-water views starting at their air values, every
 /// other parameter is held at its air value. The report says which parameters moved, by how much and by how
 /// many standard deviations. `--housing flat` keeps every in-air intrinsic and estimates the port's normal and
-/// distance (`--free` may add intrinsics); the file's camera then carries `housing: {type: flat, ...}` and its
+/// distance (`--free` may add intrinsics), `--housing dome` the dome's centre (the camera's offset from it); the file's camera then carries `housing: {type: flat, ...}` and its
 /// rays start on the port. Judge the refit with `rigcal validate water.yaml OTHER_WATER_IMAGES`. See
 /// docs/underwater.md. Exit status 2 on an error (nothing is written then).
 #[derive(Parser, Debug)]
@@ -55,14 +44,18 @@ pub struct Args {
     camera: Option<String>,
     /// The housing model.
     #[arg(long, value_enum, default_value = "none")]
-    housing: HousingArg,
-    /// The flat port (with --housing flat).
+    housing: crate::args::HousingKind,
+    /// The port (with --housing flat or dome).
     #[command(flatten)]
     port: crate::args::PortArgs,
     /// The parameters to re-estimate, comma-separated (default: fx,fy,k1 where the model has them; with
     /// --housing flat: port_nx,port_ny,port_distance).
     #[arg(long, value_delimiter = ',')]
     free: Option<Vec<String>>,
+    /// With --housing flat or dome: also re-estimate every intrinsic the air file gives a standard deviation for,
+    /// each held near its air value by a Gaussian prior of that standard deviation times FACTOR (default 1).
+    #[arg(long, num_args = 0..=1, default_missing_value = "1")]
+    prior_air: Option<f64>,
     /// Output calibration file (YAML, written atomically).
     #[arg(short, long)]
     out: PathBuf,
@@ -88,11 +81,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
         std::iter::once(args.out.as_path()).chain(args.report.as_deref()).chain(args.html.as_deref()),
     )?;
     let housing = match args.housing {
-        HousingArg::None => RefitHousing::None,
-        HousingArg::Flat => RefitHousing::Flat(args.port.port()?),
-        HousingArg::Dome => {
-            bail!("--housing dome: a dome port is not built yet; use --housing flat or none (a central refit)")
-        }
+        HousingKind::None => RefitHousing::None,
+        HousingKind::Flat => RefitHousing::Flat(args.port.port()?),
+        HousingKind::Dome => RefitHousing::Dome(args.port.dome()?),
     };
     let board = Board::new(args.board, args.square)?;
     let source = match &args.detections {
@@ -110,6 +101,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         source,
         housing,
         free: args.free.clone(),
+        prior_air: args.prior_air,
         html: args.html.is_some(),
     };
     let bar = crate::args::image_bar(crate::args::count_images(&args.inputs), false);
@@ -132,7 +124,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
 pub fn print_report(r: &refit::RefitReport, out: &std::path::Path, report_path: Option<&std::path::Path>) {
     let air = r.air_rms_px.map(|a| format!(" (the air calibration as it is: {a:.4} px)")).unwrap_or_default();
     let what = if r.air.is_some() { "refitted" } else { "calibrated" };
-    let how = if r.housing == "flat" { "behind a flat port" } else { "for water" };
+    let how = match r.housing.as_str() {
+        "flat" => "behind a flat port",
+        "dome" => "behind a dome port",
+        _ => "for water",
+    };
     out!(
         "{what} {} ({}) {how} from {}/{} views: RMS {:.4} px{air}",
         r.camera,
@@ -149,15 +145,24 @@ pub fn print_report(r: &refit::RefitReport, out: &std::path::Path, report_path: 
     for w in &r.warnings {
         out!("warning: {w}");
     }
-    if let Some(rigcal::camera::housing::HousingEntry::Flat { normal, distance, thickness, .. }) = &r.port {
-        out!(
+    match &r.port {
+        Some(rigcal::camera::housing::HousingEntry::Flat { normal, distance, thickness, .. }) => out!(
             "  port: normal ({:.5}, {:.5}, {:.5}), distance {:.2} mm, glass {:.2} mm",
             normal[0],
             normal[1],
             normal[2],
             distance * 1e3,
             thickness * 1e3
-        );
+        ),
+        Some(rigcal::camera::housing::HousingEntry::Dome { centre, radius, thickness, .. }) => out!(
+            "  dome: centre ({:.2}, {:.2}, {:.2}) mm, radius {:.2} mm, glass {:.2} mm",
+            centre[0] * 1e3,
+            centre[1] * 1e3,
+            centre[2] * 1e3,
+            radius * 1e3,
+            thickness * 1e3
+        ),
+        None => {}
     }
     match &report_path {
         Some(p) => out!("wrote {} and {}", out.display(), p.display()),

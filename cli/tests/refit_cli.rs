@@ -88,6 +88,35 @@ fn five_water_views_refit_the_air_calibration() {
     eprintln!("on the other 32: full water {full:.4}, refit {refitted:.4}, air as is {as_is:.4} px");
     assert!(refitted < 1.1 * full, "refit {refitted} against the full water calibration's {full}");
     assert!(refitted < as_is, "refit {refitted} against the air calibration's {as_is}");
+    // The dome modelled (its centre estimated, the intrinsics under a prior from the air calibration) on views
+    // 20-24: measured 1.034 of the full water calibration on the other 32, against 1.152 for the central refit
+    // (docs/underwater.md has all seven sets).
+    let (dome, dome_report) = (dir.path().join("dome.yaml"), dir.path().join("dome.json"));
+    let mut args = vec!["refit-water", "--air", air_file.to_str().unwrap()];
+    args.extend(water[20..25].iter().map(String::as_str));
+    args.extend([
+        "--board",
+        "8x6",
+        "--square",
+        "0.03",
+        "--housing",
+        "dome",
+        "--prior-air",
+        "-o",
+        dome.to_str().unwrap(),
+    ]);
+    args.extend(["--report", dome_report.to_str().unwrap()]);
+    let o = rigcal(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let r = json(&dome_report);
+    assert_eq!(r["housing"], "dome");
+    assert_eq!(r["port"]["type"], "dome");
+    let cz = r["params"].as_array().unwrap().iter().find(|p| p["name"] == "dome_cz").unwrap();
+    assert!(cz["free"] == true && cz["water_std"].as_f64().unwrap() > 0.0, "{cz}");
+    let rest: Vec<String> = water[..20].iter().chain(&water[25..]).cloned().collect();
+    let (full, refitted) = (validate(&water_file, &rest, &v), validate(&dome, &rest, &v));
+    eprintln!("dome refit on views 20-24: {refitted:.4} px on the other 32, full water {full:.4}");
+    assert!(refitted < 1.1 * full, "dome refit {refitted} against the full water calibration's {full}");
 }
 
 #[test]
@@ -112,7 +141,7 @@ fn bad_refits_are_refused() {
         ["refit-water", "--air", cam.to_str().unwrap(), set.to_str().unwrap(), "--board", "9x6", "--square", "0.03"];
     for (extra, needle) in [
         (vec!["--free", "fx,zoom"], "--free zoom: model pinhole-radtan5 has no such parameter"),
-        (vec!["--housing", "dome"], "not built yet"),
+        (vec!["--housing", "dome", "--dome-radius", "0.003", "--dome-centre", "0,0,0.01"], "outside its dome"),
         (vec!["--housing", "flat", "--n-glass", "0.9"], "n_glass = 0.9 is not a refractive index"),
         (vec!["--housing", "flat", "--port-distance=-0.01"], "distance = -0.01"),
         (vec!["--camera", "nobody"], "nobody"),
@@ -213,6 +242,6 @@ fn a_flat_port_is_refitted_from_air_and_calibrated_jointly_on_renders() {
         .concat(),
     );
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(text(&o).contains("--html is not built for a flat port"), "{}", text(&o));
+    assert!(text(&o).contains("--html is not built for a port"), "{}", text(&o));
     assert!(!bad.exists());
 }

@@ -16,16 +16,20 @@
 use nalgebra::Vector2;
 
 use super::fixed::{fit_board_poses_housed, FixedView};
-use super::observation::{CameraBlock, Link, Observation, Problem, Solution, State};
+use super::observation::{CameraBlock, Link, Observation, Prior, Problem, Solution, State};
 use super::params::{FixedParam, ParamLayout};
 use super::{CalibView, Loss, DEFAULT_MAX_ITERATIONS};
-use crate::camera::housing::HousedCamera;
+use crate::camera::housing::{FlatPort, HousedCamera, Port};
 use crate::camera::PinholeStart;
 use crate::error::{Error, Result};
 use crate::transform::Transform;
 
-/// The port parameters re-estimated by default: its normal and distance.
+/// The flat port's parameters re-estimated by default: its normal and distance.
 pub const PORT_FREE: [&str; 3] = ["port_nx", "port_ny", "port_distance"];
+
+/// The dome port's parameters re-estimated by default: its centre (the camera's offset from it; the radius,
+/// thickness and indices are the maker's and the water's).
+pub const DOME_FREE: [&str; 3] = ["dome_cx", "dome_cy", "dome_cz"];
 
 /// What to estimate.
 #[derive(Clone, Debug)]
@@ -38,24 +42,36 @@ pub struct PortCalibOptions {
     pub max_iterations: usize,
     /// Further starting distances of the port (metres) when `port_distance` is free.
     pub distance_starts: Vec<f64>,
+    /// Gaussian priors on free parameters: (name, value, standard deviation), a residual `(p - value) / sigma`
+    /// each (`rigcal refit-water --prior-air`: the air calibration's values and standard deviations).
+    pub priors: Vec<(String, f64, f64)>,
 }
 
 impl PortCalibOptions {
-    /// The port's normal and distance free ([`PORT_FREE`]), the intrinsics held.
-    pub fn port_only() -> Self {
+    /// A flat port's normal and distance free ([`PORT_FREE`]), or a dome's centre ([`DOME_FREE`]); the
+    /// intrinsics held.
+    pub fn port_only(port: &Port) -> Self {
+        let free: &[&str] = match port {
+            Port::Flat(_) => &PORT_FREE,
+            Port::Dome(_) => &DOME_FREE,
+        };
         PortCalibOptions {
-            free: PORT_FREE.iter().map(|s| s.to_string()).collect(),
+            free: free.iter().map(|s| s.to_string()).collect(),
             loss: Loss::Squared,
             max_iterations: DEFAULT_MAX_ITERATIONS,
             distance_starts: vec![0.02, 0.05, 0.1, 0.2],
+            priors: Vec::new(),
         }
     }
 
-    /// The port's normal and distance and every parameter of the base model free.
-    pub fn joint(camera: &HousedCamera) -> Self {
-        let mut o = Self::port_only();
+    /// The port's parameters of [`PortCalibOptions::port_only`] and every parameter of the base model free (an
+    /// error for a camera without a port).
+    pub fn joint(camera: &HousedCamera) -> Result<Self> {
+        let port =
+            camera.port.as_ref().ok_or_else(|| Error::InvalidArgument("a joint calibration needs a port".into()))?;
+        let mut o = Self::port_only(port);
         o.free.splice(0..0, camera.camera.model.param_names().iter().map(|s| s.to_string()));
-        o
+        Ok(o)
     }
 }
 
@@ -114,11 +130,7 @@ pub fn joint_start(central: &crate::camera::Camera, n_water_over_inside: f64) ->
 }
 
 /// Calibrates the port of `start` (and the intrinsics named free) from in-water views (module documentation).
-pub fn calibrate_flat_port(
-    start: &HousedCamera,
-    views: &[CalibView],
-    opts: &PortCalibOptions,
-) -> Result<PortCalibration> {
+pub fn calibrate_port(start: &HousedCamera, views: &[CalibView], opts: &PortCalibOptions) -> Result<PortCalibration> {
     let port =
         start.port.ok_or_else(|| Error::InvalidArgument("calibrating a flat port needs a starting port".into()))?;
     let (model, params0, names) = start.solver_model()?;
@@ -131,6 +143,18 @@ pub fn calibrate_flat_port(
     let fixed: Vec<FixedParam> =
         names.iter().filter(|n| !opts.free.iter().any(|f| f == *n)).map(|n| FixedParam::new(n)).collect();
     let layout = ParamLayout::named(model_name, &names, &fixed, None)?;
+    let mut priors = Vec::with_capacity(opts.priors.len());
+    for (name, value, sigma) in &opts.priors {
+        let index = names.iter().position(|n| n == name).ok_or_else(|| Error::UnknownParam {
+            name: name.clone(),
+            model: model_name,
+            known: names.join(" "),
+        })?;
+        if !opts.free.contains(name) {
+            return Err(Error::InvalidArgument(format!("a prior on {name}, which is held: free it or drop the prior")));
+        }
+        priors.push(Prior::Param { camera: 0, index, value: *value, sigma: *sigma });
+    }
     if views.len() < 2 {
         return Err(Error::TooFewViews {
             usable: views.len(),
@@ -139,16 +163,16 @@ pub fn calibrate_flat_port(
         });
     }
     let distance_free = opts.free.iter().any(|f| f == "port_distance");
-    let mut starts = vec![port.distance];
-    if distance_free {
-        starts.extend(opts.distance_starts.iter().copied().filter(|d| (d / port.distance - 1.0).abs() > 0.05));
+    // The starts: the given port, and for a flat port with its distance free the other distances.
+    let mut starts = vec![port];
+    if let (Port::Flat(flat), true) = (port, distance_free) {
+        for &d in opts.distance_starts.iter().filter(|d| (*d / flat.distance - 1.0).abs() > 0.05) {
+            starts.push(Port::Flat(FlatPort { distance: d, ..flat }));
+        }
     }
     let mut best: Option<(Problem, Solution)> = None;
-    for d in starts {
-        let mut cam = start.clone();
-        if let Some(p) = cam.port.as_mut() {
-            p.distance = d;
-        }
+    for port_start in starts {
+        let cam = HousedCamera { camera: start.camera.clone(), port: Some(port_start) };
         let fixed_views: Vec<FixedView> =
             views.iter().enumerate().map(|(frame, view)| FixedView { camera: 0, frame, view }).collect();
         let poses = fit_board_poses_housed(
@@ -173,12 +197,9 @@ pub fn calibrate_flat_port(
             })
             .collect();
         let problem =
-            Problem::new(vec![CameraBlock { model, layout: layout.clone() }], observations, 0, views.len(), opts.loss)?;
-        let mut p = params0.clone();
-        if let Some(i) = names.iter().position(|n| *n == "port_distance") {
-            p[i] = d;
-        }
-        let state = State { params: vec![p], globals: Vec::new(), frames };
+            Problem::new(vec![CameraBlock { model, layout: layout.clone() }], observations, 0, views.len(), opts.loss)?
+                .with_priors(priors.clone())?;
+        let state = State { params: vec![cam.solver_model()?.1], globals: Vec::new(), frames };
         let Ok(sol) = problem.solve(state, opts.max_iterations) else { continue };
         if !sol.final_cost.is_finite() || sol.residuals.is_empty() {
             continue;
@@ -208,7 +229,8 @@ pub fn calibrate_flat_port(
         )));
     }
     let corners: usize = problem.corners();
-    let dof = (2 * corners).saturating_sub(problem.num_unknowns());
+    // Each prior is one more residual.
+    let dof = (2 * corners + opts.priors.len()).saturating_sub(problem.num_unknowns());
     let sigma2 = if dof > 0 { 2.0 * sol.final_cost / dof as f64 } else { 0.0 };
     let params = sol.state.params[0].clone();
     let std: Vec<Option<f64>> = match &sol.cov_global {
@@ -284,7 +306,7 @@ mod tests {
         )
         .unwrap();
         let port = FlatPort::new(Vector3::new(0.02, -0.015, 1.0), 0.08, 0.01, 1.0, 1.49, N_WATER).unwrap();
-        HousedCamera { camera, port: Some(port) }
+        HousedCamera::flat(camera, port)
     }
 
     fn views(cam: &HousedCamera, noise: f64, seed: u64) -> Vec<CalibView> {
@@ -312,12 +334,13 @@ mod tests {
     fn the_port_is_recovered_with_the_intrinsics_held_and_jointly() {
         let truth = truth();
         let vs = views(&truth, 0.02, 5);
-        let tp = truth.port.unwrap();
+        let Some(Port::Flat(tp)) = truth.port else { panic!("a flat port") };
         // Port only: a wrong start (the normal along z, 3 cm away).
         let mut start = truth.clone();
-        start.port = Some(FlatPort::new(Vector3::z(), 0.03, tp.thickness, 1.0, tp.n_glass, tp.n_water).unwrap());
-        let cal = calibrate_flat_port(&start, &vs, &PortCalibOptions::port_only()).unwrap();
-        let p = cal.camera.port.unwrap();
+        start.port =
+            Some(Port::Flat(FlatPort::new(Vector3::z(), 0.03, tp.thickness, 1.0, tp.n_glass, tp.n_water).unwrap()));
+        let cal = calibrate_port(&start, &vs, &PortCalibOptions::port_only(&start.port.unwrap())).unwrap();
+        let Some(Port::Flat(p)) = cal.camera.port else { panic!("a flat port") };
         let angle = p.normal.angle(&tp.normal).to_degrees();
         eprintln!(
             "port only: distance {:.3} mm off, normal {angle:.4} deg, rms {:.4}",
@@ -335,8 +358,8 @@ mod tests {
         central.params[0] *= N_WATER;
         central.params[1] *= N_WATER;
         let start = HousedCamera { camera: joint_start(&central, N_WATER).unwrap(), port: start.port };
-        let joint = calibrate_flat_port(&start, &vs, &PortCalibOptions::joint(&start)).unwrap();
-        let q = joint.camera.port.unwrap();
+        let joint = calibrate_port(&start, &vs, &PortCalibOptions::joint(&start).unwrap()).unwrap();
+        let Some(Port::Flat(q)) = joint.camera.port else { panic!("a flat port") };
         eprintln!(
             "joint: fx {:.3}, distance {:.3} mm off, normal {:.4} deg, rms {:.4}",
             joint.camera.camera.params[0],
@@ -349,15 +372,46 @@ mod tests {
     }
 
     #[test]
+    fn a_dome_centre_is_recovered_with_the_intrinsics_held_or_under_a_prior() {
+        use crate::camera::DomePort;
+        let mut truth = truth();
+        let dome = DomePort::new(Vector3::new(0.0015, -0.001, -0.006), 0.05, 0.005, 1.0, 1.49, N_WATER).unwrap();
+        truth.port = Some(Port::Dome(dome));
+        let vs = views(&truth, 0.02, 9);
+        let centred = DomePort { centre: Vector3::zeros(), ..dome };
+        let start = HousedCamera { camera: truth.camera.clone(), port: Some(Port::Dome(centred)) };
+        let opts = PortCalibOptions::port_only(&start.port.unwrap());
+        assert_eq!(opts.free, DOME_FREE);
+        let cal = calibrate_port(&start, &vs, &opts).unwrap();
+        let Some(Port::Dome(d)) = cal.camera.port else { panic!("a dome") };
+        eprintln!("dome centre {:?} mm off, sigma {:.4} px", (d.centre - dome.centre) * 1e3, cal.sigma_px);
+        assert!((d.centre - dome.centre).norm() < 2e-4 && (cal.sigma_px / 0.02 - 1.0).abs() < 0.1, "{d:?}");
+        // Every intrinsic free under priors at the truth: the same centre, and each prior is a residual.
+        let mut o = opts.clone();
+        for (n, v) in truth.camera.model.param_names().iter().zip(&truth.camera.params) {
+            o.free.push(n.to_string());
+            o.priors.push((n.to_string(), *v, 0.05 * (1.0 + v.abs()) * 1e-2));
+        }
+        let with_prior = calibrate_port(&start, &vs, &o).unwrap();
+        let Some(Port::Dome(dp)) = with_prior.camera.port else { panic!("a dome") };
+        assert!((dp.centre - dome.centre).norm() < 3e-4, "{dp:?}");
+        // A prior on a held parameter is refused.
+        let mut bad = opts.clone();
+        bad.priors.push(("fx".into(), 640.0, 1.0));
+        assert!(calibrate_port(&start, &vs, &bad).unwrap_err().to_string().contains("held"));
+    }
+
+    #[test]
     fn too_few_views_and_unknown_parameters_are_refused() {
         let truth = truth();
         let vs = views(&truth, 0.0, 1);
-        let e = calibrate_flat_port(&truth, &vs[..1], &PortCalibOptions::port_only()).unwrap_err();
+        let only = PortCalibOptions::port_only(&truth.port.unwrap());
+        let e = calibrate_port(&truth, &vs[..1], &only).unwrap_err();
         assert!(matches!(e, Error::TooFewViews { .. }), "{e}");
-        let mut o = PortCalibOptions::port_only();
+        let mut o = only.clone();
         o.free.push("port_tilt".into());
-        assert!(calibrate_flat_port(&truth, &vs, &o).unwrap_err().to_string().contains("port_tilt"));
+        assert!(calibrate_port(&truth, &vs, &o).unwrap_err().to_string().contains("port_tilt"));
         let air = HousedCamera { camera: truth.camera.clone(), port: None };
-        assert!(calibrate_flat_port(&air, &vs, &PortCalibOptions::port_only()).is_err());
+        assert!(calibrate_port(&air, &vs, &only).is_err());
     }
 }

@@ -283,7 +283,7 @@ mod tests {
         let model = FlatPortModel::of(cam.model).unwrap();
         let params = FlatPortModel::params(&cam.params, &port).unwrap();
         assert_eq!(model.param_names().len(), params.len());
-        let housed = HousedCamera { camera: cam.clone(), port: Some(port) };
+        let housed = HousedCamera::flat(cam.clone(), port);
         for x in points() {
             let a = model.project(&params, &x, None).unwrap();
             assert!((a - housed.project(&x).unwrap()).norm() < 1e-12);

@@ -24,7 +24,7 @@
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-use super::{Camera, CameraModel, FlatPortModel, Ray};
+use super::{Camera, CameraModel, DomePort, DomePortModel, FlatPortModel, Ray};
 use crate::error::{Error, Result};
 
 /// Relative tolerance of the projection's 1-D solve: `|f(u) - r| <= PROJECTION_TOLERANCE (1 + r)`.
@@ -173,16 +173,57 @@ impl FlatPort {
     }
 }
 
+/// A port: what a housed camera looks through.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Port {
+    /// A flat port (this file).
+    Flat(FlatPort),
+    /// A dome port (`camera/dome_port.rs`).
+    Dome(DomePort),
+}
+
+impl Port {
+    /// The ray in water of the inside ray of direction `v` from the camera's centre.
+    pub fn ray_in_water(&self, v: &Vector3<f64>) -> Option<Ray> {
+        match self {
+            Port::Flat(p) => p.ray_in_water(v),
+            Port::Dome(d) => d.ray_in_water(v),
+        }
+    }
+
+    /// The unit direction from the camera's centre of the inside ray that reaches `point` (in water).
+    pub fn inside_direction(&self, point: &Vector3<f64>) -> Option<Vector3<f64>> {
+        match self {
+            Port::Flat(p) => p.inside_direction(point),
+            Port::Dome(d) => d.inside_direction(point),
+        }
+    }
+
+    /// `n_water / n_inside`: about how much the port magnifies near the axis (a flat port; a dome near its centre
+    /// magnifies less).
+    pub fn magnification(&self) -> f64 {
+        match self {
+            Port::Flat(p) => p.n_water / p.n_inside,
+            Port::Dome(_) => 1.0,
+        }
+    }
+}
+
 /// A camera and, when it is behind one, its housing: pixels to rays in water and points in water to pixels.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HousedCamera {
     /// The camera (its model as calibrated in air, or refitted).
     pub camera: Camera,
-    /// Its flat port, if any.
-    pub port: Option<FlatPort>,
+    /// Its port, if any.
+    pub port: Option<Port>,
 }
 
 impl HousedCamera {
+    /// A camera behind a flat port.
+    pub fn flat(camera: Camera, port: FlatPort) -> Self {
+        HousedCamera { camera, port: Some(Port::Flat(port)) }
+    }
+
     /// The pixel of a point (camera frame; in water when there is a port).
     pub fn project(&self, point: &Vector3<f64>) -> Option<Vector2<f64>> {
         match &self.port {
@@ -192,22 +233,26 @@ impl HousedCamera {
     }
 
     /// The solvers' model of this camera, its parameter vector and their names: the registry model for a camera in
-    /// air, [`FlatPortModel`] behind a flat port (an error for a non-central model or a port that does not face
-    /// forward).
+    /// air, [`FlatPortModel`] or [`DomePortModel`] behind a port (an error for a non-central model or a flat port
+    /// that does not face forward).
     pub fn solver_model(&self) -> Result<(&'static dyn CameraModel, Vec<f64>, Vec<&'static str>)> {
         match &self.port {
             None => {
                 Ok((self.camera.model.model(), self.camera.params.clone(), self.camera.model.param_names().to_vec()))
             }
-            Some(port) => {
+            Some(Port::Flat(port)) => {
                 let m = FlatPortModel::of(self.camera.model)?;
                 Ok((m, FlatPortModel::params(&self.camera.params, port)?, m.param_names()))
+            }
+            Some(Port::Dome(dome)) => {
+                let m = DomePortModel::of(self.camera.model)?;
+                Ok((m, DomePortModel::params(&self.camera.params, dome), m.param_names()))
             }
         }
     }
 
     /// The camera of a solver parameter vector ([`HousedCamera::solver_model`]'s order) with this one's model,
-    /// image size and, when it has a port, the port's parameters.
+    /// image size and kind of port.
     pub fn with_solver_params(&self, params: &[f64]) -> Result<HousedCamera> {
         let nb = self.camera.model.num_params();
         let camera = Camera::new(
@@ -218,7 +263,8 @@ impl HousedCamera {
         )?;
         let port = match &self.port {
             None => None,
-            Some(_) => Some(FlatPortModel::of(self.camera.model)?.port(params)?),
+            Some(Port::Flat(_)) => Some(Port::Flat(FlatPortModel::of(self.camera.model)?.port(params)?)),
+            Some(Port::Dome(_)) => Some(Port::Dome(DomePortModel::of(self.camera.model)?.dome(params)?)),
         };
         Ok(HousedCamera { camera, port })
     }
@@ -235,7 +281,9 @@ impl HousedCamera {
 
 /// A camera's housing in the file (`crate::camera::housing`): `type: flat` with the port's `normal` (unit, out of
 /// the housing, camera frame), `distance` from the camera's centre to its inner surface and `thickness`
-/// (metres), and the refractive indices `n_inside` (default 1.0), `n_glass`, `n_water` (default 1.333).
+/// (metres); `type: dome` with the dome's `centre` (its centre of curvature, camera frame), inner `radius` and
+/// `thickness` (metres); both with the refractive indices `n_inside` (default 1.0), `n_glass`, `n_water` (default
+/// 1.333).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum HousingEntry {
@@ -245,6 +293,23 @@ pub enum HousingEntry {
         normal: [f64; 3],
         /// Camera centre to the inner surface, metres.
         distance: f64,
+        /// Glass thickness, metres.
+        thickness: f64,
+        /// Index inside the housing.
+        #[serde(default = "default_n_inside")]
+        n_inside: f64,
+        /// Index of the glass.
+        n_glass: f64,
+        /// Index of the water.
+        #[serde(default = "default_n_water")]
+        n_water: f64,
+    },
+    /// A dome port.
+    Dome {
+        /// The dome's centre of curvature, camera frame, metres.
+        centre: [f64; 3],
+        /// Inner radius, metres.
+        radius: f64,
         /// Glass thickness, metres.
         thickness: f64,
         /// Index inside the housing.
@@ -280,11 +345,29 @@ impl HousingEntry {
         }
     }
 
-    /// The port (its checks: `FlatPort::new`).
-    pub fn port(&self) -> Result<FlatPort> {
+    /// The entry of a port.
+    pub fn of(port: &Port) -> Self {
+        match port {
+            Port::Flat(p) => Self::flat(p),
+            Port::Dome(d) => HousingEntry::Dome {
+                centre: [d.centre.x, d.centre.y, d.centre.z],
+                radius: d.radius,
+                thickness: d.thickness,
+                n_inside: d.n_inside,
+                n_glass: d.n_glass,
+                n_water: d.n_water,
+            },
+        }
+    }
+
+    /// The port (its checks: `FlatPort::new`, `DomePort::new`).
+    pub fn port(&self) -> Result<Port> {
         match *self {
             HousingEntry::Flat { normal, distance, thickness, n_inside, n_glass, n_water } => {
-                FlatPort::new(Vector3::from(normal), distance, thickness, n_inside, n_glass, n_water)
+                Ok(Port::Flat(FlatPort::new(Vector3::from(normal), distance, thickness, n_inside, n_glass, n_water)?))
+            }
+            HousingEntry::Dome { centre, radius, thickness, n_inside, n_glass, n_water } => {
+                Ok(Port::Dome(DomePort::new(Vector3::from(centre), radius, thickness, n_inside, n_glass, n_water)?))
             }
         }
     }
@@ -319,7 +402,7 @@ mod tests {
 
     #[test]
     fn projection_inverts_unprojection_over_the_image_and_depths() {
-        let cam = HousedCamera { camera: camera(), port: Some(port()) };
+        let cam = HousedCamera::flat(camera(), port());
         let mut worst: f64 = 0.0;
         for j in 0..12 {
             for i in 0..16 {
@@ -340,10 +423,10 @@ mod tests {
         let cam = camera();
         let same = FlatPort::new(Vector3::z(), 0.01, 0.0, 1.0, 1.0, 1.0).unwrap();
         let x = Vector3::new(0.4, 0.3, 2.0);
-        let housed = HousedCamera { camera: cam.clone(), port: Some(same) };
+        let housed = HousedCamera::flat(cam.clone(), same);
         assert!((housed.project(&x).unwrap() - cam.project(&x).unwrap()).norm() < 1e-9);
         // Water behind a flat port magnifies: a point off the axis images farther from the centre.
-        let wet = HousedCamera { camera: cam.clone(), port: Some(port()) };
+        let wet = HousedCamera::flat(cam.clone(), port());
         let centre = Vector2::new(cam.params[2], cam.params[3]);
         assert!((wet.project(&x).unwrap() - centre).norm() > (cam.project(&x).unwrap() - centre).norm());
     }

@@ -14,6 +14,7 @@
 //! pixel is (0, 0). `project` maps a point in the camera frame to a pixel; `unproject` maps a pixel to a [`Ray`]
 //! (origin and unit direction; the origin is zero for a central model).
 
+pub mod dome_port;
 mod double_sphere;
 pub mod dual;
 mod equiangular;
@@ -30,6 +31,7 @@ mod pinhole_radtan;
 mod pinhole_skew;
 pub mod scaramuzza;
 
+pub use dome_port::{DomePort, DomePortModel};
 pub use double_sphere::DoubleSphere;
 pub use equiangular::Equiangular;
 pub use eucm::Eucm;

@@ -19,7 +19,8 @@ use crate::calib::fixed::{fit_board_poses, FixedView};
 use crate::calib::housed::{self, PortCalibOptions};
 use crate::calib::{CalibOptions, FixedParam, Loss};
 use crate::calibfile::CalibrationFile;
-use crate::camera::housing::{FlatPort, HousedCamera, HousingEntry};
+use crate::camera::housing::{FlatPort, HousedCamera, HousingEntry, Port};
+use crate::camera::DomePort;
 use crate::camera::ModelKind;
 use crate::error::{Error, Result};
 use crate::transform::Transform;
@@ -36,6 +37,9 @@ pub enum RefitHousing {
     /// thickness and indices are held), with the intrinsics held at the air calibration's, or, without an air
     /// file, estimated with them from a central calibration of the same views (`calib::housed`).
     Flat(FlatPort),
+    /// A dome port modelled explicitly: its centre (the camera's offset from it) estimated from this start (its
+    /// radius, thickness and indices are held), the intrinsics as for [`RefitHousing::Flat`].
+    Dome(DomePort),
 }
 
 /// A refit to run.
@@ -54,6 +58,9 @@ pub struct RefitPlan {
     pub housing: RefitHousing,
     /// The parameters to re-estimate (default [`DEFAULT_FREE`] where the model has them).
     pub free: Option<Vec<String>>,
+    /// With a port and an air file: also re-estimate every intrinsic, each with a Gaussian prior at its air value
+    /// and its air standard deviation times this factor (the air file's `std`; a parameter without one is held).
+    pub prior_air: Option<f64>,
     /// Build the HTML report ([`RefitOutcome::html`]).
     pub html: bool,
 }
@@ -90,9 +97,9 @@ pub struct RefitReport {
     pub camera: String,
     /// Its model.
     pub model: String,
-    /// `none` or `flat`.
+    /// `none`, `flat` or `dome`.
     pub housing: String,
-    /// The port reached (`housing: flat`): as in the calibration file's `cameras[].housing`.
+    /// The port reached (`housing: flat` or `dome`): as in the calibration file's `cameras[].housing`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub port: Option<HousingEntry>,
     /// In-water views used, and given.
@@ -141,9 +148,15 @@ pub fn run_with(plan: &RefitPlan, on_image: OnImage) -> Result<RefitOutcome> {
             let air = plan.air.as_ref().ok_or_else(|| {
                 Error::InvalidArgument("a central refit (--housing none) needs the air calibration (--air)".into())
             })?;
+            if plan.prior_air.is_some() {
+                return Err(Error::InvalidArgument(
+                    "a prior from the air calibration is built for --housing flat and dome only".into(),
+                ));
+            }
             run_central(plan, air, on_image)
         }
-        RefitHousing::Flat(port) => run_flat(plan, &port, on_image),
+        RefitHousing::Flat(port) => run_port(plan, &Port::Flat(port), on_image),
+        RefitHousing::Dome(dome) => run_port(plan, &Port::Dome(dome), on_image),
     }
 }
 
@@ -288,12 +301,16 @@ fn run_central(plan: &RefitPlan, air_path: &std::path::Path, on_image: OnImage) 
     Ok(RefitOutcome { report, file: out.file, html })
 }
 
-/// `--housing flat` (module documentation of `calib::housed`).
-fn run_flat(plan: &RefitPlan, port: &FlatPort, on_image: OnImage) -> Result<RefitOutcome> {
+/// `--housing flat|dome` (module documentation of `calib::housed`).
+fn run_port(plan: &RefitPlan, port: &Port, on_image: OnImage) -> Result<RefitOutcome> {
+    let kind = match port {
+        Port::Flat(_) => "flat",
+        Port::Dome(_) => "dome",
+    };
     if plan.html {
-        return Err(Error::InvalidArgument(
-            "the HTML report is not built for a flat port yet: leave out --html".into(),
-        ));
+        return Err(Error::InvalidArgument(format!(
+            "the HTML report is not built for a {kind} port yet: leave out --html"
+        )));
     }
     let air = match &plan.air {
         Some(path) => {
@@ -334,23 +351,42 @@ fn run_flat(plan: &RefitPlan, port: &FlatPort, on_image: OnImage) -> Result<Refi
             )
             .ok()
             .and_then(|fit| rms(fit.residuals.iter().flatten().flatten()));
-            (camera.clone(), PortCalibOptions::port_only(), held)
+            (camera.clone(), PortCalibOptions::port_only(port), held)
         }
         None => {
             // The intrinsics start from a central calibration of the same views.
             let mut o = CalibOptions::new(model, size.0, size.1);
             o.drop_outlier_views = false;
             let central = crate::calib::calibrate(&views, &o)?;
-            let camera = housed::joint_start(&central.camera, port.n_water / port.n_inside)?;
+            let camera = housed::joint_start(&central.camera, port.magnification())?;
             let start = HousedCamera { camera: camera.clone(), port: Some(*port) };
-            (camera, PortCalibOptions::joint(&start), None)
+            (camera, PortCalibOptions::joint(&start)?, None)
         }
     };
     if let Some(f) = &plan.free {
         opts.free = f.clone();
     }
+    if let Some(scale) = plan.prior_air {
+        let Some((path, _, entry, camera)) = &air else {
+            return Err(Error::InvalidArgument("a prior from the air calibration needs the air file (--air)".into()));
+        };
+        if !(scale.is_finite() && scale > 0.0) {
+            return Err(Error::InvalidArgument(format!("--prior-air {scale}: the factor must be positive")));
+        }
+        let std = entry.std.as_ref().ok_or_else(|| {
+            Error::InvalidArgument(format!("{} has no standard deviations to make a prior of", path.display()))
+        })?;
+        for (name, value) in camera.model.param_names().iter().zip(&camera.params) {
+            if let Some(s) = std.get(name).filter(|s| s.is_finite() && *s > 0.0) {
+                if !opts.free.iter().any(|f| f == name) {
+                    opts.free.push(name.to_string());
+                }
+                opts.priors.push((name.to_string(), *value, s * scale));
+            }
+        }
+    }
     let start = HousedCamera { camera: start_camera, port: Some(*port) };
-    let cal = housed::calibrate_flat_port(&start, &views, &opts)?;
+    let cal = housed::calibrate_port(&start, &views, &opts)?;
     let air_std = air.as_ref().and_then(|a| a.2.std.clone());
     let params: Vec<RefitParam> = cal
         .names
@@ -385,16 +421,16 @@ fn run_flat(plan: &RefitPlan, port: &FlatPort, on_image: OnImage) -> Result<Refi
             None => air_std.as_ref().and_then(|m| m.get(cal.names[i])).unwrap_or(f64::NAN),
         })
         .collect();
-    let port_out = cal.camera.port.ok_or_else(|| Error::InvalidArgument("the flat-port solve lost its port".into()))?;
+    let port_out = cal.camera.port.ok_or_else(|| Error::InvalidArgument("the port's solve lost its port".into()))?;
     let mut entry = crate::calibfile::CameraEntry::new(&name, &cal.camera.camera, Some(&base_std), None);
-    entry.housing = Some(HousingEntry::flat(&port_out));
+    entry.housing = Some(HousingEntry::of(&port_out));
     let file = CalibrationFile::new(
         vec![entry],
         crate::calibfile::Provenance::now(board.as_ref(), views.len(), views_total, cal.rms_px),
     );
     let mut warnings = cal.warnings.clone();
     if views.len() < 3 {
-        warnings.push(format!("only {} in-water view(s): the port is unsteady", views.len()));
+        warnings.push(format!("only {} in-water view(s): the {kind} port is unsteady", views.len()));
     }
     for (file, why) in &missing {
         warnings.push(format!("{file}: no board ({why})"));
@@ -404,8 +440,8 @@ fn run_flat(plan: &RefitPlan, port: &FlatPort, on_image: OnImage) -> Result<Refi
         air: air.as_ref().map(|a| a.0.display().to_string()),
         camera: name,
         model: model.name().to_string(),
-        housing: "flat".to_string(),
-        port: Some(HousingEntry::flat(&port_out)),
+        housing: kind.to_string(),
+        port: Some(HousingEntry::of(&port_out)),
         views_used: views.len(),
         views_total,
         rms_px: cal.rms_px,

@@ -438,7 +438,7 @@ pub fn render_set_with_progress(
             let corners: Vec<Option<Vector2<f64>>> = match &plan.port {
                 None => project_corners(&rc.camera, &plan.board, &cam_from_board),
                 Some(port) => {
-                    let housed = crate::camera::housing::HousedCamera { camera: rc.camera.clone(), port: Some(*port) };
+                    let housed = crate::camera::housing::HousedCamera::flat(rc.camera.clone(), *port);
                     plan.board
                         .corners()
                         .iter()
