@@ -88,6 +88,7 @@ fn stereo_plan(frame_match: FrameMatch) -> Option<RigPlan> {
         loss: Loss::Squared,
         alpha: 0.0,
         culprits: false,
+        port: None,
     })
 }
 

@@ -42,6 +42,15 @@ pub struct Common {
     /// (the last number in the file name: left01.jpg matches right01.jpg).
     #[arg(long = "match", value_enum, default_value = "name")]
     frame_match: FrameMatch,
+    /// The housing of every camera: `none` (in air), `flat` or `dome` (one port each, modelled explicitly: each
+    /// camera's intrinsics and its port's normal and distance, or its dome's centre, estimated jointly with the
+    /// rig from in-water views; the pairs are then not rectified). See docs/underwater.md.
+    #[arg(long, value_enum, default_value = "none")]
+    housing: crate::args::HousingKind,
+    /// The port (with --housing flat or dome): the start of a flat port's normal and distance or of a dome's
+    /// centre; its thickness, radius and indices.
+    #[command(flatten)]
+    port: crate::args::PortArgs,
     /// Output calibration file (YAML, written atomically).
     #[arg(short, long)]
     out: PathBuf,
@@ -136,6 +145,11 @@ fn plan(cameras: &[(String, String)], common: &Common) -> Result<RigPlan> {
         loss: common.loss.as_deref().map(crate::args::parse_loss).transpose()?.unwrap_or(Loss::Squared),
         alpha: common.alpha,
         culprits: common.culprits,
+        port: match common.housing {
+            crate::args::HousingKind::None => None,
+            crate::args::HousingKind::Flat => Some(rigcal::camera::housing::Port::Flat(common.port.port()?)),
+            crate::args::HousingKind::Dome => Some(rigcal::camera::housing::Port::Dome(common.port.dome()?)),
+        },
     };
     plan.check()?;
     Ok(plan)
@@ -213,6 +227,29 @@ fn print_summary(outcome: &RigOutcome) {
         let items: Vec<String> =
             pn.iter().zip(&c.camera.params).zip(&c.std).map(|((n, v), s)| format!("{n} {v:.4} +- {s:.4}")).collect();
         out!("    {}", items.join(", "));
+        let port_std = |name: &str| c.port_std.iter().find(|(n, _)| n == name).map_or(f64::NAN, |(_, s)| *s);
+        match &c.port {
+            Some(rigcal::camera::housing::Port::Flat(p)) => out!(
+                "    flat port: normal ({:.5}, {:.5}, {:.5}), distance {:.2} +- {:.2} mm, glass {:.2} mm",
+                p.normal.x,
+                p.normal.y,
+                p.normal.z,
+                p.distance * 1e3,
+                port_std("port_distance") * 1e3,
+                p.thickness * 1e3
+            ),
+            Some(rigcal::camera::housing::Port::Dome(d)) => out!(
+                "    dome port: centre ({:.2}, {:.2}, {:.2}) mm +- ({:.2}, {:.2}, {:.2}), radius {:.2} mm",
+                d.centre.x * 1e3,
+                d.centre.y * 1e3,
+                d.centre.z * 1e3,
+                port_std("dome_cx") * 1e3,
+                port_std("dome_cy") * 1e3,
+                port_std("dome_cz") * 1e3,
+                d.radius * 1e3
+            ),
+            None => {}
+        }
         if !missing.is_empty() {
             out!("    board not found in {}", missing.join(", "));
         }

@@ -245,3 +245,93 @@ fn a_flat_port_is_refitted_from_air_and_calibrated_jointly_on_renders() {
     assert!(text(&o).contains("--html is not built for a port"), "{}", text(&o));
     assert!(!bad.exists());
 }
+
+/// `rigcal rig --housing flat` (issue 11): a stereo rig, one flat port each, calibrated jointly from in-water renders
+/// and judged by `rigcal validate` on other renders.
+#[test]
+fn a_stereo_rig_behind_flat_ports_is_calibrated_jointly_on_renders() {
+    let dir = tempfile::tempdir().unwrap();
+    let (cal, held) = (dir.path().join("cal"), dir.path().join("held"));
+    for (out, views, seed) in [(&cal, "10", "7"), (&held, "4", "8")] {
+        let o = rigcal(&[
+            "synth",
+            "-o",
+            out.to_str().unwrap(),
+            "--cameras",
+            "2",
+            "--views",
+            views,
+            "--seed",
+            seed,
+            "--housing",
+            "flat",
+            "--port-normal",
+            "0.02,0,1",
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let (file, report) = (dir.path().join("rig.yaml"), dir.path().join("rig.json"));
+    let arg = |d: &Path, c: &str| format!("{c}={}", d.join(c).display());
+    let o = rigcal(&[
+        "rig",
+        &arg(&cal, "cam0"),
+        &arg(&cal, "cam1"),
+        "--board",
+        "9x6",
+        "--square",
+        "0.03",
+        "--housing",
+        "flat",
+        "-o",
+        file.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("flat port: normal") && text(&o).contains("not rectified"), "{}", text(&o));
+    let r = json(&report);
+    let truth = nalgebra::Vector3::new(0.02, 0.0, 1.0).normalize();
+    for c in r["cameras"].as_array().unwrap() {
+        let h = &c["housing"];
+        let n = nalgebra::Vector3::new(
+            h["normal"][0].as_f64().unwrap(),
+            h["normal"][1].as_f64().unwrap(),
+            h["normal"][2].as_f64().unwrap(),
+        );
+        let d = h["distance"].as_f64().unwrap();
+        let sd = c["housing_std"]["port_distance"].as_f64().unwrap();
+        eprintln!(
+            "{}: distance {:.2} +- {:.2} mm, normal {:.3} deg off",
+            c["name"],
+            d * 1e3,
+            sd * 1e3,
+            n.angle(&truth).to_degrees()
+        );
+        // Measured 80.76 +- 0.82 and 79.25 +- 0.80 mm, 0.07 degrees.
+        assert!((d - 0.08).abs() < 3e-3 && (d - 0.08).abs() < 4.0 * sd && n.angle(&truth).to_degrees() < 0.3, "{c}");
+    }
+    let baseline = r["pairs"][0]["baseline_m"].as_f64().unwrap();
+    assert!((baseline - 0.1).abs() < 1e-3, "{baseline}");
+    assert!(r["rms_px"].as_f64().unwrap() < 0.02, "{}", r["rms_px"]);
+    let yaml = std::fs::read_to_string(&file).unwrap();
+    assert_eq!(yaml.matches("type: flat").count(), 2, "{yaml}");
+    // The held-out renders (measured 0.0088 px).
+    let v = dir.path().join("v.json");
+    let o = rigcal(&[
+        "validate",
+        file.to_str().unwrap(),
+        &arg(&held, "cam0"),
+        &arg(&held, "cam1"),
+        "--board",
+        "9x6",
+        "--square",
+        "0.03",
+        "--report",
+        v.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let rms = json(&v)["rms_px"].as_f64().unwrap();
+    assert!(rms < 0.02, "held-out {rms}");
+}

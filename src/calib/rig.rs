@@ -37,12 +37,14 @@ use std::time::Instant;
 
 use nalgebra::{Isometry3, Matrix3, Vector3};
 
+use super::housed;
 use super::loss::Loss;
 use super::observation::{CameraBlock, Link, Observation, Problem, State};
 use super::outliers::{VIEW_OUTLIER_FACTOR, VIEW_OUTLIER_MIN_PX};
-use super::params::ParamLayout;
+use super::params::{FixedParam, ParamLayout};
 use super::uncertainty::ProjectionCovariance;
 use super::{calibrate, CalibOptions, CalibView, Calibration};
+use crate::camera::housing::{HousedCamera, Port};
 use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::transform::{nearest_rotation, Transform};
@@ -116,11 +118,16 @@ pub struct RigOptions {
     pub max_iterations: usize,
     /// Robust loss of the joint solve (the cameras' own calibrations use their `CalibOptions::loss`).
     pub loss: Loss,
+    /// Per camera (input order), the start of the port it looks through (`None`: in air); empty: every camera in
+    /// air. A camera behind a port is calibrated jointly with its port in the joint solve (`calib::housed`: a flat
+    /// port's normal and distance or a dome's centre free, its thickness and indices held), starting from its own
+    /// central calibration with the focal lengths divided by the port's magnification.
+    pub ports: Vec<Option<Port>>,
 }
 
 impl Default for RigOptions {
     fn default() -> Self {
-        RigOptions { max_iterations: DEFAULT_RIG_ITERATIONS, loss: Loss::Squared }
+        RigOptions { max_iterations: DEFAULT_RIG_ITERATIONS, loss: Loss::Squared, ports: Vec::new() }
     }
 }
 
@@ -147,8 +154,12 @@ pub struct RigCameraResult {
     /// Its own calibration (step 1).
     pub mono: Calibration,
     /// What the projection uncertainty of this camera in the joint solve needs (`calib::uncertainty`; the frames
-    /// it saw carry the point); `None` when a frame's blocks are missing.
+    /// it saw carry the point); `None` when a frame's blocks are missing, and for a camera behind a port (not built).
     pub projection: Option<ProjectionCovariance>,
+    /// The port it looks through, as estimated (`None`: in air).
+    pub port: Option<Port>,
+    /// Standard deviations of the port's estimated parameters, by name (`camera::flat_port`, `camera::dome_port`).
+    pub port_std: Vec<(String, f64)>,
 }
 
 /// Figures of a pair of cameras that share frames.
@@ -347,6 +358,14 @@ impl Joint<'_> {
 pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result<RigCalibration> {
     let t0 = Instant::now();
     options.loss.check()?;
+    if !options.ports.is_empty() && options.ports.len() != cameras.len() {
+        return Err(Error::InvalidArgument(format!(
+            "{} ports given for {} cameras (one per camera, None for one in air)",
+            options.ports.len(),
+            cameras.len()
+        )));
+    }
+    let port_of = |ci: usize| options.ports.get(ci).copied().flatten();
     if cameras.len() < 2 {
         return Err(Error::InvalidArgument(format!("a rig needs at least 2 cameras, got {}", cameras.len())));
     }
@@ -469,9 +488,31 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
 
     // 4. Joint solve.
     let mut blocks = Vec::with_capacity(n);
-    for c in cameras {
-        let layout = ParamLayout::new(c.options.model, &c.options.fixed, c.options.aspect)?;
-        blocks.push(CameraBlock { model: c.options.model.model(), layout });
+    let mut start_params = Vec::with_capacity(n);
+    for (ci, (c, mono)) in cameras.iter().zip(&monos).enumerate() {
+        let Some(port) = port_of(ci) else {
+            let layout = ParamLayout::new(c.options.model, &c.options.fixed, c.options.aspect)?;
+            blocks.push(CameraBlock { model: c.options.model.model(), layout });
+            start_params.push(mono.camera.params.clone());
+            continue;
+        };
+        let in_camera = |e: Error| Error::RigCamera { camera: c.name.clone(), source: Box::new(e) };
+        let mut base = housed::joint_start(&mono.camera, port.magnification()).map_err(in_camera)?;
+        // Parameters fixed at a value keep it.
+        for f in &c.options.fixed {
+            if let (Some(v), Some(i)) = (f.value, base.model.param_names().iter().position(|n| *n == f.name)) {
+                base.params[i] = v;
+            }
+        }
+        let start = HousedCamera { camera: base, port: Some(port) };
+        let (model, params, names) = start.solver_model().map_err(in_camera)?;
+        let free = housed::PortCalibOptions::port_only(&port).free;
+        let mut fixed = c.options.fixed.clone();
+        let nb = c.options.model.num_params();
+        fixed.extend(names[nb..].iter().filter(|n| !free.iter().any(|f| f == *n)).map(|n| FixedParam::new(n)));
+        let layout = ParamLayout::named(c.options.model.name(), &names, &fixed, c.options.aspect)?;
+        blocks.push(CameraBlock { model, layout });
+        start_params.push(params);
     }
     let mut observations = Vec::new();
     let mut obs_index = Vec::new();
@@ -492,11 +533,7 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
     }
     let problem = Problem::new(blocks, observations, n - 1, frame_ids.len(), options.loss)?;
     let mut joint = Joint { problem, obs: obs_index, cameras: n, frames: frame_ids.len() };
-    let mut state = State {
-        params: monos.iter().map(|c| c.camera.params.clone()).collect(),
-        globals: extr[1..].to_vec(),
-        frames: frames0,
-    };
+    let mut state = State { params: start_params, globals: extr[1..].to_vec(), frames: frames0 };
     let corners = joint.problem.corners().max(1) as f64;
     // Solve; while a camera's view of a frame disagrees with the other cameras' views of it, leave it out (worst
     // first) and solve again.
@@ -587,7 +624,22 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
                 std::array::from_fn(|d| (g[(d, d)] * sigma2).max(0.0).sqrt())
             }
         };
-        let camera = Camera::new(c.options.model, state.params[ci].clone(), c.options.width, c.options.height)?;
+        let nb = c.options.model.num_params();
+        let camera = Camera::new(c.options.model, state.params[ci][..nb].to_vec(), c.options.width, c.options.height)?;
+        let (port, port_std) = match port_of(ci) {
+            None => (None, Vec::new()),
+            Some(p) => {
+                let housed = HousedCamera { camera: camera.clone(), port: Some(p) }
+                    .with_solver_params(&state.params[ci])
+                    .map_err(|e| Error::RigCamera { camera: c.name.clone(), source: Box::new(e) })?;
+                let names = housed.solver_model()?.2;
+                let layout = &joint.problem.cameras()[ci].layout;
+                let stds =
+                    (nb..names.len()).filter(|&i| !layout.held[i]).map(|i| (names[i].to_string(), std[i])).collect();
+                (housed.port, stds)
+            }
+        };
+        let std = std[..nb].to_vec();
         let cam_from_rig = if ci == 0 { Transform::identity() } else { state.globals[ci - 1] };
         let seen = (0..joint.frames).filter(|&f| per_frame_cam.contains_key(&(f, ci)));
         let projection = ProjectionCovariance::for_rig_camera(
@@ -597,7 +649,8 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
             (ci > 0).then(|| joint.problem.global_selector(ci - 1)),
             cam_from_rig,
             seen.map(|f| (state.frames[f], solution.frame_blocks.get(f).cloned().flatten())),
-        );
+        )
+        .filter(|_| port.is_none());
         results.push(RigCameraResult {
             name: c.name.clone(),
             camera,
@@ -609,6 +662,8 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
             corners_used: per_cam[ci].1,
             mono,
             projection,
+            port,
+            port_std,
         });
     }
     let mut pairs = Vec::new();

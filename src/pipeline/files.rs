@@ -32,7 +32,11 @@ pub fn rig_file(
         cameras: cal
             .cameras
             .iter()
-            .map(|c| CameraEntry::new(&c.name, &c.camera, Some(&c.std), Some(&c.cam_from_rig)))
+            .map(|c| {
+                let mut e = CameraEntry::new(&c.name, &c.camera, Some(&c.std), Some(&c.cam_from_rig));
+                e.housing = c.port.as_ref().map(crate::camera::housing::HousingEntry::of);
+                e
+            })
             .collect(),
         provenance: provenance(Some(board), cal.cameras.iter().map(|c| c.frames_used).sum(), images, cal.rms_px),
         rectification: cal

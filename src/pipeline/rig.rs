@@ -10,6 +10,7 @@ use crate::calib::rig::{calibrate_rig, FrameMatch, RigCalibration, RigCameraInpu
 use crate::calib::uncertainty::UncertaintyMap;
 use crate::calib::{views_from_detections, CalibOptions, Loss};
 use crate::calibfile::CalibrationFile;
+use crate::camera::housing::{HousedCamera, HousingEntry, Port};
 use crate::camera::ModelKind;
 use crate::camera::ParamMap;
 use crate::detect::{detect_files, DetectOptions};
@@ -50,6 +51,9 @@ pub struct RigPlan {
     /// Rank the frames by their influence and held-out residual (the report's `culprits`,
     /// [`super::culprits::rank_rig`]): one more rig calibration per frame.
     pub culprits: bool,
+    /// The start of the port every camera looks through, one port each (`rigcal rig --housing flat|dome`;
+    /// `calib::rig::RigOptions::ports`); `None`: the cameras are in air.
+    pub port: Option<Port>,
 }
 
 impl RigPlan {
@@ -201,6 +205,14 @@ pub fn rectify_pairs(cal: &mut RigCalibration, inputs: &[RigCameraInput], alpha:
     let mut out = Vec::new();
     let mut warnings = Vec::new();
     for p in &cal.pairs {
+        if cal.cameras[p.a].port.is_some() || cal.cameras[p.b].port.is_some() {
+            warnings.push(format!(
+                "pair {}-{}: not rectified: a camera behind a port is not central (rectify the rays in water instead)",
+                cal.cameras[p.a].name, cal.cameras[p.b].name
+            ));
+            out.push(PairRectification { rect: None, epipolar: None, corners: 0 });
+            continue;
+        }
         match pair_epipolar(cal, inputs, p.a, p.b, alpha) {
             Ok((rect, errors)) => out.push(PairRectification {
                 rect: Some(rect),
@@ -348,7 +360,11 @@ impl RigOutcome {
 /// The joint calibration of detected inputs, the pairs' rectifications, the report and the file.
 pub fn calibrate(plan: &RigPlan, inputs: RigInputs) -> Result<RigOutcome> {
     plan.check()?;
-    let options = RigOptions { loss: plan.loss, ..RigOptions::default() };
+    let ports = match plan.port {
+        Some(p) => vec![Some(p); plan.cameras.len()],
+        None => Vec::new(),
+    };
+    let options = RigOptions { loss: plan.loss, ports, ..RigOptions::default() };
     let mut cal = calibrate_rig(&inputs.cameras, &options)?;
     let pairs = rectify_pairs(&mut cal, &inputs.cameras, plan.alpha);
     let total = inputs.images.iter().map(|c| c.images).sum();
@@ -428,8 +444,14 @@ pub struct RigReportCamera {
     /// used views' outlines), as `report.json`'s `figures` of a mono calibration.
     pub figures: ReportFigures,
     /// Its projection uncertainty in the joint solve (`calib::uncertainty`), as a mono calibration's
-    /// `cameras[].uncertainty`: at the median distance of the boards it saw, and at infinity.
+    /// `cameras[].uncertainty`: at the median distance of the boards it saw, and at infinity (empty behind a port).
     pub uncertainty: Vec<UncertaintyMap>,
+    /// The port it looks through, as in the calibration file's `cameras[].housing` (absent in air).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub housing: Option<HousingEntry>,
+    /// Standard deviations of the port's estimated parameters by name (absent in air).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub housing_std: Option<ParamMap>,
 }
 
 /// Standard deviations of a `cam_from_rig`.
@@ -553,6 +575,10 @@ fn joint_residuals<'a>(cal: &RigCalibration, ci: usize, input: &'a RigCameraInpu
     let c = &cal.cameras[ci];
     let cam_from_rig = crate::transform::Transform::from_isometry(&c.cam_from_rig);
     let left_out = |frame: &str| cal.inconsistent_views.iter().any(|x| x.camera == ci && x.frame == frame);
+    // Through its port, if it has one.
+    let (model, params) = HousedCamera { camera: c.camera.clone(), port: c.port }
+        .solver_model()
+        .map_or_else(|_| (c.camera.model.model(), c.camera.params.clone()), |(m, p, _)| (m, p));
     input
         .views
         .iter()
@@ -560,16 +586,10 @@ fn joint_residuals<'a>(cal: &RigCalibration, ci: usize, input: &'a RigCameraInpu
             let frame = cal.frames.iter().find(|f| f.id == v.frame);
             let res = frame.map(|frame| {
                 let pose = cam_from_rig.compose(&crate::transform::Transform::from_isometry(&frame.rig_from_board));
-                crate::calib::observation::residuals(
-                    c.camera.model.model(),
-                    &c.camera.params,
-                    &pose,
-                    &v.view.object,
-                    &v.view.image,
-                )
-                .iter()
-                .map(|r| r.map(|r| [r.x, r.y]))
-                .collect()
+                crate::calib::observation::residuals(model, &params, &pose, &v.view.object, &v.view.image)
+                    .iter()
+                    .map(|r| r.map(|r| [r.x, r.y]))
+                    .collect()
             });
             (v, res, !left_out(&v.frame))
         })
@@ -664,6 +684,8 @@ impl RigReport {
                             .collect(),
                         figures: joint_figures(cal, ci, inp),
                         uncertainty: joint_uncertainty(cal, ci),
+                        housing: c.port.as_ref().map(HousingEntry::of),
+                        housing_std: c.port.map(|_| ParamMap(c.port_std.clone())),
                     }
                 })
                 .collect(),
@@ -725,6 +747,7 @@ mod tests {
             loss: Loss::Squared,
             alpha: 0.0,
             culprits: false,
+            port: None,
         };
         assert!(plan.check().is_ok());
         plan.alpha = 1.5;

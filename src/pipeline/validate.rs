@@ -210,6 +210,7 @@ fn load_camera(
             loss: Loss::Squared,
             alpha: 0.0,
             culprits: false,
+            port: None,
         };
         let [input] = cam.inputs.as_slice() else {
             return Err(Error::InvalidArgument(format!("rig camera {name}: give one folder or pattern (NAME=DIR)")));

@@ -40,6 +40,7 @@ pub fn opencv_stereo_rig_inputs() -> Option<Vec<rigcal::calib::rig::RigCameraInp
         loss: rigcal::calib::Loss::Squared,
         alpha: 0.0,
         culprits: false,
+        port: None,
     };
     let inputs = detect(&plan).unwrap();
     for c in &inputs.cameras {
