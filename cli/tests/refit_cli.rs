@@ -69,6 +69,9 @@ fn five_water_views_refit_the_air_calibration() {
         .map(|p| p["name"].as_str().unwrap())
         .collect();
     assert_eq!(moved, ["fx", "fy", "k1"]);
+    // Views 0-4's boards span 26 degrees: the refit says they are alike.
+    let warned = r["warnings"].as_array().unwrap().iter().any(|w| w.as_str().unwrap().contains("views are alike"));
+    assert!(warned, "{}", r["warnings"]);
     let fx = &r["params"][0];
     // The focal length grows in water (measured +59 px, 5 sigma).
     assert!(fx["change"].as_f64().unwrap() > 20.0 && fx["change_sigmas"].as_f64().unwrap() > 3.0, "{fx}");
@@ -110,6 +113,8 @@ fn five_water_views_refit_the_air_calibration() {
     assert!(o.status.success(), "{}", text(&o));
     let r = json(&dome_report);
     assert_eq!(r["housing"], "dome");
+    // Views 20-24 span 64 degrees: no warning of alike views.
+    assert!(!r["warnings"].to_string().contains("alike"), "{}", r["warnings"]);
     assert_eq!(r["port"]["type"], "dome");
     let cz = r["params"].as_array().unwrap().iter().find(|p| p["name"] == "dome_cz").unwrap();
     assert!(cz["free"] == true && cz["water_std"].as_f64().unwrap() > 0.0, "{cz}");

@@ -250,6 +250,14 @@ fn run_central(plan: &RefitPlan, air_path: &std::path::Path, on_image: OnImage) 
     if cal.views_used() < 3 {
         warnings.push(format!("only {} in-water view(s) used: the refit is unsteady", cal.views_used()));
     }
+    let poses: Vec<Transform> = cal
+        .views
+        .iter()
+        .filter(|v| v.used)
+        .filter_map(|v| v.cam_from_board.as_ref())
+        .map(Transform::from_isometry)
+        .collect();
+    warnings.extend(alike_views_warning(&poses));
     let report = RefitReport {
         rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
         air: Some(air_path.display().to_string()),
@@ -432,6 +440,8 @@ fn run_port(plan: &RefitPlan, port: &Port, on_image: OnImage) -> Result<RefitOut
     if views.len() < 3 {
         warnings.push(format!("only {} in-water view(s): the {kind} port is unsteady", views.len()));
     }
+    let poses: Vec<Transform> = cal.views.iter().map(|v| v.cam_from_board).collect();
+    warnings.extend(alike_views_warning(&poses));
     for (file, why) in &missing {
         warnings.push(format!("{file}: no board ({why})"));
     }
@@ -450,6 +460,24 @@ fn run_port(plan: &RefitPlan, port: &Port, on_image: OnImage) -> Result<RefitOut
         warnings,
     };
     Ok(RefitOutcome { report, file, html: None })
+}
+
+/// Below this largest angle between two views' board normals, degrees, a refit's views are too alike to tell the
+/// parameters it re-estimates apart. Measured on `underwater-dome-8x6` (`docs/underwater.md`, seven sets of 5 views):
+/// the four sets spanning 48 to 104 degrees refit within 8 % of the full water calibration (the dome under the air
+/// prior); of the three spanning 21 to 32 degrees, two miss by 38 and 40 % and one reaches 9.6 %.
+pub const ALIKE_VIEWS_DEG: f64 = 40.0;
+
+/// The warning of views too alike ([`ALIKE_VIEWS_DEG`]), if they are.
+fn alike_views_warning(poses: &[Transform]) -> Option<String> {
+    let normals: Vec<nalgebra::Vector3<f64>> = poses.iter().map(|p| p.rot.column(2).into_owned()).collect();
+    let spread = normals.iter().flat_map(|a| normals.iter().map(move |b| a.angle(b).to_degrees())).fold(0.0, f64::max);
+    (normals.len() >= 2 && spread < ALIKE_VIEWS_DEG).then(|| {
+        format!(
+            "the in-water views are alike: their boards' normals span {spread:.0} degrees (under {ALIKE_VIEWS_DEG:.0}); \
+             the refit may not predict other views: add views tilted differently"
+        )
+    })
 }
 
 /// RMS of residual vectors' lengths; `None` for none.
