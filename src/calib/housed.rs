@@ -16,7 +16,7 @@
 use nalgebra::Vector2;
 
 use super::fixed::{fit_board_poses_housed, FixedView};
-use super::observation::{CameraBlock, Link, Observation, Prior, Problem, Solution, State};
+use super::observation::{CameraBlock, Prior, Problem, Solution, State};
 use super::params::{FixedParam, ParamLayout};
 use super::{CalibView, Loss, DEFAULT_MAX_ITERATIONS};
 use crate::camera::housing::{FlatPort, HousedCamera, Port};
@@ -185,20 +185,10 @@ pub fn calibrate_port(start: &HousedCamera, views: &[CalibView], opts: &PortCali
         let Some(frames) = poses.rig_from_board.iter().copied().collect::<Option<Vec<Transform>>>() else {
             continue;
         };
-        let observations = views
-            .iter()
-            .enumerate()
-            .map(|(f, v)| Observation {
-                camera: 0,
-                chain: vec![Link::Frame(f)],
-                object: &v.object,
-                image: &v.image,
-                active: vec![true; v.image.len()],
-            })
-            .collect();
-        let problem =
-            Problem::new(vec![CameraBlock { model, layout: layout.clone() }], observations, 0, views.len(), opts.loss)?
-                .with_priors(priors.clone())?;
+        let all: Vec<Vec<bool>> = views.iter().map(|v| vec![true; v.image.len()]).collect();
+        let with_flags: Vec<(&CalibView, &[bool])> = views.iter().zip(&all).map(|(v, a)| (v, a.as_slice())).collect();
+        let problem = super::mono_problem_of(CameraBlock { model, layout: layout.clone() }, &with_flags, opts.loss)?
+            .with_priors(priors.clone())?;
         let state = State { params: vec![cam.solver_model()?.1], globals: Vec::new(), frames };
         let Ok(sol) = problem.solve(state, opts.max_iterations) else { continue };
         if !sol.final_cost.is_finite() || sol.residuals.is_empty() {

@@ -239,6 +239,16 @@ fn mono_problem<'a>(
     views: &[(&'a CalibView, &[bool])],
     loss: Loss,
 ) -> Result<Problem<'a>> {
+    mono_problem_of(CameraBlock { model: model.model(), layout: layout.clone() }, views, loss)
+}
+
+/// The mono problem of one camera block (a registry model, or one behind a port: `housed.rs`): a frame per view,
+/// the chain `[Frame(view)]`, the corners flagged active taking part.
+pub(crate) fn mono_problem_of<'a>(
+    camera: CameraBlock,
+    views: &[(&'a CalibView, &[bool])],
+    loss: Loss,
+) -> Result<Problem<'a>> {
     let observations = views
         .iter()
         .enumerate()
@@ -250,7 +260,6 @@ fn mono_problem<'a>(
             active: active.to_vec(),
         })
         .collect();
-    let camera = CameraBlock { model: model.model(), layout: layout.clone() };
     Problem::new(vec![camera], observations, 0, views.len(), loss)
 }
 

@@ -25,6 +25,7 @@
 use nalgebra::{Matrix2x3, Matrix2xX, Vector2, Vector3};
 
 use super::dual::{values, Dual};
+use super::housing::{port_models, PortKind, PortModel};
 use super::{CameraModel, ModelKind, ProjectJacobians, Ray, MODELS};
 use crate::error::{Error, Result};
 
@@ -186,14 +187,7 @@ impl DomePort {
         if !(radius.is_finite() && radius > 0.0) {
             return bad("radius", radius, "is not a positive length (metres)");
         }
-        if !(thickness.is_finite() && thickness >= 0.0) {
-            return bad("thickness", thickness, "is not a length of 0 or more (metres)");
-        }
-        for (name, v) in [("n_inside", n_inside), ("n_glass", n_glass), ("n_water", n_water)] {
-            if !(v.is_finite() && v >= 1.0) {
-                return bad(name, v, "is not a refractive index (1 or more)");
-            }
-        }
+        super::housing::check_glass("dome port", thickness, [n_inside, n_glass, n_water])?;
         if centre.norm() >= radius {
             return Err(Error::InvalidArgument(format!(
                 "dome port: the camera's centre is outside its dome (the dome's centre is {:.4} m away, its radius \
@@ -286,49 +280,24 @@ impl DomePort {
     }
 }
 
-/// A registry model behind a dome port as one parameter vector (module documentation).
-#[derive(Clone, Copy)]
-pub struct DomePortModel {
-    base: &'static dyn CameraModel,
-    name: &'static str,
-    base_params: &'static [&'static str],
+/// The dome port kind of [`PortModel`].
+pub enum DomeKind {}
+
+impl PortKind for DomeKind {
+    const NAME: &'static str = "dome port";
+    const PARAMS: &'static [&'static str] = &DOME_PARAMS;
 }
 
+/// A registry model behind a dome port as one parameter vector (module documentation).
+pub type DomePortModel = PortModel<DomeKind>;
+
 /// One [`DomePortModel`] per registry row.
-static DOME_PORT_MODELS: [DomePortModel; MODELS.len()] = {
-    let first = DomePortModel { base: MODELS[0].model, name: MODELS[0].name, base_params: MODELS[0].params };
-    let mut all = [first; MODELS.len()];
-    let mut i = 0;
-    while i < MODELS.len() {
-        all[i] = DomePortModel { base: MODELS[i].model, name: MODELS[i].name, base_params: MODELS[i].params };
-        i += 1;
-    }
-    all
-};
+static DOME_PORT_MODELS: [DomePortModel; MODELS.len()] = port_models();
 
 impl DomePortModel {
     /// The model of `kind` behind a dome port; an error for a model that is not central.
     pub fn of(kind: ModelKind) -> Result<&'static DomePortModel> {
-        if !kind.is_central() {
-            return Err(Error::InvalidArgument(format!(
-                "a dome port needs a central camera model; {} is not central",
-                kind.name()
-            )));
-        }
-        DOME_PORT_MODELS
-            .iter()
-            .find(|m| m.name == kind.name())
-            .ok_or_else(|| Error::UnknownModel { name: kind.name().to_string(), known: String::new() })
-    }
-
-    /// Every parameter's name: the base model's, then [`DOME_PARAMS`].
-    pub fn param_names(&self) -> Vec<&'static str> {
-        self.base_params.iter().copied().chain(DOME_PARAMS).collect()
-    }
-
-    /// Number of the base model's parameters.
-    pub fn num_base(&self) -> usize {
-        self.base_params.len()
+        Self::find(&DOME_PORT_MODELS, kind)
     }
 
     /// The parameter vector of a camera's parameters and a dome.
@@ -349,10 +318,7 @@ impl DomePortModel {
 
     /// The dome of a parameter vector (its checks: [`DomePort::new`]).
     pub fn dome(&self, params: &[f64]) -> Result<DomePort> {
-        let nb = self.num_base();
-        let q = params.get(nb..nb + 8).ok_or_else(|| {
-            Error::InvalidArgument(format!("dome port model: {} parameters, expected {}", params.len(), nb + 8))
-        })?;
+        let q = self.port_params(params)?;
         DomePort::new(Vector3::new(q[0], q[1], q[2]), q[3], q[4], q[5], q[6], q[7])
     }
 }
@@ -514,38 +480,8 @@ mod tests {
         let cam = camera();
         let model = DomePortModel::of(cam.model).unwrap();
         let params = DomePortModel::params(&cam.params, &dome());
-        let names = model.param_names();
-        let n = params.len();
-        for x in [Vector3::new(0.3, -0.2, 1.5), Vector3::new(-0.5, 0.4, 0.8), Vector3::new(0.01, 0.02, 3.0)] {
-            let mut jac = ProjectJacobians { d_point: Matrix2x3::zeros(), d_params: Matrix2xX::zeros(n) };
-            let px = model.project(&params, &x, Some(&mut jac)).unwrap();
-            for k in 0..3 + n {
-                let val = if k < 3 { x[k] } else { params[k - 3] };
-                let h = 1e-6 * (1.0 + val.abs());
-                let at = |s: f64| {
-                    let (mut xx, mut pp) = (x, params.clone());
-                    if k < 3 {
-                        xx[k] += s;
-                    } else {
-                        pp[k - 3] += s;
-                    }
-                    model.project(&pp, &xx, None)
-                };
-                let numeric = match at(-h) {
-                    Some(m) => (at(h).unwrap() - m) / (2.0 * h),
-                    None => (at(h).unwrap() - px) / h,
-                };
-                for r in 0..2 {
-                    let an = if k < 3 { jac.d_point[(r, k)] } else { jac.d_params[(r, k - 3)] };
-                    let what = if k < 3 { ["X", "Y", "Z"][k] } else { names[k - 3] };
-                    assert!(
-                        (an - numeric[r]).abs() < 1e-4 * (1.0 + an.abs()),
-                        "d pixel {r} / d {what} at {x:?}: dual {an}, differences {}",
-                        numeric[r]
-                    );
-                }
-            }
-        }
+        let points = [Vector3::new(0.3, -0.2, 1.5), Vector3::new(-0.5, 0.4, 0.8), Vector3::new(0.01, 0.02, 3.0)];
+        crate::camera::testing::assert_jacobians_match_differences(model, &params, &points, &model.param_names(), 1e-4);
     }
 
     #[test]

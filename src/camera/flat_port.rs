@@ -29,7 +29,7 @@
 use nalgebra::{Matrix2x3, Matrix2xX, Matrix3, Vector2, Vector3};
 
 use super::dual::{values, Dual};
-use super::housing::FlatPort;
+use super::housing::{port_models, FlatPort, PortKind, PortModel};
 use super::{CameraModel, ModelKind, ProjectJacobians, Ray, MODELS};
 use crate::error::{Error, Result};
 
@@ -37,49 +37,24 @@ use crate::error::{Error, Result};
 pub const PORT_PARAMS: [&str; 7] =
     ["port_nx", "port_ny", "port_distance", "port_thickness", "n_inside", "n_glass", "n_water"];
 
-/// A registry model behind a flat port (see the module documentation).
-#[derive(Clone, Copy)]
-pub struct FlatPortModel {
-    base: &'static dyn CameraModel,
-    name: &'static str,
-    base_params: &'static [&'static str],
+/// The flat port kind of [`PortModel`].
+pub enum FlatKind {}
+
+impl PortKind for FlatKind {
+    const NAME: &'static str = "flat port";
+    const PARAMS: &'static [&'static str] = &PORT_PARAMS;
 }
 
+/// A registry model behind a flat port (see the module documentation).
+pub type FlatPortModel = PortModel<FlatKind>;
+
 /// One [`FlatPortModel`] per registry row, in the registry's order.
-static FLAT_PORT_MODELS: [FlatPortModel; MODELS.len()] = {
-    let first = FlatPortModel { base: MODELS[0].model, name: MODELS[0].name, base_params: MODELS[0].params };
-    let mut all = [first; MODELS.len()];
-    let mut i = 0;
-    while i < MODELS.len() {
-        all[i] = FlatPortModel { base: MODELS[i].model, name: MODELS[i].name, base_params: MODELS[i].params };
-        i += 1;
-    }
-    all
-};
+static FLAT_PORT_MODELS: [FlatPortModel; MODELS.len()] = port_models();
 
 impl FlatPortModel {
     /// The model of `kind` behind a flat port; an error for a model that is not central.
     pub fn of(kind: ModelKind) -> Result<&'static FlatPortModel> {
-        if !kind.is_central() {
-            return Err(Error::InvalidArgument(format!(
-                "a flat port needs a central camera model; {} is not central",
-                kind.name()
-            )));
-        }
-        FLAT_PORT_MODELS
-            .iter()
-            .find(|m| m.name == kind.name())
-            .ok_or_else(|| Error::UnknownModel { name: kind.name().to_string(), known: String::new() })
-    }
-
-    /// Every parameter's name: the base model's, then [`PORT_PARAMS`].
-    pub fn param_names(&self) -> Vec<&'static str> {
-        self.base_params.iter().copied().chain(PORT_PARAMS).collect()
-    }
-
-    /// Number of the base model's parameters.
-    pub fn num_base(&self) -> usize {
-        self.base_params.len()
+        Self::find(&FLAT_PORT_MODELS, kind)
     }
 
     /// The parameter vector of a camera's parameters and a port; an error for a port that does not face forward
@@ -99,13 +74,7 @@ impl FlatPortModel {
 
     /// The port of a parameter vector (its checks: [`FlatPort::new`]).
     pub fn port(&self, params: &[f64]) -> Result<FlatPort> {
-        let q = params.get(self.num_base()..self.num_base() + 7).ok_or_else(|| {
-            Error::InvalidArgument(format!(
-                "flat port model: {} parameters, expected {}",
-                params.len(),
-                self.num_base() + 7
-            ))
-        })?;
+        let q = self.port_params(params)?;
         FlatPort::new(Vector3::new(q[0], q[1], 1.0), q[2], q[3], q[4], q[5], q[6])
     }
 }
@@ -300,9 +269,11 @@ mod tests {
         let params = FlatPortModel::params(&cam.params, &port).unwrap();
         let names = model.param_names();
         let n = params.len();
-        // A point on the port's axis takes the analytic Jacobians' first-order branch.
+        // A point on the port's axis takes the analytic Jacobians' first-order branch (no dual numbers there).
         let on_axis = port.normal * 0.8;
-        for x in points().into_iter().chain([on_axis]) {
+        let all: Vec<Vector3<f64>> = points().into_iter().chain([on_axis]).collect();
+        crate::camera::testing::assert_jacobians_match_differences(model, &params, &all, &names, 1e-4);
+        for x in all {
             let mut jac = ProjectJacobians { d_point: Matrix2x3::zeros(), d_params: Matrix2xX::zeros(n) };
             let px = model.project(&params, &x, Some(&mut jac)).unwrap();
             for k in 0..3 + n {
@@ -310,39 +281,15 @@ mod tests {
                 let pd: Vec<Dual> = params.iter().enumerate().map(|(i, &v)| seed(3 + i, v)).collect();
                 let out = model.project_dual(&pd, &[seed(0, x.x), seed(1, x.y), seed(2, x.z)]);
                 assert_eq!(out.is_none(), x == on_axis, "{x:?}");
-                // Central differences, step relative to the quantity.
-                let val = if k < 3 { x[k] } else { params[k - 3] };
-                let h = 1e-6 * (1.0 + val.abs());
-                let at = |s: f64| {
-                    let (mut xx, mut pp) = (x, params.clone());
-                    if k < 3 {
-                        xx[k] += s;
-                    } else {
-                        pp[k - 3] += s;
-                    }
-                    model.project(&pp, &xx, None)
-                };
-                // n_inside = 1 cannot go below 1: a forward difference there.
-                let numeric = match at(-h) {
-                    Some(minus) => (at(h).unwrap() - minus) / (2.0 * h),
-                    None => (at(h).unwrap() - px) / h,
-                };
+                let Some(out) = out else { continue };
                 for row in 0..2 {
                     let an = if k < 3 { jac.d_point[(row, k)] } else { jac.d_params[(row, k - 3)] };
                     let what = if k < 3 { ["X", "Y", "Z"][k] } else { names[k - 3] };
-                    let scale = 1.0 + an.abs();
-                    if let Some(out) = out {
-                        assert!((out[row].re - px[row]).abs() < 1e-9);
-                        assert!(
-                            (an - out[row].eps).abs() < 1e-7 * scale,
-                            "d pixel {row} / d {what} at {x:?}: analytic {an}, dual {}",
-                            out[row].eps
-                        );
-                    }
+                    assert!((out[row].re - px[row]).abs() < 1e-9);
                     assert!(
-                        (an - numeric[row]).abs() < 1e-4 * scale,
-                        "d pixel {row} / d {what} at {x:?}: analytic {an}, differences {}",
-                        numeric[row]
+                        (an - out[row].eps).abs() < 1e-7 * (1.0 + an.abs()),
+                        "d pixel {row} / d {what} at {x:?}: analytic {an}, dual {}",
+                        out[row].eps
                     );
                 }
             }

@@ -91,14 +91,7 @@ impl FlatPort {
         if !(distance.is_finite() && distance > 0.0) {
             return bad("distance", distance, "is not a positive length (metres)");
         }
-        if !(thickness.is_finite() && thickness >= 0.0) {
-            return bad("thickness", thickness, "is not a length of 0 or more (metres)");
-        }
-        for (name, v) in [("n_inside", n_inside), ("n_glass", n_glass), ("n_water", n_water)] {
-            if !(v.is_finite() && v >= 1.0) {
-                return bad(name, v, "is not a refractive index (1 or more)");
-            }
-        }
+        check_glass("flat port", thickness, [n_inside, n_glass, n_water])?;
         Ok(FlatPort { normal: normal / norm, distance, thickness, n_inside, n_glass, n_water })
     }
 
@@ -170,6 +163,102 @@ impl FlatPort {
             u = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
         }
         (best.0 <= 1e-9 * (1.0 + r)).then(|| direction(best.1))
+    }
+}
+
+/// Checks a port's glass thickness (0 or more, metres) and its indices `n_inside`, `n_glass`, `n_water` (1 or more);
+/// the error names `what` (`flat port`, `dome port`) and the bad value.
+pub(crate) fn check_glass(what: &str, thickness: f64, indices: [f64; 3]) -> Result<()> {
+    if !(thickness.is_finite() && thickness >= 0.0) {
+        return Err(Error::InvalidArgument(format!(
+            "{what}: thickness = {thickness} is not a length of 0 or more (metres)"
+        )));
+    }
+    for (name, v) in ["n_inside", "n_glass", "n_water"].into_iter().zip(indices) {
+        if !(v.is_finite() && v >= 1.0) {
+            return Err(Error::InvalidArgument(format!("{what}: {name} = {v} is not a refractive index (1 or more)")));
+        }
+    }
+    Ok(())
+}
+
+/// The kind of a port model ([`PortModel`]): its name in errors and its parameters after the base model's.
+pub trait PortKind: 'static {
+    /// `flat port`, `dome port`.
+    const NAME: &'static str;
+    /// The port's parameter names, in order.
+    const PARAMS: &'static [&'static str];
+}
+
+/// A registry model behind a port of kind `K` as one parameter vector: the base model's parameters, then the
+/// port's (`camera::flat_port`, `camera::dome_port`). One per registry row, in a static table per kind.
+pub struct PortModel<K> {
+    pub(crate) base: &'static dyn CameraModel,
+    name: &'static str,
+    base_params: &'static [&'static str],
+    kind: std::marker::PhantomData<K>,
+}
+
+impl<K> Clone for PortModel<K> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<K> Copy for PortModel<K> {}
+
+/// The table of a kind's port models, one per registry row (in the registry's order).
+pub(crate) const fn port_models<K>() -> [PortModel<K>; super::MODELS.len()] {
+    const fn row<K>(i: usize) -> PortModel<K> {
+        let m = &super::MODELS[i];
+        PortModel { base: m.model, name: m.name, base_params: m.params, kind: std::marker::PhantomData }
+    }
+    let mut all = [row(0); super::MODELS.len()];
+    let mut i = 0;
+    while i < super::MODELS.len() {
+        all[i] = row(i);
+        i += 1;
+    }
+    all
+}
+
+impl<K: PortKind> PortModel<K> {
+    /// The model of `kind` in `table` (the kind's static table); an error for a model that is not central.
+    pub(crate) fn find(table: &'static [PortModel<K>], kind: super::ModelKind) -> Result<&'static PortModel<K>> {
+        if !kind.is_central() {
+            return Err(Error::InvalidArgument(format!(
+                "a {} needs a central camera model; {} is not central",
+                K::NAME,
+                kind.name()
+            )));
+        }
+        table
+            .iter()
+            .find(|m| m.name == kind.name())
+            .ok_or_else(|| Error::UnknownModel { name: kind.name().to_string(), known: String::new() })
+    }
+
+    /// Every parameter's name: the base model's, then the port's.
+    pub fn param_names(&self) -> Vec<&'static str> {
+        self.base_params.iter().chain(K::PARAMS).copied().collect()
+    }
+
+    /// Number of the base model's parameters.
+    pub fn num_base(&self) -> usize {
+        self.base_params.len()
+    }
+
+    /// The port's slice of a parameter vector (an error when it is short).
+    pub(crate) fn port_params<'p>(&self, params: &'p [f64]) -> Result<&'p [f64]> {
+        let nb = self.num_base();
+        params.get(nb..nb + K::PARAMS.len()).ok_or_else(|| {
+            Error::InvalidArgument(format!(
+                "{} model: {} parameters, expected {}",
+                K::NAME,
+                params.len(),
+                nb + K::PARAMS.len()
+            ))
+        })
     }
 }
 

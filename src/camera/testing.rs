@@ -50,3 +50,48 @@ pub(crate) static OFFSET_PINHOLE: ModelInfo = ModelInfo {
     fast_f32: None,
     check: None,
 };
+
+/// Asserts that `model`'s Jacobians at `params` match central differences (a forward difference where the step
+/// back leaves the model's domain, such as `n_inside` below 1) at every point, each to `rel_tol` of `1 + |J|`;
+/// `names` names the parameters in the messages.
+pub(crate) fn assert_jacobians_match_differences(
+    model: &dyn CameraModel,
+    params: &[f64],
+    points: &[Vector3<f64>],
+    names: &[&str],
+    rel_tol: f64,
+) {
+    let n = params.len();
+    for x in points {
+        let mut jac =
+            ProjectJacobians { d_point: nalgebra::Matrix2x3::zeros(), d_params: nalgebra::Matrix2xX::zeros(n) };
+        let px = model.project(params, x, Some(&mut jac)).expect("the point projects");
+        for k in 0..3 + n {
+            let val = if k < 3 { x[k] } else { params[k - 3] };
+            let h = 1e-6 * (1.0 + val.abs());
+            let at = |s: f64| {
+                let (mut xx, mut pp) = (*x, params.to_vec());
+                if k < 3 {
+                    xx[k] += s;
+                } else {
+                    pp[k - 3] += s;
+                }
+                model.project(&pp, &xx, None)
+            };
+            let forward = at(h).expect("the point projects a step on");
+            let numeric = match at(-h) {
+                Some(back) => (forward - back) / (2.0 * h),
+                None => (forward - px) / h,
+            };
+            for r in 0..2 {
+                let an = if k < 3 { jac.d_point[(r, k)] } else { jac.d_params[(r, k - 3)] };
+                let what = if k < 3 { ["X", "Y", "Z"][k] } else { names[k - 3] };
+                assert!(
+                    (an - numeric[r]).abs() < rel_tol * (1.0 + an.abs()),
+                    "d pixel {r} / d {what} at {x:?}: Jacobian {an}, differences {}",
+                    numeric[r]
+                );
+            }
+        }
+    }
+}

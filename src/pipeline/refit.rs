@@ -86,6 +86,31 @@ pub struct RefitParam {
     pub change_sigmas: Option<f64>,
 }
 
+impl RefitParam {
+    /// A parameter: its name, whether it was re-estimated, its air (or starting) value and standard deviation, its
+    /// value in water and standard deviation (non-finite deviations are left out).
+    fn new(name: &str, free: bool, air: (f64, Option<f64>), water: (f64, Option<f64>)) -> Self {
+        let a_std = air.1.filter(|v| v.is_finite());
+        let w_std = water.1.filter(|v| v.is_finite());
+        let change = water.0 - air.0;
+        let combined = match (a_std, w_std) {
+            (Some(a), Some(w)) => Some((a * a + w * w).sqrt()),
+            (None, Some(w)) => Some(w),
+            _ => None,
+        };
+        RefitParam {
+            name: name.to_string(),
+            free,
+            air: air.0,
+            air_std: a_std,
+            water: water.0,
+            water_std: w_std,
+            change,
+            change_sigmas: combined.filter(|c| *c > 0.0).map(|c| change / c),
+        }
+    }
+}
+
 /// The report (`refit.json`, `docs/underwater.md`).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct RefitReport {
@@ -216,24 +241,8 @@ fn run_central(plan: &RefitPlan, air_path: &std::path::Path, on_image: OnImage) 
         .enumerate()
         .map(|(i, n)| {
             let is_free = free.iter().any(|f| f == n);
-            let a_std = air_std.and_then(|m| m.get(n)).filter(|v| v.is_finite());
-            let w_std = is_free.then(|| cal.std[i]).filter(|v| v.is_finite());
-            let change = cal.camera.params[i] - air.params[i];
-            let combined = match (a_std, w_std) {
-                (Some(a), Some(w)) => Some((a * a + w * w).sqrt()),
-                (None, Some(w)) => Some(w),
-                _ => None,
-            };
-            RefitParam {
-                name: n.to_string(),
-                free: is_free,
-                air: air.params[i],
-                air_std: a_std,
-                water: cal.camera.params[i],
-                water_std: w_std,
-                change,
-                change_sigmas: combined.filter(|c| *c > 0.0).map(|c| change / c),
-            }
+            let a_std = air_std.and_then(|m| m.get(n));
+            RefitParam::new(n, is_free, (air.params[i], a_std), (cal.camera.params[i], is_free.then(|| cal.std[i])))
         })
         .collect();
     // The air calibration as it is on the same views (already detected): each view's board pose fitted.
@@ -401,24 +410,8 @@ fn run_port(plan: &RefitPlan, port: &Port, on_image: OnImage) -> Result<RefitOut
         .iter()
         .enumerate()
         .map(|(i, n)| {
-            let a_std = air_std.as_ref().and_then(|m| m.get(n)).filter(|v| v.is_finite());
-            let w_std = cal.std[i].filter(|v| v.is_finite());
-            let change = cal.params[i] - cal.start[i];
-            let combined = match (a_std, w_std) {
-                (Some(a), Some(w)) => Some((a * a + w * w).sqrt()),
-                (None, Some(w)) => Some(w),
-                _ => None,
-            };
-            RefitParam {
-                name: n.to_string(),
-                free: cal.free[i],
-                air: cal.start[i],
-                air_std: a_std,
-                water: cal.params[i],
-                water_std: w_std,
-                change,
-                change_sigmas: combined.filter(|c| *c > 0.0).map(|c| change / c),
-            }
+            let a_std = air_std.as_ref().and_then(|m| m.get(n));
+            RefitParam::new(n, cal.free[i], (cal.start[i], a_std), (cal.params[i], cal.std[i]))
         })
         .collect();
     let nb = cal.camera.camera.params.len();
