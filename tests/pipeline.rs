@@ -89,6 +89,7 @@ fn stereo_plan(frame_match: FrameMatch) -> Option<RigPlan> {
         alpha: 0.0,
         culprits: false,
         port: None,
+        air: None,
     })
 }
 

@@ -20,7 +20,9 @@ use rigcal::pipeline::refit::{self, RefitHousing, RefitPlan};
 /// other parameter is held at its air value. The report says which parameters moved, by how much and by how
 /// many standard deviations. `--housing flat` keeps every in-air intrinsic and estimates the port's normal and
 /// distance (`--free` may add intrinsics), `--housing dome` the dome's centre (the camera's offset from it); the file's camera then carries `housing: {type: flat, ...}` and its
-/// rays start on the port. Judge the refit with `rigcal validate water.yaml OTHER_WATER_IMAGES`. See
+/// rays start on the port. For a rig, give the cameras as NAME=DIR with `--air rig_air.yaml` and `--housing
+/// flat|dome`: the ports and the rig are estimated, every camera's intrinsics held at the air file's (as `rigcal
+/// rig --housing H --air`). Judge the refit with `rigcal validate water.yaml OTHER_WATER_IMAGES`. See
 /// docs/underwater.md. Exit status 2 on an error (nothing is written then).
 #[derive(Parser, Debug)]
 pub struct Args {
@@ -76,6 +78,14 @@ pub struct Args {
 
 /// `rigcal refit-water`.
 pub fn run(args: Args) -> Result<ExitCode> {
+    // A rig: every input NAME=DIR (a name without a path separator, not a file or folder that exists).
+    let rig_form = |i: &String| {
+        i.split_once('=').is_some_and(|(name, _)| !name.is_empty() && !name.contains('/'))
+            && !std::path::Path::new(i).exists()
+    };
+    if !args.inputs.is_empty() && args.inputs.iter().all(rig_form) {
+        return run_rig(args);
+    }
     crate::args::start_threads(args.threads)?;
     check_output_folders(
         std::iter::once(args.out.as_path()).chain(args.report.as_deref()).chain(args.html.as_deref()),
@@ -168,4 +178,35 @@ pub fn print_report(r: &refit::RefitReport, out: &std::path::Path, report_path: 
         Some(p) => out!("wrote {} and {}", out.display(), p.display()),
         None => out!("wrote {}", out.display()),
     }
+}
+
+/// `rigcal refit-water --air rig_air.yaml cam0=DIR cam1=DIR --housing flat|dome`: the rig's refit from air
+/// (`rigcal rig --housing H --air rig_air.yaml`).
+fn run_rig(args: Args) -> Result<ExitCode> {
+    if args.housing == HousingKind::None {
+        anyhow::bail!(
+            "a rig's refit from air is built for --housing flat or dome (the ports estimated, the intrinsics held)"
+        );
+    }
+    let unsupported = [
+        ("--free", args.free.is_some()),
+        ("--prior-air", args.prior_air.is_some()),
+        ("--camera", args.camera.is_some()),
+        ("--html", args.html.is_some()),
+    ];
+    if let Some((flag, _)) = unsupported.iter().find(|(_, given)| *given) {
+        anyhow::bail!("{flag} is not built for a rig's refit (cameras given as NAME=DIR)");
+    }
+    crate::rig_cmd::run_refit(crate::rig_cmd::RigRefit {
+        cameras: args.inputs,
+        board: args.board,
+        square: args.square,
+        housing: args.housing,
+        port: args.port,
+        air: args.air,
+        out: args.out,
+        report: args.report,
+        refine_radius: args.refine_radius,
+        threads: args.threads,
+    })
 }

@@ -51,6 +51,10 @@ pub struct Common {
     /// centre; its thickness, radius and indices.
     #[command(flatten)]
     port: crate::args::PortArgs,
+    /// With --housing flat or dome: hold every camera's intrinsics at this in-air rig calibration's (cameras by
+    /// name) and estimate only the ports and the rig: a rig's refit from air.
+    #[arg(long)]
+    air: Option<PathBuf>,
     /// Output calibration file (YAML, written atomically).
     #[arg(short, long)]
     out: PathBuf,
@@ -150,6 +154,7 @@ fn plan(cameras: &[(String, String)], common: &Common) -> Result<RigPlan> {
             crate::args::HousingKind::Flat => Some(rigcal::camera::housing::Port::Flat(common.port.port()?)),
             crate::args::HousingKind::Dome => Some(rigcal::camera::housing::Port::Dome(common.port.dome()?)),
         },
+        air: common.air.clone(),
     };
     plan.check()?;
     Ok(plan)
@@ -323,6 +328,55 @@ pub fn run_rig(args: RigArgs) -> Result<ExitCode> {
         cams.push((name.to_string(), input.to_string()));
     }
     run_cameras(&cams, &args.common)
+}
+
+/// What `rigcal refit-water --air rig_air.yaml cam0=DIR cam1=DIR` passes on: the rig's refit from air.
+pub struct RigRefit {
+    /// The cameras, NAME=DIR.
+    pub cameras: Vec<String>,
+    /// The board.
+    pub board: BoardSize,
+    /// Its square, metres.
+    pub square: f64,
+    /// `flat` or `dome`.
+    pub housing: crate::args::HousingKind,
+    /// The port's flags.
+    pub port: crate::args::PortArgs,
+    /// The in-air rig file.
+    pub air: PathBuf,
+    /// The output file, the report.
+    pub out: PathBuf,
+    /// The JSON report.
+    pub report: Option<PathBuf>,
+    /// The detector's window.
+    pub refine_radius: Option<f64>,
+    /// Worker threads.
+    pub threads: Option<usize>,
+}
+
+/// `rigcal refit-water` for a rig: `rigcal rig --housing H --air AIR` with each camera's model from the air file.
+pub fn run_refit(r: RigRefit) -> Result<ExitCode> {
+    let air = rigcal::calibfile::CalibrationFile::load(&r.air)?;
+    let camera_model = air.cameras.iter().map(|c| format!("{}={}", c.name, c.model)).collect();
+    let common = Common {
+        board: r.board,
+        square: r.square,
+        model: "pinhole-radtan5".into(),
+        camera_model,
+        frame_match: FrameMatch::Name,
+        housing: r.housing,
+        port: r.port,
+        air: Some(r.air),
+        out: r.out,
+        report: r.report,
+        html: None,
+        refine_radius: r.refine_radius,
+        threads: r.threads,
+        alpha: 0.0,
+        loss: None,
+        culprits: false,
+    };
+    run_rig(RigArgs { cameras: r.cameras, common })
 }
 
 /// `rigcal stereo`.

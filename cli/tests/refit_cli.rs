@@ -339,4 +339,80 @@ fn a_stereo_rig_behind_flat_ports_is_calibrated_jointly_on_renders() {
     assert!(o.status.success(), "{}", text(&o));
     let rms = json(&v)["rms_px"].as_f64().unwrap();
     assert!(rms < 0.02, "held-out {rms}");
+    // The rig's refit from air: the same rig calibrated in air, then only the ports and the rig in water
+    // (measured 79.53 +- 0.12 and 79.69 +- 0.09 mm, held-out 0.0087 px).
+    let air_dir = dir.path().join("air");
+    let o = rigcal(&[
+        "synth",
+        "-o",
+        air_dir.to_str().unwrap(),
+        "--cameras",
+        "2",
+        "--views",
+        "12",
+        "--seed",
+        "9",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let air = dir.path().join("rig_air.yaml");
+    let o = rigcal(&[
+        "rig",
+        &arg(&air_dir, "cam0"),
+        &arg(&air_dir, "cam1"),
+        "--board",
+        "9x6",
+        "--square",
+        "0.03",
+        "-o",
+        air.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let (refit, refit_report) = (dir.path().join("rig_refit.yaml"), dir.path().join("rig_refit.json"));
+    let base = [
+        "refit-water",
+        "--air",
+        air.to_str().unwrap(),
+        &arg(&cal, "cam0"),
+        &arg(&cal, "cam1"),
+        "--board",
+        "9x6",
+        "--square",
+        "0.03",
+        "-o",
+        refit.to_str().unwrap(),
+    ]
+    .map(String::from);
+    let mut args: Vec<&str> = base.iter().map(String::as_str).collect();
+    // A central rig refit is refused, and nothing is written.
+    let o = rigcal(&args);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("built for --housing flat or dome") && !refit.exists(), "{}", text(&o));
+    args.extend(["--housing", "flat", "--report", refit_report.to_str().unwrap()]);
+    let o = rigcal(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let r = json(&refit_report);
+    for c in r["cameras"].as_array().unwrap() {
+        let d = c["housing"]["distance"].as_f64().unwrap();
+        assert!((d - 0.08).abs() < 1e-3, "{c}");
+        // The intrinsics were held at the air file's: no port parameter but the port's is estimated.
+        let names: Vec<&str> = c["housing_std"].as_object().unwrap().keys().map(String::as_str).collect();
+        assert_eq!(names, ["port_distance", "port_nx", "port_ny"], "sorted by serde_json");
+    }
+    let o = rigcal(&[
+        "validate",
+        refit.to_str().unwrap(),
+        &arg(&held, "cam0"),
+        &arg(&held, "cam1"),
+        "--board",
+        "9x6",
+        "--square",
+        "0.03",
+        "--report",
+        v.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let rms = json(&v)["rms_px"].as_f64().unwrap();
+    assert!(rms < 0.02, "held-out after the rig's refit {rms}");
 }

@@ -123,11 +123,15 @@ pub struct RigOptions {
     /// port's normal and distance or a dome's centre free, its thickness and indices held), starting from its own
     /// central calibration with the focal lengths divided by the port's magnification.
     pub ports: Vec<Option<Port>>,
+    /// Per camera (input order), intrinsics to hold in the joint solve instead of estimating them (the camera
+    /// behind a port as calibrated in air: a rig's refit from air); empty, or `None` for a camera: estimated.
+    /// Only for a camera behind a port; its model and image size must be the camera's.
+    pub held: Vec<Option<Camera>>,
 }
 
 impl Default for RigOptions {
     fn default() -> Self {
-        RigOptions { max_iterations: DEFAULT_RIG_ITERATIONS, loss: Loss::Squared, ports: Vec::new() }
+        RigOptions { max_iterations: DEFAULT_RIG_ITERATIONS, loss: Loss::Squared, ports: Vec::new(), held: Vec::new() }
     }
 }
 
@@ -366,6 +370,14 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
         )));
     }
     let port_of = |ci: usize| options.ports.get(ci).copied().flatten();
+    if let Some(ci) =
+        (0..cameras.len()).find(|&ci| options.held.get(ci).is_some_and(|h| h.is_some()) && port_of(ci).is_none())
+    {
+        return Err(Error::InvalidArgument(format!(
+            "camera {}: held intrinsics are for a camera behind a port (a refit from air); it has none",
+            cameras[ci].name
+        )));
+    }
     if cameras.len() < 2 {
         return Err(Error::InvalidArgument(format!("a rig needs at least 2 cameras, got {}", cameras.len())));
     }
@@ -497,7 +509,19 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
             continue;
         };
         let in_camera = |e: Error| Error::RigCamera { camera: c.name.clone(), source: Box::new(e) };
-        let mut base = housed::joint_start(&mono.camera, port.magnification()).map_err(in_camera)?;
+        let held = options.held.get(ci).cloned().flatten();
+        let mut base = match &held {
+            Some(h) => {
+                if h.model != c.options.model || (h.width, h.height) != (c.options.width, c.options.height) {
+                    return Err(in_camera(Error::InvalidArgument(format!(
+                        "the intrinsics to hold are a {} {}x{}, the camera's images a {} {}x{}",
+                        h.model, h.width, h.height, c.options.model, c.options.width, c.options.height
+                    ))));
+                }
+                h.clone()
+            }
+            None => housed::joint_start(&mono.camera, port.magnification()).map_err(in_camera)?,
+        };
         // Parameters fixed at a value keep it.
         for f in &c.options.fixed {
             if let (Some(v), Some(i)) = (f.value, base.model.param_names().iter().position(|n| *n == f.name)) {
@@ -508,6 +532,9 @@ pub fn calibrate_rig(cameras: &[RigCameraInput], options: &RigOptions) -> Result
         let (model, params, names) = start.solver_model().map_err(in_camera)?;
         let free = housed::PortCalibOptions::port_only(&port).free;
         let mut fixed = c.options.fixed.clone();
+        if held.is_some() {
+            fixed.extend(c.options.model.param_names().iter().map(|n| FixedParam::new(n)));
+        }
         let nb = c.options.model.num_params();
         fixed.extend(names[nb..].iter().filter(|n| !free.iter().any(|f| f == *n)).map(|n| FixedParam::new(n)));
         let layout = ParamLayout::named(c.options.model.name(), &names, &fixed, c.options.aspect)?;

@@ -54,6 +54,10 @@ pub struct RigPlan {
     /// The start of the port every camera looks through, one port each (`rigcal rig --housing flat|dome`;
     /// `calib::rig::RigOptions::ports`); `None`: the cameras are in air.
     pub port: Option<Port>,
+    /// With a port: every camera's intrinsics held at this calibration file's (its cameras by name; a rig's refit
+    /// from air, `rigcal rig --housing flat --air rig_air.yaml`, `rigcal refit-water --air rig_air.yaml
+    /// cam0=DIR ...`).
+    pub air: Option<std::path::PathBuf>,
 }
 
 impl RigPlan {
@@ -364,8 +368,36 @@ pub fn calibrate(plan: &RigPlan, inputs: RigInputs) -> Result<RigOutcome> {
         Some(p) => vec![Some(p); plan.cameras.len()],
         None => Vec::new(),
     };
-    let options = RigOptions { loss: plan.loss, ports, ..RigOptions::default() };
+    let mut air_std = Vec::new();
+    let held = match &plan.air {
+        None => Vec::new(),
+        Some(path) => {
+            if plan.port.is_none() {
+                return Err(Error::InvalidArgument(
+                    "a rig's refit from an air calibration is built for a port (--housing flat or dome) only".into(),
+                ));
+            }
+            let file = CalibrationFile::load(path)?;
+            plan.cameras
+                .iter()
+                .map(|c| {
+                    let (_, camera) = super::file_camera(&file, path, Some(&c.name))?;
+                    air_std.push(file.entry(&c.name).ok().and_then(|e| e.std.clone()));
+                    Ok(Some(camera))
+                })
+                .collect::<Result<Vec<_>>>()?
+        }
+    };
+    let options = RigOptions { loss: plan.loss, ports, held, ..RigOptions::default() };
     let mut cal = calibrate_rig(&inputs.cameras, &options)?;
+    // Held intrinsics keep the air file's standard deviations (the joint solve gives them none).
+    for (c, std) in cal.cameras.iter_mut().zip(&air_std) {
+        if let Some(std) = std {
+            for (s, name) in c.std.iter_mut().zip(c.camera.model.param_names()) {
+                *s = std.get(name).unwrap_or(f64::NAN);
+            }
+        }
+    }
     let pairs = rectify_pairs(&mut cal, &inputs.cameras, plan.alpha);
     let total = inputs.images.iter().map(|c| c.images).sum();
     let rects: Vec<Option<&StereoRectification>> = pairs.iter().map(|p| p.rect.as_ref()).collect();
@@ -748,6 +780,7 @@ mod tests {
             alpha: 0.0,
             culprits: false,
             port: None,
+            air: None,
         };
         assert!(plan.check().is_ok());
         plan.alpha = 1.5;

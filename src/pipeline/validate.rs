@@ -211,6 +211,7 @@ fn load_camera(
             alpha: 0.0,
             culprits: false,
             port: None,
+            air: None,
         };
         let [input] = cam.inputs.as_slice() else {
             return Err(Error::InvalidArgument(format!("rig camera {name}: give one folder or pattern (NAME=DIR)")));

@@ -41,6 +41,7 @@ pub fn opencv_stereo_rig_inputs() -> Option<Vec<rigcal::calib::rig::RigCameraInp
         alpha: 0.0,
         culprits: false,
         port: None,
+        air: None,
     };
     let inputs = detect(&plan).unwrap();
     for c in &inputs.cameras {
