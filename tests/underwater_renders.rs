@@ -3,7 +3,7 @@
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
 use rigcal::board::Board;
-use rigcal::camera::housing::{FlatPort, HousedCamera, N_WATER};
+use rigcal::camera::housing::{FlatPort, HousedCamera, Port, N_WATER};
 use rigcal::camera::{Camera, ModelKind};
 use rigcal::detect::{detect_board, DetectOptions};
 use rigcal::synth::{render_blurred, render_blurred_housed, Appearance};
@@ -31,7 +31,15 @@ fn a_board_rendered_through_a_flat_port_is_detected_where_the_housed_camera_proj
         let rot = UnitQuaternion::from_scaled_axis(Vector3::from(*axis).normalize() * *tilt);
         let centre = Vector3::new(board.cols as f64 - 1.0, board.rows as f64 - 1.0, 0.0) * (0.5 * board.square);
         let cam_from_board = Isometry3::from_parts(Translation3::from(Vector3::new(0.0, 0.0, 0.7) - rot * centre), rot);
-        let img = render_blurred_housed(&camera, Some(port), &cam_from_board, &board, &Appearance::default(), 4, 0.7);
+        let img = render_blurred_housed(
+            &camera,
+            Some(Port::Flat(port)),
+            &cam_from_board,
+            &board,
+            &Appearance::default(),
+            4,
+            0.7,
+        );
         let found = detect_board(&img, board.size(), &detect);
         assert!(found.found(), "view {k}: {:?}", found.note);
         let air = render_blurred(&camera, &cam_from_board, &board, &Appearance::default(), 4, 0.7);

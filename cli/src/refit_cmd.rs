@@ -149,7 +149,7 @@ pub fn print_report(r: &refit::RefitReport, out: &std::path::Path, report_path: 
     );
     for p in r.params.iter().filter(|p| p.free) {
         let sig = p.change_sigmas.map(|s| format!(", {s:+.1} sigma")).unwrap_or_default();
-        let sd = p.water_std.map(|s| format!(" +- {s:.4}")).unwrap_or_default();
+        let sd = p.water_std.map(|s| format!(" +- {s:.6}")).unwrap_or_default();
         out!("  {}: {:.6} -> {:.6}{sd} ({:+.6}{sig})", p.name, p.air, p.water, p.change);
     }
     for w in &r.warnings {

@@ -85,26 +85,17 @@ pub struct Args {
     /// Toe-in of the rig cameras towards the middle, degrees.
     #[arg(long, default_value_t = 3.0)]
     toe_in: f64,
-    /// Render through a housing: `flat` (a flat port, the --port-* and --n-* flags; every sub-sample's ray is
-    /// traced through its two surfaces by Snell's law, the true corners are the exact housed projection) or
-    /// `none` (in air).
+    /// Render through a housing: `flat` (a flat port, the --port-* and --n-* flags) or `dome` (a dome port, the
+    /// --dome-* and --n-* flags): every sub-sample's ray is traced through its two surfaces by Snell's law, the
+    /// true corners are the exact housed projection; or `none` (in air).
     #[arg(long, value_enum, default_value = "none")]
-    housing: SynthHousing,
-    /// The flat port (with --housing flat).
+    housing: crate::args::HousingKind,
+    /// The port (with --housing flat or dome).
     #[command(flatten)]
     port: crate::args::PortArgs,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
-}
-
-/// The housing of the renders.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum SynthHousing {
-    /// In air.
-    None,
-    /// Behind a flat port.
-    Flat,
 }
 
 /// Builds the checked plan from the flags.
@@ -135,9 +126,11 @@ fn plan(args: &Args) -> Result<SynthPlan> {
         Some(path) => ViewSpec::Explicit(read_transforms(path)?),
         None => ViewSpec::Generated { count: args.views, options },
     };
-    if args.housing == SynthHousing::Flat {
-        plan.port = Some(args.port.port()?);
-    }
+    plan.port = match args.housing {
+        crate::args::HousingKind::None => None,
+        crate::args::HousingKind::Flat => Some(rigcal::camera::housing::Port::Flat(args.port.port()?)),
+        crate::args::HousingKind::Dome => Some(rigcal::camera::housing::Port::Dome(args.port.dome()?)),
+    };
     plan.blur = args.blur;
     plan.noise = args.noise;
     plan.gradient = args.gradient;

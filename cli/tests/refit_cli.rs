@@ -416,3 +416,61 @@ fn a_stereo_rig_behind_flat_ports_is_calibrated_jointly_on_renders() {
     let rms = json(&v)["rms_px"].as_f64().unwrap();
     assert!(rms < 0.02, "held-out after the rig's refit {rms}");
 }
+
+/// `rigcal synth --housing dome` and `rigcal refit-water --housing dome` (issue 11): renders through a dome whose
+/// centre is 6 mm behind the lens and 2 mm aside; the refit from an air calibration finds the centre, and predicts
+/// other renders ten times better than the central refit.
+#[test]
+fn a_dome_port_is_refitted_from_air_on_renders() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |n: &str| dir.path().join(n);
+    let dome = ["--housing", "dome", "--dome-centre", "0.002,-0.001,-0.006"];
+    for (out, views, seed, wet) in [("air", "14", "21", false), ("water", "8", "22", true), ("held", "6", "23", true)] {
+        let mut args: Vec<String> = vec!["synth".into(), "-o".into(), d(out).to_str().unwrap().to_string()];
+        args.extend(["--views", views, "--seed", seed, "--quiet"].map(String::from));
+        if wet {
+            args.extend(dome.map(String::from));
+        }
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = rigcal(&args);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let truth = json(&d("water").join("ground_truth.json"));
+    assert_eq!(truth["cameras"][0]["housing"]["type"], "dome");
+    let board = ["--board", "9x6", "--square", "0.03"];
+    let air = d("air.yaml");
+    let o = rigcal(
+        &[&["calibrate", d("air").to_str().unwrap(), "--quiet", "-o", air.to_str().unwrap()], &board[..]].concat(),
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let refit = |housing: &str, out: &str| {
+        let (file, report) = (d(&format!("{out}.yaml")), d(&format!("{out}.json")));
+        let o =
+            rigcal(
+                &[
+                    &[
+                        "refit-water",
+                        "--air",
+                        air.to_str().unwrap(),
+                        d("water").to_str().unwrap(),
+                        "--housing",
+                        housing,
+                    ][..],
+                    &board[..],
+                    &["-o", file.to_str().unwrap(), "--report", report.to_str().unwrap()][..],
+                ]
+                .concat(),
+            );
+        assert!(o.status.success(), "{}", text(&o));
+        let held: Vec<String> = images(&d("held")).into_iter().filter(|f| f.ends_with(".png")).collect();
+        (json(&report), validate_on(&file, &held, &d(&format!("{out}.v.json")), "9x6"))
+    };
+    let (r, held_dome) = refit("dome", "dome");
+    let c = &r["port"]["centre"];
+    let centre = nalgebra::Vector3::new(c[0].as_f64().unwrap(), c[1].as_f64().unwrap(), c[2].as_f64().unwrap());
+    let error = (centre - nalgebra::Vector3::new(0.002, -0.001, -0.006)).norm();
+    let (_, held_central) = refit("none", "central");
+    eprintln!("dome centre {:.3} mm off; held-out {held_dome:.4} px, central refit {held_central:.4} px", error * 1e3);
+    // Measured 0.019 mm; 0.0097 px against 0.0967.
+    assert!(error < 2e-4 && held_dome < 0.02 && held_central > 5.0 * held_dome, "{error} {held_dome} {held_central}");
+}

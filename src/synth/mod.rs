@@ -108,9 +108,9 @@ pub struct SynthPlan {
     pub format: OutputFormat,
     /// Seed of the poses, gradient directions and noise.
     pub seed: u64,
-    /// A flat port every camera looks through (the same in each camera's frame; `None`: in air). The renders
+    /// A port (flat or dome) every camera looks through (the same in each camera's frame; `None`: in air). The renders
     /// trace each sub-sample's ray through it, and the true corners are the housed projection.
-    pub port: Option<crate::camera::housing::FlatPort>,
+    pub port: Option<crate::camera::housing::Port>,
 }
 
 /// Cells per pixel side of the fine grid on which the optical blur is applied before pixel integration.
@@ -131,12 +131,12 @@ pub fn render_blurred(
     render_blurred_housed(camera, None, cam_from_board, board, appearance, subsamples, sigma)
 }
 
-/// [`render_blurred`] through a flat port (`None`: in air): each sub-sample's ray is traced through the port's
+/// [`render_blurred`] through a port (flat or dome; `None`: in air): each sub-sample's ray is traced through the port's
 /// two surfaces by Snell's law (issue 11); the true corners are [`crate::camera::housing::HousedCamera::project`]
 /// of the board's corners.
 pub fn render_blurred_housed(
     camera: &Camera,
-    port: Option<crate::camera::housing::FlatPort>,
+    port: Option<crate::camera::housing::Port>,
     cam_from_board: &Isometry3<f64>,
     board: &Board,
     appearance: &Appearance,
@@ -328,11 +328,12 @@ impl SynthPlan {
             ViewSpec::Generated { count, options } => match &self.port {
                 None => generate_poses_with(&self.cameras[0].camera, &self.board, *count, options, self.seed),
                 Some(port) => {
-                    // Behind a flat port the water magnifies about `n_water / n_inside`: the poses are drawn for
+                    // Behind a flat port the water magnifies about `n_water / n_inside` (a dome near its centre
+                    // hardly): the poses are drawn for
                     // that pinhole, so that the boards fill the housed camera's view as they would in air.
                     let c = &self.cameras[0].camera;
                     let k = c.model.pinhole(&c.params);
-                    let m = port.n_water / port.n_inside;
+                    let m = port.magnification();
                     let params = vec![k.fx * m, k.fy * m, k.cx, k.cy, 0.0, 0.0];
                     let wet = Camera::new(ModelKind::PinholeK1k2, params, c.width, c.height)?;
                     generate_poses_with(&wet, &self.board, *count, options, self.seed)
@@ -438,7 +439,7 @@ pub fn render_set_with_progress(
             let corners: Vec<Option<Vector2<f64>>> = match &plan.port {
                 None => project_corners(&rc.camera, &plan.board, &cam_from_board),
                 Some(port) => {
-                    let housed = crate::camera::housing::HousedCamera::flat(rc.camera.clone(), *port);
+                    let housed = crate::camera::housing::HousedCamera { camera: rc.camera.clone(), port: Some(*port) };
                     plan.board
                         .corners()
                         .iter()
@@ -494,7 +495,7 @@ pub fn render_set_with_progress(
             .iter()
             .zip(&names)
             .map(|(rc, n)| TruthCamera {
-                housing: plan.port.as_ref().map(crate::camera::housing::HousingEntry::flat),
+                housing: plan.port.as_ref().map(crate::camera::housing::HousingEntry::of),
                 ..TruthCamera::from_camera(n, &rc.camera, &rc.cam_from_rig)
             })
             .collect(),

@@ -20,7 +20,7 @@ use nalgebra::{Isometry3, Matrix3, Vector2, Vector3};
 use rayon::prelude::*;
 
 use crate::board::Board;
-use crate::camera::housing::FlatPort;
+use crate::camera::housing::Port;
 use crate::camera::Camera;
 use crate::imageio::GreyImage;
 
@@ -398,8 +398,8 @@ pub(crate) struct RayCaster<'a> {
     origin: Vector3<f64>,
     /// Whether every ray starts at that origin (then the rays' origins, zero, are not added).
     central: bool,
-    /// A flat port the rays refract through (their origins then lie on its outer surface).
-    port: Option<FlatPort>,
+    /// A port (flat or dome) the rays refract through (their origins then lie on its outer surface).
+    port: Option<Port>,
 }
 
 impl<'a> RayCaster<'a> {
@@ -407,9 +407,9 @@ impl<'a> RayCaster<'a> {
         Self::housed(camera, None, cam_from_board)
     }
 
-    /// The caster of a camera behind a flat port (`None`: in air): each ray is traced through the port's two
-    /// surfaces by Snell's law ([`FlatPort::ray_in_water`]) before it meets the plane.
-    pub(crate) fn housed(camera: &'a Camera, port: Option<FlatPort>, cam_from_board: &Isometry3<f64>) -> Self {
+    /// The caster of a camera behind a port (`None`: in air): each ray is traced through the port's two surfaces by
+    /// Snell's law ([`Port::ray_in_water`]) before it meets the plane.
+    pub(crate) fn housed(camera: &'a Camera, port: Option<Port>, cam_from_board: &Isometry3<f64>) -> Self {
         let board_from_cam = cam_from_board.inverse();
         RayCaster {
             camera,
@@ -502,11 +502,11 @@ pub fn render_view_scaled(
     render_housed_scaled(camera, None, cam_from_board, board, appearance, subsamples, scale)
 }
 
-/// [`render_view_scaled`] through a flat port (`None`: in air): every sub-sample's ray is traced through the
-/// port's surfaces by Snell's law.
+/// [`render_view_scaled`] through a port (flat or dome; `None`: in air): every sub-sample's ray is traced through
+/// the port's surfaces by Snell's law.
 pub fn render_housed_scaled(
     camera: &Camera,
-    port: Option<FlatPort>,
+    port: Option<Port>,
     cam_from_board: &Isometry3<f64>,
     board: &Board,
     appearance: &Appearance,
