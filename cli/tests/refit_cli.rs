@@ -473,4 +473,9 @@ fn a_dome_port_is_refitted_from_air_on_renders() {
     eprintln!("dome centre {:.3} mm off; held-out {held_dome:.4} px, central refit {held_central:.4} px", error * 1e3);
     // Measured 0.019 mm; 0.0097 px against 0.0967.
     assert!(error < 2e-4 && held_dome < 0.02 && held_central > 5.0 * held_dome, "{error} {held_dome} {held_central}");
+    // Another tool's format has no port: the conversion says so.
+    let cv = d("cv.yml");
+    let o = rigcal(&["convert", d("dome.yaml").to_str().unwrap(), "--to", "opencv", "-o", cv.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("looks through a dome port"), "{}", text(&o));
 }

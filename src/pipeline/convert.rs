@@ -191,6 +191,17 @@ pub fn convert(plan: &ConvertPlan) -> Result<Converted> {
                     ));
                 }
                 refits.extend(refit);
+                if let Some(h) = &file.entry(n)?.housing {
+                    let kind = match h {
+                        crate::camera::housing::HousingEntry::Flat { .. } => "flat",
+                        crate::camera::housing::HousingEntry::Dome { .. } => "dome",
+                    };
+                    notes.push(format!(
+                        "camera {n} looks through a {kind} port (its file's housing): the {} file holds the \
+                         camera as calibrated in air, without the port, so it does not project points in water",
+                        format.name()
+                    ));
+                }
                 let pose = file.entry(n)?.cam_from_rig.as_ref().map(|p| p.to_isometry());
                 cams.push(FormatCamera { name: n.clone(), camera: cam, cam_from_rig: pose });
             }
