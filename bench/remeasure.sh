@@ -214,13 +214,13 @@ if os.path.exists(p):
 docs_sim = {("3", "cam1"): "0.961 1.053 0.738 0.137 0.147 0.141", ("3", "cam2"): "1.066 1.048 0.865 0.212 0.230 0.206",
             ("4", "cam1"): "0.979 1.053 0.725 0.124 0.147 0.136", ("4", "cam2"): "1.076 1.048 0.830 0.213 0.230 0.193",
             ("4", "cam3"): "0.938 1.237 0.943 0.247 0.372 0.258"}
-docs_render = {("3", "cam1"): "0.056 0.057 0.052 0.011 0.012 0.010", ("3", "cam2"): "0.075 0.074 0.069 0.021 0.021 0.016",
-               ("4", "cam1"): "0.056 0.057 0.052 0.009 0.012 0.010", ("4", "cam2"): "0.068 0.074 0.067 0.018 0.021 0.015",
-               ("4", "cam3"): "0.080 0.108 0.081 0.037 0.045 0.023"}
+docs_render = {("3", "cam1"): "0.059 0.060 0.054 0.011 0.012 0.010", ("3", "cam2"): "0.079 0.078 0.070 0.020 0.019 0.016",
+               ("4", "cam1"): "0.059 0.060 0.053 0.009 0.012 0.010", ("4", "cam2"): "0.074 0.078 0.068 0.017 0.019 0.016",
+               ("4", "cam3"): "0.082 0.105 0.083 0.032 0.039 0.024"}
 for name, docs, wins, title in (
         ("rigsim.md", docs_sim, "27 of 50 rotations and 31 of 50 translations",
          "cam_from_rig errors, true corners + 0.1 px noise, seeds 1-10 (examples/rig_vs_opencv.rs)"),
-        ("rigrender.md", docs_render, "26 of 50 rotations and 28 of 50 translations",
+        ("rigrender.md", docs_render, "28 of 50 rotations and 32 of 50 translations",
          "cam_from_rig errors, rendered rigs, seeds 1-10 (bench/rig_render_vs_opencv.sh 10 3 4)")):
     rows = []
     for r in table(name):

@@ -230,6 +230,19 @@ pub fn calibrate_port(start: &HousedCamera, views: &[CalibView], opts: &PortCali
         }
         None => vec![None; params.len()],
     };
+    // A flat port's distance that the views leave undetermined (its standard deviation over half its value, or a
+    // distance that is no distance) is refused rather than returned.
+    if let (Some(i), true) = (names.iter().position(|n| *n == "port_distance"), distance_free) {
+        let s = std[i].unwrap_or(f64::INFINITY);
+        if !(params[i] > 0.0 && s <= 0.5 * params[i]) {
+            return Err(Error::Degenerate(format!(
+                "the in-water views do not determine the port's distance ({:.1} +- {:.1} mm): put the board at more \
+                 distances and tilts, or hold the intrinsics at an air calibration",
+                params[i] * 1e3,
+                s * 1e3
+            )));
+        }
+    }
     let camera = start.with_solver_params(&params)?;
     let mut sq = Vec::new();
     let views_out: Vec<PortView> = views
@@ -389,6 +402,40 @@ mod tests {
         let mut bad = opts.clone();
         bad.priors.push(("fx".into(), 640.0, 1.0));
         assert!(calibrate_port(&start, &vs, &bad).unwrap_err().to_string().contains("held"));
+    }
+
+    #[test]
+    fn views_at_one_distance_leave_the_joint_port_distance_undetermined() {
+        // Fronto-parallel boards at one distance: with the intrinsics free, a flat port's distance trades against
+        // the focal length and the distortion.
+        let truth = truth();
+        let object: Vec<Vector3<f64>> =
+            (0..10).flat_map(|r| (0..10).map(move |c| Vector3::new(c as f64 * 0.03, r as f64 * 0.03, 0.0))).collect();
+        let mut rng = Rng::new(4);
+        let vs: Vec<CalibView> = (0..6)
+            .map(|k| {
+                let a = k as f64;
+                let rot = crate::transform::rotation_from_axis_angle(&Vector3::new(0.0, 0.0, 0.3 * a));
+                let pose =
+                    Transform::new(rot.to_rotation_matrix().into_inner(), Vector3::new(-0.1 + 0.02 * a, -0.1, 0.8));
+                let image = object
+                    .iter()
+                    .map(|x| truth.project(&pose.apply(x)).unwrap() + Vector2::new(rng.normal(), rng.normal()) * 0.05)
+                    .collect();
+                CalibView { name: format!("v{k}"), object: object.clone(), image }
+            })
+            .collect();
+        let mut central = truth.camera.clone();
+        central.params[0] *= N_WATER;
+        central.params[1] *= N_WATER;
+        let start = HousedCamera { camera: joint_start(&central, N_WATER).unwrap(), port: truth.port };
+        let outcome = calibrate_port(&start, &vs, &PortCalibOptions::joint(&start).unwrap());
+        // Measured: the distance went to 0.0 +- 385 mm; refused, not returned.
+        match outcome {
+            Err(Error::Degenerate(why)) => assert!(why.contains("port's distance"), "{why}"),
+            Err(e) => panic!("another error: {e}"),
+            Ok(cal) => panic!("returned a port: {:?}, warnings {:?}", cal.camera.port, cal.warnings),
+        }
     }
 
     #[test]
