@@ -323,21 +323,15 @@ fn a_stereo_rig_behind_flat_ports_is_calibrated_jointly_on_renders() {
     assert_eq!(yaml.matches("type: flat").count(), 2, "{yaml}");
     // The held-out renders (measured 0.0088 px).
     let v = dir.path().join("v.json");
-    let o = rigcal(&[
-        "validate",
-        file.to_str().unwrap(),
-        &arg(&held, "cam0"),
-        &arg(&held, "cam1"),
-        "--board",
-        "9x6",
-        "--square",
-        "0.03",
-        "--report",
-        v.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-    let rms = json(&v)["rms_px"].as_f64().unwrap();
+    // `rigcal validate` of a rig file on the held-out renders: the RMS.
+    let validate_rig = |file: &Path| {
+        let (cam0, cam1) = (arg(&held, "cam0"), arg(&held, "cam1"));
+        let args = ["validate", file.to_str().unwrap(), &cam0, &cam1, "--board", "9x6", "--square", "0.03"];
+        let o = rigcal(&[&args[..], &["--report", v.to_str().unwrap(), "--quiet"][..]].concat());
+        assert!(o.status.success(), "{}", text(&o));
+        json(&v)["rms_px"].as_f64().unwrap()
+    };
+    let rms = validate_rig(&file);
     assert!(rms < 0.02, "held-out {rms}");
     // The rig's refit from air: the same rig calibrated in air, then only the ports and the rig in water
     // (measured 79.53 +- 0.12 and 79.69 +- 0.09 mm, held-out 0.0087 px).
@@ -399,21 +393,7 @@ fn a_stereo_rig_behind_flat_ports_is_calibrated_jointly_on_renders() {
         let names: Vec<&str> = c["housing_std"].as_object().unwrap().keys().map(String::as_str).collect();
         assert_eq!(names, ["port_distance", "port_nx", "port_ny"], "sorted by serde_json");
     }
-    let o = rigcal(&[
-        "validate",
-        refit.to_str().unwrap(),
-        &arg(&held, "cam0"),
-        &arg(&held, "cam1"),
-        "--board",
-        "9x6",
-        "--square",
-        "0.03",
-        "--report",
-        v.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-    let rms = json(&v)["rms_px"].as_f64().unwrap();
+    let rms = validate_rig(&refit);
     assert!(rms < 0.02, "held-out after the rig's refit {rms}");
 }
 
