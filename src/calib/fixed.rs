@@ -10,6 +10,10 @@
 //! camera to rays, the rays' points on the plane `z = 1` fitted by a homography from the board (`homography.rs`),
 //! and the pose read from it with `K = I` (Zhang's section 3.1, `zhang.rs`), so the start sees the lens
 //! distortion of any central model whose corners lie in front of the camera.
+//!
+//! A camera behind a port (`camera::housing`, a calibration file's `housing`) is held as its solver model
+//! ([`fit_board_poses_housed`]: the base model's parameters and the port's, all held); its start takes the rays'
+//! directions in water and leaves their origins on the port to the solve.
 
 use nalgebra::{Matrix3, Vector2};
 

@@ -1,17 +1,20 @@
-//! Calibration behind a flat port (issue 11, `docs/underwater.md`): the port's normal and distance, alone (the
-//! camera's intrinsics held at an air calibration) or with the intrinsics, from in-water views of a board.
+//! Calibration behind a port (issue 11, `docs/underwater.md`): a flat port's normal and distance, or a dome's
+//! centre, alone (the camera's intrinsics held at an air calibration, or under Gaussian priors from it) or with the
+//! intrinsics, from in-water views of a board.
 //!
-//! The camera is [`FlatPortModel`] (a registry model behind the port, non-central); the problem is the observation
-//! model's mono chain `[Frame(view)]` with that model, so it runs on the one Levenberg-Marquardt driver and its
-//! tolerances like every other configuration. Which parameters move is a [`ParamLayout`] over
-//! [`FlatPortModel::param_names`]: held parameters keep the start's values (the glass thickness and the three
-//! indices are held: they are known from the housing's maker and the water, and the thickness is nearly
-//! interchangeable with the distance).
+//! The camera is its solver model (`camera::FlatPortModel`, `camera::DomePortModel`: a registry model behind the
+//! port, non-central, `HousedCamera::solver_model`); the problem is the observation model's mono chain
+//! `[Frame(view)]` with that model, so it runs on the one Levenberg-Marquardt driver and its tolerances like every
+//! other configuration. Which parameters move is a [`ParamLayout`] over the model's parameter names: held
+//! parameters keep the start's values (a flat port's glass thickness, a dome's radius and thickness and the three
+//! indices are held: they are known from the housing's maker and the water; a flat port's thickness is nearly
+//! interchangeable with its distance, and only a dome's offset over its radius shows in the pixels).
 //!
 //! Start: every view's board pose through the starting camera (`fixed::fit_board_poses_housed`); with the port's
 //! distance free, the solve also starts from each distance of [`PortCalibOptions::distance_starts`] and the lowest
-//! final cost is kept. Directions of the free parameters that the views do not determine (boards all at one
-//! distance with the intrinsics free) are refused as [`Error::Degenerate`] naming the parameters.
+//! final cost is kept. Directions of the free parameters that the views do not determine are refused as
+//! [`Error::Degenerate`] naming the parameters, and so is a flat port's distance whose standard deviation exceeds
+//! half its value (boards all at one distance with the intrinsics free).
 
 use nalgebra::Vector2;
 
@@ -34,7 +37,7 @@ pub const DOME_FREE: [&str; 3] = ["dome_cx", "dome_cy", "dome_cz"];
 /// What to estimate.
 #[derive(Clone, Debug)]
 pub struct PortCalibOptions {
-    /// The parameters to re-estimate (names of [`FlatPortModel::param_names`]); the others are held at the start.
+    /// The parameters to re-estimate (names of the solver model's parameters); the others are held at the start.
     pub free: Vec<String>,
     /// The robust loss.
     pub loss: Loss,
@@ -93,7 +96,7 @@ pub struct PortView {
 pub struct PortCalibration {
     /// The camera and its port.
     pub camera: HousedCamera,
-    /// The names of the solver's parameters ([`FlatPortModel::param_names`]).
+    /// The names of the solver's parameters (`HousedCamera::solver_model`'s: the base model's, then the port's).
     pub names: Vec<&'static str>,
     /// The starting values, same order.
     pub start: Vec<f64>,
