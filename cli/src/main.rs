@@ -63,7 +63,7 @@ enum Command {
     Convert(convert_cmd::Args),
     /// Validate a calibration on held-out images: camera fixed, board poses fitted, residuals and a verdict.
     Validate(validate_cmd::Args),
-    /// Refit an in-air calibration for water from a few in-water views (focal lengths and radial distortion).
+    /// Refit an in-air calibration for water from a few in-water views (a central refit, or a flat or dome port).
     RefitWater(refit_cmd::Args),
     /// The projection difference of two calibrations of one camera, after the rotation between their frames.
     Diff(diff_cmd::Args),

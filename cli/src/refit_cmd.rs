@@ -29,7 +29,7 @@ pub struct Args {
     /// The in-air calibration file.
     #[arg(long)]
     air: PathBuf,
-    /// In-water image files, folders (not recursive) or quoted patterns with `*`.
+    /// In-water image files, folders (not recursive) or quoted patterns with `*`; for a rig, NAME=DIR per camera.
     #[arg(required_unless_present = "detections")]
     inputs: Vec<String>,
     /// The in-water corners from a detection JSON (`rigcal detect --precise --json`) instead of images.
