@@ -157,6 +157,15 @@ fn plane<T: Num>(x: &V3<T>, c: &V3<T>) -> (V3<T>, Option<V3<T>>) {
     (a, b)
 }
 
+/// The inside direction `cos θ a + sin θ b` (`a` alone without a plane).
+fn direction(th: f64, a: &V3<f64>, b: Option<&V3<f64>>) -> Vector3<f64> {
+    let a = Vector3::from(*a);
+    match b {
+        Some(b) => a * th.cos() + Vector3::from(*b) * th.sin(),
+        None => a,
+    }
+}
+
 /// `g(θ)`: the signed distance of `x` from the ray in water of `v(θ) = cos θ a + sin θ b`, in the plane (positive
 /// towards `b`'s side of the ray).
 fn miss<T: Num>(s: &Shell<T>, x: &V3<T>, a: &V3<T>, b: &V3<T>, cos: T, sin: T) -> Option<T> {
@@ -272,11 +281,7 @@ impl DomePort {
     /// water: outside the dome).
     pub fn inside_direction(&self, point: &Vector3<f64>) -> Option<Vector3<f64>> {
         let (th, a, b) = self.solve(point)?;
-        let a = Vector3::from(a);
-        Some(match b {
-            Some(b) => a * th.cos() + Vector3::from(b) * th.sin(),
-            None => a,
-        })
+        Some(direction(th, &a, b.as_ref()))
     }
 }
 
@@ -327,7 +332,8 @@ impl CameraModel for DomePortModel {
     fn project(&self, params: &[f64], x: &Vector3<f64>, jac: Option<&mut ProjectJacobians>) -> Option<Vector2<f64>> {
         let nb = self.num_base();
         let dome = self.dome(params).ok()?;
-        let v = dome.inside_direction(x)?;
+        let (th, a, b) = dome.solve(x)?;
+        let v = direction(th, &a, b.as_ref());
         let px = self.base.project(&params[..nb], &v, None)?;
         if let Some(jac) = jac {
             let n = params.len();
@@ -336,7 +342,7 @@ impl CameraModel for DomePortModel {
             for k in 0..3 + n {
                 let seed = |i: usize, v: f64| if i == k { Dual::var(v) } else { Dual::c(v) };
                 let pd: Vec<Dual> = params.iter().enumerate().map(|(i, &v)| seed(3 + i, v)).collect();
-                let out = self.project_dual(&pd, &[seed(0, x.x), seed(1, x.y), seed(2, x.z)])?;
+                let out = self.dual_at(&pd, &[seed(0, x.x), seed(1, x.y), seed(2, x.z)], &dome, th, b.is_some())?;
                 for (r, o) in out.iter().enumerate() {
                     if k < 3 {
                         jac.d_point[(r, k)] = o.eps;
@@ -356,15 +362,23 @@ impl CameraModel for DomePortModel {
     }
 
     fn project_dual(&self, params: &[Dual], x: &[Dual; 3]) -> Option<[Dual; 2]> {
-        let nb = self.num_base();
         let dome = self.dome(&values(params)).ok()?;
+        let (th, _, b) = dome.solve(&Vector3::new(x[0].re, x[1].re, x[2].re))?;
+        self.dual_at(params, x, &dome, th, b.is_some())
+    }
+}
+
+impl DomePortModel {
+    /// [`CameraModel::project_dual`] at the angle `th` already solved for `x` (`in_plane`: whether `x` and the
+    /// dome's centre span a plane), so that the Jacobians' `3 + n` directions share one solve.
+    fn dual_at(&self, params: &[Dual], x: &[Dual; 3], dome: &DomePort, th: f64, in_plane: bool) -> Option<[Dual; 2]> {
+        let nb = self.num_base();
         let xr = Vector3::new(x[0].re, x[1].re, x[2].re);
-        let (th, _, b) = dome.solve(&xr)?;
         let q = &params[nb..nb + 8];
         let s = Shell { c: [q[0], q[1], q[2]], r: q[3], t: q[4], n: [q[5], q[6], q[7]] };
         let (a, bd) = plane(x, &s.c);
-        let v = match (b, bd) {
-            (Some(_), Some(bd)) => {
+        let v = match (in_plane, bd) {
+            (true, Some(bd)) => {
                 // One Newton step in duals at the solved θ: g's value is ~0, its derivative in θ by differences.
                 let sf = dome.shell();
                 let (af, bf) = (Vector3::new(a[0].re, a[1].re, a[2].re), Vector3::new(bd[0].re, bd[1].re, bd[2].re));

@@ -251,10 +251,7 @@ fn run_central(plan: &RefitPlan, air_path: &std::path::Path, on_image: OnImage) 
     let held =
         fit_board_poses(std::slice::from_ref(&air), &[Transform::identity()], &fixed, fixed.len(), Loss::Squared)
             .ok()
-            .and_then(|fit| {
-                let e: Vec<f64> = fit.residuals.iter().flatten().flatten().map(|r| r.norm_squared()).collect();
-                (!e.is_empty()).then(|| (e.iter().sum::<f64>() / e.len() as f64).sqrt())
-            });
+            .and_then(|fit| rms(fit.residuals.iter().flatten().flatten()));
     let mut warnings = cal.warnings.clone();
     if cal.views_used() < 3 {
         warnings.push(format!("only {} in-water view(s) used: the refit is unsteady", cal.views_used()));
