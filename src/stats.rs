@@ -45,10 +45,21 @@ pub fn median(values: &[f64]) -> Option<f64> {
 /// statistics at position `q (n - 1)` (see the [module documentation](self)). `None` when the list is empty,
 /// contains a NaN, or `q` is outside `[0, 1]`.
 pub fn percentile(values: &[f64], q: f64) -> Option<f64> {
-    if !(0.0..=1.0).contains(&q) {
+    if !(0.0..=1.0).contains(&q) || values.is_empty() || values.iter().any(|x| x.is_nan()) {
         return None;
     }
-    sorted(values).map(|v| quantile_of_sorted(&v, q))
+    // The two order statistics by selection (linear time) rather than a sort: the same values.
+    let mut v = values.to_vec();
+    let h = q * (v.len() - 1) as f64;
+    let lo = h.floor() as usize;
+    let (_, &mut x_lo, above) = v.select_nth_unstable_by(lo, f64::total_cmp);
+    let t = h - lo as f64;
+    if t == 0.0 {
+        // Exactly on an order statistic: no arithmetic with the neighbour (which may be infinite).
+        return Some(x_lo);
+    }
+    let x_hi = above.iter().copied().min_by(f64::total_cmp).unwrap_or(x_lo);
+    Some(x_lo + t * (x_hi - x_lo))
 }
 
 /// The median and the 95th percentile ([`percentile`] at `0.95`) with one sort. `None` when the list is empty or

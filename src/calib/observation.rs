@@ -468,8 +468,26 @@ impl<'a> Problem<'a> {
     }
 
     /// Linearises observation `k` with rows of `M >= cols` entries (the loops over fixed sizes unroll and
-    /// vectorise; entries past `cols` stay zero).
+    /// vectorise; entries past `cols` stay zero), compiled for AVX2 when the CPU has it (`crate::simd`: the
+    /// normal matrix's update vectorises 4 doubles wide; no FMA contraction, so the sums are the same).
     fn linearise_obs_m<const M: usize>(&self, s: &State, k: usize) -> Option<ObsLin> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2,fma")]
+            fn avx2<const M: usize>(p: &Problem, s: &State, k: usize) -> Option<ObsLin> {
+                p.linearise_obs_body::<M>(s, k)
+            }
+            if crate::simd::has_avx2_fma() {
+                // SAFETY: the CPU has the features `avx2` is compiled for.
+                return unsafe { avx2::<M>(self, s, k) };
+            }
+        }
+        self.linearise_obs_body::<M>(s, k)
+    }
+
+    /// [`Problem::linearise_obs_m`], as built.
+    #[inline(always)]
+    fn linearise_obs_body<const M: usize>(&self, s: &State, k: usize) -> Option<ObsLin> {
         let o = &self.observations[k];
         let model = self.cameras[o.camera].model;
         let params = &s.params[o.camera];
@@ -538,9 +556,10 @@ impl<'a> Problem<'a> {
             let (rho, w) = self.loss.eval(r.norm_squared());
             cost += rho;
             let d = &jac.d_point;
+            let dps = jac.d_params.as_slice(); // column-major, 2 x n
             for (row, j) in [&mut j0, &mut j1].into_iter().enumerate() {
-                for (c, jc) in j.iter_mut().enumerate().take(n) {
-                    *jc = jac.d_params[(row, c)];
+                for (jc, col) in j.iter_mut().zip(dps.chunks_exact(2)) {
+                    *jc = col[row];
                 }
                 let dr = Vector3::new(d[(row, 0)], d[(row, 1)], d[(row, 2)]);
                 for (u, (a, q)) in prefixes.iter().zip(&qs).enumerate() {
@@ -558,12 +577,11 @@ impl<'a> Problem<'a> {
             for a in 0..M {
                 g[a] += j0[a] * r0 + j1[a] * r1;
             }
-            // Upper triangle of w J^T J.
+            // w J^T J, whole rows (fixed length: they vectorise; only the upper triangle is read).
             for a in 0..M {
                 let (a0, a1) = (w * j0[a], w * j1[a]);
-                let row = &mut h[a];
-                for b in a..M {
-                    row[b] += a0 * j0[b] + a1 * j1[b];
+                for (hb, (b0, b1)) in h[a].iter_mut().zip(j0.iter().zip(&j1)) {
+                    *hb += a0 * b0 + a1 * b1;
                 }
             }
         }
@@ -600,8 +618,11 @@ impl<'a> Problem<'a> {
 
     /// The normal equations at a state; `None` when an active corner does not project.
     fn linearise(&self, s: &State) -> Option<Linearised> {
-        let lins: Option<Vec<ObsLin>> =
-            (0..self.observations.len()).into_par_iter().map(|k| self.linearise_obs(s, k)).collect();
+        let lins: Option<Vec<ObsLin>> = if serial() {
+            (0..self.observations.len()).map(|k| self.linearise_obs(s, k)).collect()
+        } else {
+            (0..self.observations.len()).into_par_iter().map(|k| self.linearise_obs(s, k)).collect()
+        };
         let lins = lins?;
         let me = self.map.nrows();
         let m = self.map.ncols();
@@ -772,19 +793,21 @@ impl<'a> Problem<'a> {
 
     /// `1/2 sum rho` (and the priors) at a state; `None` when an active corner does not project.
     pub fn total_cost(&self, s: &State) -> Option<f64> {
-        let costs: Option<Vec<f64>> = (0..self.observations.len())
-            .into_par_iter()
-            .map(|k| {
-                let o = &self.observations[k];
-                let mut c = 0.0;
-                for (r, &on) in self.residuals(s, k).iter().zip(&o.active) {
-                    if on {
-                        c += self.loss.eval(r.as_ref()?.norm_squared()).0;
-                    }
+        let cost_of = |k: usize| {
+            let o = &self.observations[k];
+            let mut c = 0.0;
+            for (r, &on) in self.residuals(s, k).iter().zip(&o.active) {
+                if on {
+                    c += self.loss.eval(r.as_ref()?.norm_squared()).0;
                 }
-                Some(0.5 * c)
-            })
-            .collect();
+            }
+            Some(0.5 * c)
+        };
+        let costs: Option<Vec<f64>> = if serial() {
+            (0..self.observations.len()).map(cost_of).collect()
+        } else {
+            (0..self.observations.len()).into_par_iter().map(cost_of).collect()
+        };
         let me = self.map.nrows();
         let prior = self.add_priors(s, &mut DMatrix::zeros(me, me), &mut DVector::zeros(me));
         costs.map(|c| c.iter().sum::<f64>() + prior)
@@ -846,3 +869,10 @@ impl ArrowProblem for Problem<'_> {
 
 #[cfg(test)]
 mod tests;
+
+/// Whether the solver's passes over the observations run on the calling thread: when the pool has one thread,
+/// handing each pass to it only adds a wake-up (on a shared machine up to a tenth of a millisecond per pass, as
+/// much as a small solve's whole pass).
+fn serial() -> bool {
+    rayon::current_num_threads() == 1
+}

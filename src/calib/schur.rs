@@ -17,6 +17,13 @@ use nalgebra::{DMatrix, DVector, Matrix6, Vector6};
 const INITIAL_LAMBDA: f64 = 1e-4;
 /// Above this damping no step decreases the cost: the solver stops.
 const MAX_LAMBDA: f64 = 1e14;
+/// Damping at or below which a step's predicted decrease stands for the undamped (Gauss-Newton) one's to within
+/// a tenth of a percent: the largest decrease the quadratic model allows from the current point.
+const PREDICTION_MAX_LAMBDA: f64 = 1e-3;
+/// Converged, without evaluating the step, when its predicted decrease is below this fraction of the function
+/// tolerance times the cost: the step would move the unknowns by well under a thousandth of their standard
+/// deviations (`sqrt(2 x predicted)` in units of them).
+const PREDICTION_FRACTION: f64 = 1e-2;
 /// Floor of the diagonal used for damping and scaling (the problem's own units).
 const MIN_DIAGONAL: f64 = 1e-12;
 
@@ -261,6 +268,16 @@ pub(crate) fn levenberg_marquardt<P: ArrowProblem>(
                 }
                 continue;
             };
+            // Converged before evaluating the step when even the model's best decrease is far below the tolerance
+            // (the cost test below would stop after the step, at the price of one more linearisation).
+            if lambda <= PREDICTION_MAX_LAMBDA
+                && step.predicted <= PREDICTION_FRACTION * settings.function_tolerance * cost
+            {
+                iterations -= 1;
+                converged = true;
+                reason = "predicted decrease below tolerance".into();
+                break 'outer;
+            }
             let trial_state = problem.apply(&state, &step);
             let trial = problem.linearise(&trial_state);
             let new_cost = trial.as_ref().map_or(f64::INFINITY, |l| P::system(l).cost);

@@ -109,7 +109,7 @@ impl CameraModel for DoubleSphere {
             let dv = (RowVector3::new(0.0, den, 0.0) - dden * y) * (fy * inv2);
             jac.d_point = Matrix2x3::from_rows(&[du, dv]);
             let dp = &mut jac.d_params;
-            dp.fill(0.0);
+            dp.as_mut_slice().fill(0.0);
             dp[(0, 0)] = x * inv;
             dp[(1, 1)] = y * inv;
             dp[(0, 2)] = 1.0;

@@ -45,7 +45,7 @@ impl CameraModel for Equiangular {
             let dy = 1.0 / (p.z * (1.0 + y * y));
             jac.d_point = Matrix2x3::new(fx * dx, 0.0, -fx * dx * x, 0.0, fy * dy, -fy * dy * y);
             let dp = &mut jac.d_params;
-            dp.fill(0.0);
+            dp.as_mut_slice().fill(0.0);
             dp[(0, 0)] = ax;
             dp[(1, 1)] = ay;
             dp[(0, 2)] = 1.0;

@@ -139,7 +139,7 @@ impl CameraModel for Fov {
             // dg/d omega = ds h + s h'(a) r dc/d omega, dc/d omega = 1 + t^2 = 1 + c^2 / 4; h'(a) r = q a r = q c r^2.
             let dg = ds * h + s * q * c * r * r * (1.0 + 0.25 * c * c);
             let dp = &mut jac.d_params;
-            dp.fill(0.0);
+            dp.as_mut_slice().fill(0.0);
             dp[(0, 0)] = g * x;
             dp[(1, 1)] = g * y;
             dp[(0, 2)] = 1.0;

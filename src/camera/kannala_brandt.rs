@@ -81,7 +81,7 @@ impl CameraModel for KannalaBrandt {
             };
             jac.d_point = Matrix2x3::new(fx, 0.0, 0.0, 0.0, fy, 0.0).fixed_view::<2, 2>(0, 0) * dxy;
             let dp = &mut jac.d_params;
-            dp.fill(0.0);
+            dp.as_mut_slice().fill(0.0);
             dp[(0, 0)] = x;
             dp[(1, 1)] = y;
             dp[(0, 2)] = 1.0;

@@ -112,7 +112,7 @@ impl CameraModel for Mei {
         // d (x, y) / d xi = -(X, Y) n / den^2.
         let dxi = dxy * Vector2::new(-p.x * n * inv2, -p.y * n * inv2);
         let dp = &mut jac.d_params;
-        dp.fill(0.0);
+        dp.as_mut_slice().fill(0.0);
         dp.set_column(XI, &dxi);
         for k in 0..8 {
             dp.set_column(1 + k, &inner.d_params.column(k));

@@ -108,11 +108,16 @@ fn distort(d: &[f64; 8], x: f64, y: f64) -> Distorted {
     let r4 = r2 * r2;
     let r6 = r4 * r2;
     let num = 1.0 + d[K1] * r2 + d[K2] * r4 + d[K3] * r6;
-    let den = 1.0 + d[K4] * r2 + d[K5] * r4 + d[K6] * r6;
-    let rad = num / den;
     let dnum = d[K1] + 2.0 * d[K2] * r2 + 3.0 * d[K3] * r4;
-    let dden = d[K4] + 2.0 * d[K5] * r2 + 3.0 * d[K6] * r4;
-    let drad = (dnum * den - num * dden) / (den * den); // d radial / d r2
+    // Without a denominator (every variant but a rational one in use) the two divisions are by one: skipped,
+    // with the same values to the bit.
+    let (den, rad, drad) = if d[K4] == 0.0 && d[K5] == 0.0 && d[K6] == 0.0 {
+        (1.0, num, dnum)
+    } else {
+        let den = 1.0 + d[K4] * r2 + d[K5] * r4 + d[K6] * r6;
+        let dden = d[K4] + 2.0 * d[K5] * r2 + 3.0 * d[K6] * r4;
+        (den, num / den, (dnum * den - num * dden) / (den * den)) // d radial / d r2
+    };
     let (p1, p2) = (d[P1], d[P2]);
     let xd = x * rad + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
     let yd = y * rad + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
@@ -175,19 +180,23 @@ impl CameraModel for PinholeRadtan {
         }
         let px = Vector2::new(fx * dist.pd.x + cx, fy * dist.pd.y + cy);
         if let Some(jac) = jac {
-            // d pixel / d (x, y) then chain through x = X/Z, y = Y/Z.
-            let dpix_dxy = Matrix2::new(fx, 0.0, 0.0, fy) * dist.j;
-            let dxy_dp = nalgebra::Matrix2x3::new(iz, 0.0, -x * iz, 0.0, iz, -y * iz);
-            jac.d_point = dpix_dxy * dxy_dp;
-            let dp = &mut jac.d_params;
-            dp.fill(0.0);
-            dp[(0, 0)] = dist.pd.x;
-            dp[(1, 1)] = dist.pd.y;
-            dp[(0, 2)] = 1.0;
-            dp[(1, 3)] = 1.0;
+            // d pixel / d (x, y) = diag(fx, fy) J, then chained through x = X/Z, y = Y/Z.
+            let j = &dist.j;
+            let (a00, a01, a10, a11) = (fx * j[(0, 0)], fx * j[(0, 1)], fy * j[(1, 0)], fy * j[(1, 1)]);
+            jac.d_point = nalgebra::Matrix2x3::new(
+                a00 * iz,
+                a01 * iz,
+                a00 * (-x * iz) + a01 * (-y * iz),
+                a10 * iz,
+                a11 * iz,
+                a10 * (-x * iz) + a11 * (-y * iz),
+            );
+            // Column-major 2 x n: entry (row, col) at 2 col + row.
+            let dp = jac.d_params.as_mut_slice();
+            dp[..8].copy_from_slice(&[dist.pd.x, 0.0, 0.0, dist.pd.y, 1.0, 0.0, 0.0, 1.0]);
             let r2 = dist.r2;
             let powers = [r2, r2 * r2, r2 * r2 * r2];
-            for (i, &slot) in self.slots.iter().enumerate() {
+            for (&slot, out) in self.slots.iter().zip(dp[8..].chunks_exact_mut(2)) {
                 let (gx, gy) = match slot {
                     K1 | K2 | K3 => {
                         let pw = powers[match slot {
@@ -195,7 +204,11 @@ impl CameraModel for PinholeRadtan {
                             K2 => 1,
                             _ => 2,
                         }];
-                        (x * pw / dist.den, y * pw / dist.den)
+                        if dist.den == 1.0 {
+                            (x * pw, y * pw)
+                        } else {
+                            (x * pw / dist.den, y * pw / dist.den)
+                        }
                     }
                     K4 | K5 | K6 => {
                         let pw = powers[slot - K4];
@@ -205,8 +218,8 @@ impl CameraModel for PinholeRadtan {
                     P1 => (2.0 * x * y, r2 + 2.0 * y * y),
                     _ => (r2 + 2.0 * x * x, 2.0 * x * y), // P2
                 };
-                dp[(0, 4 + i)] = fx * gx;
-                dp[(1, 4 + i)] = fy * gy;
+                out[0] = fx * gx;
+                out[1] = fy * gy;
             }
         }
         Some(px)

@@ -71,7 +71,7 @@ impl CameraModel for PinholeSkew {
         jac.d_point.set_row(0, &(ij.d_point.row(0) + ij.d_point.row(1) * k));
         jac.d_point.set_row(1, &ij.d_point.row(1));
         let dp = &mut jac.d_params;
-        dp.fill(0.0);
+        dp.as_mut_slice().fill(0.0);
         for j in 0..n {
             let outer = if j < SKEW { j } else { j + 1 };
             let dv = ij.d_params[(1, j)];

@@ -281,7 +281,7 @@ impl CameraModel for Scaramuzza {
             if let Some(jac) = jac {
                 let dxy = Matrix2x3::new(a0 / z, 0.0, 0.0, 0.0, a0 / z, 0.0);
                 jac.d_point = a * dxy;
-                jac.d_params.fill(0.0);
+                jac.d_params.as_mut_slice().fill(0.0);
                 jac.d_params[(0, CX)] = 1.0;
                 jac.d_params[(1, CY)] = 1.0;
             }
@@ -307,7 +307,7 @@ impl CameraModel for Scaramuzza {
             );
             jac.d_point = a * dxy;
             let dp = &mut jac.d_params;
-            dp.fill(0.0);
+            dp.as_mut_slice().fill(0.0);
             dp[(0, CX)] = 1.0;
             dp[(1, CY)] = 1.0;
             dp[(1, C)] = oy;
