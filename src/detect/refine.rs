@@ -196,8 +196,41 @@ impl CornerFitter {
         finish(&q, &kept.start, cost, &kept.win)
     }
 
-    /// The fitted unknowns and the cost, the lines bent by `bends`.
+    /// The fitted unknowns and the cost, the lines bent by `bends`: compiled for AVX2 when the CPU has it
+    /// (`crate::simd`: the window's pre-filter and fill vectorise 8 floats wide; no FMA contraction, so the same
+    /// values).
     fn fit_unknowns(
+        &mut self,
+        img: &GreyImage,
+        start: Vector2<f64>,
+        dirs: [Vector2<f64>; 2],
+        bends: [Vector2<f64>; 2],
+        radius: f64,
+    ) -> Option<(V9, f64)> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2,fma")]
+            fn avx2(
+                f: &mut CornerFitter,
+                img: &GreyImage,
+                start: Vector2<f64>,
+                dirs: [Vector2<f64>; 2],
+                bends: [Vector2<f64>; 2],
+                radius: f64,
+            ) -> Option<(V9, f64)> {
+                f.fit_unknowns_body(img, start, dirs, bends, radius)
+            }
+            if crate::simd::has_avx2_fma() {
+                // SAFETY: the CPU has the features `avx2` is compiled for.
+                return unsafe { avx2(self, img, start, dirs, bends, radius) };
+            }
+        }
+        self.fit_unknowns_body(img, start, dirs, bends, radius)
+    }
+
+    /// [`CornerFitter::fit_unknowns`], as built.
+    #[inline(always)]
+    fn fit_unknowns_body(
         &mut self,
         img: &GreyImage,
         start: Vector2<f64>,
@@ -297,6 +330,7 @@ impl Window {
 
     /// Takes the pixels within `radius` of `centre` (of the image smoothed by `prefilter`, when given), with
     /// weights tapering to zero at the edge. False when the window leaves the image or holds too few pixels.
+    #[inline(always)]
     fn fill(&mut self, img: &GreyImage, centre: Vector2<f64>, radius: f64, prefilter: Option<&mut Prefilter>) -> bool {
         let r = radius.ceil() as isize;
         let (cx, cy) = (centre.x.round() as isize, centre.y.round() as isize);
@@ -307,29 +341,39 @@ impl Window {
         let patch = prefilter.map(|p| p.smooth(img, cx - r, cy - r, side));
         self.ox = cx as f64;
         self.oy = cy as f64;
-        self.x.clear();
-        self.y.clear();
-        self.v.clear();
-        self.w.clear();
+        // Written by index into arrays sized for the whole square (no per-pixel capacity checks), row by row over
+        // the span the circle can reach.
+        let cap = side * side + LANES;
+        for a in [&mut self.x, &mut self.y, &mut self.v, &mut self.w] {
+            // Grown, not cleared: what is past the pixels written below is cut or zeroed at the end.
+            a.resize(cap, 0.0);
+        }
+        let inv_r2 = 1.0 / (radius * radius);
+        let mut n = 0;
         let mut m = [0.0f64; 6];
         for y in cy - r..=cy + r {
             let dy = y as f64 - centre.y;
+            let reach = (radius * radius - dy * dy).max(0.0).sqrt();
+            let (x0, x1) =
+                (((centre.x - reach).floor() as isize).max(cx - r), ((centre.x + reach).ceil() as isize).min(cx + r));
             let row = &img.data[y as usize * img.width..];
             let prow = patch.map(|p| &p[(y - (cy - r)) as usize * side..]);
-            for x in cx - r..=cx + r {
+            let yo = (y - cy) as f32;
+            for x in x0..=x1 {
                 let dx = x as f64 - centre.x;
-                let rho2 = (dx * dx + dy * dy) / (radius * radius);
+                let rho2 = (dx * dx + dy * dy) * inv_r2;
                 if rho2 >= 1.0 {
                     continue;
                 }
-                let (xo, yo, w) = ((x - cx) as f32, (y - cy) as f32, (1.0 - rho2) as f32);
-                self.x.push(xo);
-                self.y.push(yo);
-                self.v.push(match prow {
+                let (xo, w) = ((x - cx) as f32, (1.0 - rho2) as f32);
+                self.x[n] = xo;
+                self.y[n] = yo;
+                self.v[n] = match prow {
                     Some(p) => p[(x - (cx - r)) as usize],
                     None => row[x as usize],
-                });
-                self.w.push(w);
+                };
+                self.w[n] = w;
+                n += 1;
                 let (xo, yo, w) = (xo as f64, yo as f64, w as f64);
                 let (wx, wy) = (w * xo, w * yo);
                 m[0] += w;
@@ -340,11 +384,12 @@ impl Window {
                 m[5] += wy * yo;
             }
         }
-        self.n = self.x.len();
+        self.n = n;
         self.moments = m;
-        let padded = self.n.div_ceil(LANES) * LANES;
+        let padded = n.div_ceil(LANES) * LANES;
         for a in [&mut self.x, &mut self.y, &mut self.v, &mut self.w] {
-            a.resize(padded, 0.0);
+            a.truncate(padded);
+            a[n..].fill(0.0);
         }
         self.len() >= MIN_WINDOW_PIXELS
     }
@@ -380,6 +425,7 @@ impl Prefilter {
     }
 
     /// The smoothed image on the `side` x `side` patch whose top-left pixel is `(x0, y0)` (inside the image).
+    #[inline(always)]
     fn smooth(&mut self, img: &GreyImage, x0: isize, y0: isize, side: usize) -> &[f32] {
         let k = (self.kernel.len() / 2) as isize;
         let (w, h) = (img.width as isize, img.height as isize);
@@ -754,6 +800,7 @@ fn finish(q: &V9, start: &Vector2<f64>, cost: f64, px: &Window) -> Option<Refine
 /// Solves for mu, A, gx, gy with the geometry of `q` fixed: the model is linear in them, with columns
 /// 1, E1 E2, dx and dy; only E1 E2 is computed per pixel, the products of 1, dx and dy come from the window's
 /// moments.
+#[inline(always)]
 fn linear_init(px: &Window, q: &mut V9, sc: &mut Scratch) -> Option<()> {
     let n = px.len();
     let m = ModelF32::new(q, px.ox, px.oy, &px.bends);
