@@ -162,7 +162,7 @@ impl CornerFitter {
         bends: [Vector2<f64>; 2],
         radius: f64,
     ) -> Option<Refined> {
-        let (q, cost) = self.fit_unknowns(img, start, dirs, bends, radius)?;
+        let (q, cost) = self.fit_unknowns(img, Seed { start, dirs, bends, radius })?;
         finish(&q, &start, cost, &self.win)
     }
 
@@ -175,7 +175,7 @@ impl CornerFitter {
         dirs: [Vector2<f64>; 2],
         radius: f64,
     ) -> Option<(Refined, KeptFit)> {
-        let (q, cost) = self.fit_unknowns(img, start, dirs, [Vector2::zeros(); 2], radius)?;
+        let (q, cost) = self.fit_unknowns(img, Seed { start, dirs, bends: [Vector2::zeros(); 2], radius })?;
         let refined = finish(&q, &start, cost, &self.win)?;
         Some((refined, KeptFit { win: self.win.clone(), q, start }))
     }
@@ -199,45 +199,25 @@ impl CornerFitter {
     /// The fitted unknowns and the cost, the lines bent by `bends`: compiled for AVX2 when the CPU has it
     /// (`crate::simd`: the window's pre-filter and fill vectorise 8 floats wide; no FMA contraction, so the same
     /// values).
-    fn fit_unknowns(
-        &mut self,
-        img: &GreyImage,
-        start: Vector2<f64>,
-        dirs: [Vector2<f64>; 2],
-        bends: [Vector2<f64>; 2],
-        radius: f64,
-    ) -> Option<(V9, f64)> {
+    fn fit_unknowns(&mut self, img: &GreyImage, seed: Seed) -> Option<(V9, f64)> {
         #[cfg(target_arch = "x86_64")]
         {
             #[target_feature(enable = "avx2,fma")]
-            fn avx2(
-                f: &mut CornerFitter,
-                img: &GreyImage,
-                start: Vector2<f64>,
-                dirs: [Vector2<f64>; 2],
-                bends: [Vector2<f64>; 2],
-                radius: f64,
-            ) -> Option<(V9, f64)> {
-                f.fit_unknowns_body(img, start, dirs, bends, radius)
+            fn avx2(f: &mut CornerFitter, img: &GreyImage, seed: Seed) -> Option<(V9, f64)> {
+                f.fit_unknowns_body(img, seed)
             }
             if crate::simd::has_avx2_fma() {
                 // SAFETY: the CPU has the features `avx2` is compiled for.
-                return unsafe { avx2(self, img, start, dirs, bends, radius) };
+                return unsafe { avx2(self, img, seed) };
             }
         }
-        self.fit_unknowns_body(img, start, dirs, bends, radius)
+        self.fit_unknowns_body(img, seed)
     }
 
     /// [`CornerFitter::fit_unknowns`], as built.
     #[inline(always)]
-    fn fit_unknowns_body(
-        &mut self,
-        img: &GreyImage,
-        start: Vector2<f64>,
-        dirs: [Vector2<f64>; 2],
-        bends: [Vector2<f64>; 2],
-        radius: f64,
-    ) -> Option<(V9, f64)> {
+    fn fit_unknowns_body(&mut self, img: &GreyImage, seed: Seed) -> Option<(V9, f64)> {
+        let Seed { start, dirs, bends, radius } = seed;
         self.win.bends = bends;
         // Normals of the lines.
         let t1 = dirs[0].y.atan2(dirs[0].x) + std::f64::consts::FRAC_PI_2;
@@ -272,6 +252,15 @@ impl CornerFitter {
         }
         Some((q, cost))
     }
+}
+
+/// Where a corner's fit starts: its place, its lines' directions and bends, the window's radius.
+#[derive(Clone, Copy)]
+struct Seed {
+    start: Vector2<f64>,
+    dirs: [Vector2<f64>; 2],
+    bends: [Vector2<f64>; 2],
+    radius: f64,
 }
 
 /// A fitted corner's pixels and unknowns ([`CornerFitter::fit_kept`]).
