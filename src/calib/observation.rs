@@ -463,8 +463,9 @@ impl<'a> Problem<'a> {
                 }
             };
         }
-        // Every size of the registry's models with and without a frame, and rig cameras (a global and a frame).
-        sizes!(4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24)
+        // Every size of the registry's models with and without a frame, rig cameras (a global and a frame) and the
+        // linear starts' few coefficients (known poses).
+        sizes!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24)
     }
 
     /// Linearises observation `k` with rows of `M >= cols` entries (the loops over fixed sizes unroll and
