@@ -11,12 +11,14 @@
 //!   values than it was given hides the failure that produced the NaN; filter them first if that is what you
 //!   mean). Infinities are ordered as usual.
 
+/// A copy of the values, or `None` when the list is empty or contains a NaN.
+fn checked(values: &[f64]) -> Option<Vec<f64>> {
+    (!values.is_empty() && !values.iter().any(|x| x.is_nan())).then(|| values.to_vec())
+}
+
 /// The values sorted, or `None` when the list is empty or contains a NaN.
 fn sorted(values: &[f64]) -> Option<Vec<f64>> {
-    if values.is_empty() || values.iter().any(|x| x.is_nan()) {
-        return None;
-    }
-    let mut v = values.to_vec();
+    let mut v = checked(values)?;
     v.sort_by(f64::total_cmp);
     Some(v)
 }
@@ -45,11 +47,11 @@ pub fn median(values: &[f64]) -> Option<f64> {
 /// statistics at position `q (n - 1)` (see the [module documentation](self)). `None` when the list is empty,
 /// contains a NaN, or `q` is outside `[0, 1]`.
 pub fn percentile(values: &[f64], q: f64) -> Option<f64> {
-    if !(0.0..=1.0).contains(&q) || values.is_empty() || values.iter().any(|x| x.is_nan()) {
+    if !(0.0..=1.0).contains(&q) {
         return None;
     }
     // The two order statistics by selection (linear time) rather than a sort: the same values.
-    let mut v = values.to_vec();
+    let mut v = checked(values)?;
     let h = q * (v.len() - 1) as f64;
     let lo = h.floor() as usize;
     let (_, &mut x_lo, above) = v.select_nth_unstable_by(lo, f64::total_cmp);

@@ -617,13 +617,21 @@ impl<'a> Problem<'a> {
         Some(ObsLin { idx, h: hv, g: g[..cg].to_vec(), frame, cost: 0.5 * cost, residuals: res })
     }
 
+    /// `f` of every observation, in order; `None` when one gives `None`. In parallel, except when the pool has one
+    /// thread: handing each pass to its single worker only adds a wake-up (on a shared machine up to a tenth of a
+    /// millisecond per pass, as much as a small solve's whole pass), so the calling thread does it.
+    fn per_observation<T: Send>(&self, f: impl Fn(usize) -> Option<T> + Sync + Send) -> Option<Vec<T>> {
+        let n = self.observations.len();
+        if rayon::current_num_threads() == 1 {
+            (0..n).map(f).collect()
+        } else {
+            (0..n).into_par_iter().map(f).collect()
+        }
+    }
+
     /// The normal equations at a state; `None` when an active corner does not project.
     fn linearise(&self, s: &State) -> Option<Linearised> {
-        let lins: Option<Vec<ObsLin>> = if serial() {
-            (0..self.observations.len()).map(|k| self.linearise_obs(s, k)).collect()
-        } else {
-            (0..self.observations.len()).into_par_iter().map(|k| self.linearise_obs(s, k)).collect()
-        };
+        let lins = self.per_observation(|k| self.linearise_obs(s, k));
         let lins = lins?;
         let me = self.map.nrows();
         let m = self.map.ncols();
@@ -804,11 +812,7 @@ impl<'a> Problem<'a> {
             }
             Some(0.5 * c)
         };
-        let costs: Option<Vec<f64>> = if serial() {
-            (0..self.observations.len()).map(cost_of).collect()
-        } else {
-            (0..self.observations.len()).into_par_iter().map(cost_of).collect()
-        };
+        let costs = self.per_observation(cost_of);
         let me = self.map.nrows();
         let prior = self.add_priors(s, &mut DMatrix::zeros(me, me), &mut DVector::zeros(me));
         costs.map(|c| c.iter().sum::<f64>() + prior)
@@ -870,10 +874,3 @@ impl ArrowProblem for Problem<'_> {
 
 #[cfg(test)]
 mod tests;
-
-/// Whether the solver's passes over the observations run on the calling thread: when the pool has one thread,
-/// handing each pass to it only adds a wake-up (on a shared machine up to a tenth of a millisecond per pass, as
-/// much as a small solve's whole pass).
-fn serial() -> bool {
-    rayon::current_num_threads() == 1
-}
